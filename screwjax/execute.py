@@ -1,0 +1,98 @@
+"""Execute batches of screw actions on a task and report what was sensed.
+
+This is the one entry point the CEM, the scripts and the tests use:
+``execute(task, actions, poses)`` turns world-frame screw actions into plans
+(:mod:`screwjax.episode`), rolls them out with the chosen engine
+(:mod:`screwjax.engines`) and scores the traces (:mod:`screwjax.reward`).
+"""
+from __future__ import annotations
+
+import functools
+from typing import Sequence
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+
+from screwjax.engines import Trace, make_engine
+from screwjax.episode import FAILURES, Plan, make_plan
+from screwjax.reward import Signals, episode_signals
+from screwjax.screw import ScrewAction, kind_code, validate_axis
+from tasks import gripper
+from tasks.base import WORKSPACE_HI, WORKSPACE_LO, Pose, Task
+
+
+def validate_action(a: ScrewAction, name: str = "action") -> None:
+    """Host-side checks with clear messages (NaN axis, zero direction, grasp outside workspace)."""
+    kind_code(a.kind)
+    validate_axis(a.s_hat, a.q, name)
+    for k in ("g_l", "g_r"):
+        g = np.asarray(getattr(a, k), np.float64)
+        if not np.all(np.isfinite(g)):
+            raise ValueError(f"{name}: grasp point {k} must be finite, got {g.tolist()}")
+        bad = (g < WORKSPACE_LO) | (g > WORKSPACE_HI)
+        if np.any(bad):
+            raise ValueError(f"{name}: grasp point {k}={np.round(g, 3).tolist()} m is outside the workspace "
+                             f"[{WORKSPACE_LO.tolist()}, {WORKSPACE_HI.tolist()}] (world frame, m)")
+
+
+def pose_arrays(poses: Sequence[Pose]):
+    T = np.stack([p.matrix() for p in poses])
+    return T, np.stack([p.quat() for p in poses])
+
+
+@functools.partial(jax.jit, static_argnames=("kind", "timing", "theta_total"))
+def _plans(kind, s_hat, q, g_l, g_r, R_l, R_r, obj_pos, obj_quat, theta_total, timing):
+    f = lambda *a: make_plan(kind, *a, theta_total=theta_total, timing=timing)
+    return jax.vmap(f)(s_hat, q, g_l, g_r, R_l, R_r, obj_pos, obj_quat)
+
+
+def make_plans(task: Task, actions: ScrewAction, poses: Sequence[Pose], instance: int = 0) -> Plan:
+    """Batched plans for ``B`` actions (fields ``(B, 3)``) at ``B`` object poses."""
+    B = len(poses)
+    s = jnp.broadcast_to(jnp.asarray(actions.s_hat, jnp.float32), (B, 3))
+    q = jnp.broadcast_to(jnp.asarray(actions.q, jnp.float32), (B, 3))
+    gl = jnp.broadcast_to(jnp.asarray(actions.g_l, jnp.float32), (B, 3))
+    gr = jnp.broadcast_to(jnp.asarray(actions.g_r, jnp.float32), (B, 3))
+    rots = [task.grasp_rotations(p, instance) for p in poses]
+    R_l = jnp.asarray(np.stack([r[0] for r in rots]), jnp.float32)
+    R_r = jnp.asarray(np.stack([r[1] for r in rots]), jnp.float32)
+    T, quat = pose_arrays(poses)
+    return _plans(actions.kind, s, q, gl, gr, R_l, R_r, jnp.asarray(T[:, :3, 3], jnp.float32),
+                  jnp.asarray(quat, jnp.float32), float(task.theta_total), task.timing)
+
+
+@functools.lru_cache(maxsize=None)
+def _scorer(task: Task, instance: int, use_grasp: bool):
+    lay, th, tm = task.layout(instance), task.thresholds, task.timing
+    sf, pf = task.success_fn(instance), task.progress_fn(instance)
+    f = lambda tr, ok: episode_signals(tr, ok, lay, th, tm, sf, pf, use_grasp)
+    return jax.jit(jax.vmap(f))
+
+
+def rollout_plans(task: Task, plans: Plan, instance: int = 0, backend: str = "auto") -> Trace:
+    eng = make_engine(backend, task.model(instance), task.timing, gripper.FINGER_OPEN)
+    return eng.rollout(plans)
+
+
+def score(task: Task, trace: Trace, instance: int = 0, use_grasp: bool = True) -> Signals:
+    return _scorer(task, instance, use_grasp)(trace.sensordata, trace.finite)
+
+
+def execute(task: Task, actions: ScrewAction, poses: Sequence[Pose], instance: int = 0,
+            backend: str = "auto", use_grasp: bool = True, validate: bool = True) -> Signals:
+    """Roll out ``B = len(poses)`` screw actions (world frame) and return their :class:`Signals`."""
+    if validate:
+        validate_action(jax.tree.map(np.asarray, actions) if actions.s_hat.ndim == 1 else
+                        jax.tree.map(lambda x: np.asarray(x), actions))
+    plans = make_plans(task, actions, poses, instance)
+    return score(task, rollout_plans(task, plans, instance, backend), instance, use_grasp)
+
+
+def signals_to_records(sig: Signals) -> list[dict]:
+    """JSON-friendly per-rollout dicts."""
+    sig = jax.tree.map(np.asarray, sig)
+    return [{"success": bool(sig.success[i]), "failure": FAILURES[int(sig.failure[i])],
+             "waypoints_completed": int(sig.waypoints[i]),
+             "mean_wrench": float(sig.mean_wrench[i]) if np.isfinite(sig.mean_wrench[i]) else None,
+             "progress": float(sig.progress[i])} for i in range(len(sig.failure))]

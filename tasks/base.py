@@ -1,0 +1,147 @@
+"""The task interface: a scene, its ground truth, success rule and simulated human demos.
+
+A :class:`Task` owns its MJCF (built from ``tasks/gripper.py`` plus the task's object),
+knows its screw kind, the ground-truth screw action *in the object frame* (for evaluation
+and success checks only, never for the reward), the hands' pre-defined grasp
+orientations, failure thresholds, and object-instance parameters (instance 0 is the
+training object; others are "a new object of the same category").
+
+Object poses are ``(x, y, yaw)`` of the object's base on the table (m, m, rad). The base
+is a mocap body: clamped to the table (a heavy or held base), with its pose part of each
+rollout's state, so one compiled model serves every pose.
+"""
+from __future__ import annotations
+
+import dataclasses
+import functools
+from typing import Any, Callable
+
+import jax.numpy as jnp
+import numpy as np
+
+from screwjax.episode import Timing
+from screwjax.reward import SensorLayout, Thresholds
+from screwjax.screw import ScrewAction
+from tasks import gripper
+
+# Workspace: grasp points must lie in this box (world frame, m) or the action is refused.
+WORKSPACE_LO = np.array([-0.2, -0.6, 0.0])
+WORKSPACE_HI = np.array([1.1, 0.6, 0.9])
+
+
+@dataclasses.dataclass(frozen=True)
+class Pose:
+    """Object base pose on the table: position ``(x, y)`` in m, ``yaw`` in rad."""
+
+    x: float = 0.45
+    y: float = 0.0
+    yaw: float = 0.0
+
+    def matrix(self) -> np.ndarray:
+        c, s = np.cos(self.yaw), np.sin(self.yaw)
+        T = np.eye(4)
+        T[:3, :3] = [[c, -s, 0], [s, c, 0], [0, 0, 1]]
+        T[:3, 3] = [self.x, self.y, 0.0]
+        return T
+
+    def quat(self) -> np.ndarray:
+        return np.array([np.cos(self.yaw / 2), 0.0, 0.0, np.sin(self.yaw / 2)])
+
+
+@dataclasses.dataclass(frozen=True)
+class ObjectParts:
+    """The task-specific MJCF pieces that :func:`tasks.gripper.scene_xml` assembles."""
+
+    body: str  # must define the mocap body "obj_base"
+    pairs: str  # <pair> elements (pads vs parts, parts vs parts)
+    sensors: str = ""  # object sensors, named in Task.obj_sensors
+    equality: str = ""
+
+
+class Task:
+    """Base class; subclasses set the class attributes and implement the abstract methods."""
+
+    name: str = ""
+    kind: str = ""  # "prismatic" | "revolute" | "revolute3d"
+    theta_total: float = 4.0  # rad, or m for prismatic
+    thresholds: Thresholds = Thresholds()
+    timing: Timing = Timing()
+    obj_sensors: tuple[str, ...] = ()
+    instances: tuple[dict, ...] = ({},)  # object-instance parameters; 0 = training object
+    pose_range = {"x": (0.40, 0.50), "y": (-0.08, 0.08), "yaw": (-0.5, 0.5)}  # m, m, rad
+
+    # ----- to implement -------------------------------------------------------------
+    def object_parts(self, p: dict) -> ObjectParts:
+        raise NotImplementedError
+
+    def true_action_local(self, p: dict) -> ScrewAction:
+        """Ground-truth screw action in the object frame (evaluation only)."""
+        raise NotImplementedError
+
+    def grasp_rotations_local(self, p: dict) -> tuple[np.ndarray, np.ndarray]:
+        """Pre-defined hand orientations ``(R_l, R_r)`` (3, 3) in the object frame."""
+        raise NotImplementedError
+
+    def success(self, obj: jnp.ndarray, p: dict) -> jnp.ndarray:
+        """``(R, n_obj)`` object sensor records -> ``(R,)`` bool: task achieved."""
+        raise NotImplementedError
+
+    def progress(self, obj: jnp.ndarray, p: dict) -> jnp.ndarray:
+        """``(R, n_obj)`` -> ``(R,)`` dense metric in [0, 1] (fraction of the task done)."""
+        raise NotImplementedError
+
+    # ----- provided -------------------------------------------------------------------
+    def params(self, instance: int = 0) -> dict:
+        if not 0 <= instance < len(self.instances):
+            raise ValueError(f"task {self.name!r} has instances 0..{len(self.instances) - 1}, "
+                             f"got {instance}")
+        return dict(self.instances[instance])
+
+    def xml(self, instance: int = 0) -> str:
+        parts = self.object_parts(self.params(instance))
+        return gripper.scene_xml(self.name, parts.body, parts.pairs, parts.equality, parts.sensors)
+
+    @functools.lru_cache(maxsize=None)
+    def model(self, instance: int = 0):
+        import mujoco
+        return mujoco.MjModel.from_xml_string(self.xml(instance))
+
+    @functools.lru_cache(maxsize=None)
+    def layout(self, instance: int = 0) -> SensorLayout:
+        return SensorLayout.from_model(self.model(instance), self.obj_sensors)
+
+    def success_fn(self, instance: int = 0) -> Callable:
+        p = self.params(instance)
+        return lambda obj: self.success(obj, p)
+
+    def progress_fn(self, instance: int = 0) -> Callable:
+        p = self.params(instance)
+        return lambda obj: self.progress(obj, p)
+
+    def sample_pose(self, rng: np.random.Generator) -> Pose:
+        r = self.pose_range
+        return Pose(*(float(rng.uniform(*r[k])) for k in ("x", "y", "yaw")))
+
+    def true_action(self, pose: Pose = Pose(), instance: int = 0) -> ScrewAction:
+        """Ground-truth screw action in the world frame for an object at ``pose``."""
+        a = self.true_action_local(self.params(instance))
+        return transform_action(a, pose.matrix())
+
+    def grasp_rotations(self, pose: Pose = Pose(), instance: int = 0):
+        R_l, R_r = self.grasp_rotations_local(self.params(instance))
+        Rz = pose.matrix()[:3, :3]
+        return Rz @ R_l, Rz @ R_r
+
+    def describe(self) -> dict[str, Any]:
+        return {"name": self.name, "kind": self.kind, "theta_total": self.theta_total,
+                "thresholds": dataclasses.asdict(self.thresholds),
+                "instances": list(self.instances)}
+
+
+def transform_action(a: ScrewAction, T: np.ndarray) -> ScrewAction:
+    """Express a screw action given in frame B in frame A, with ``T = T_AB`` ``(4, 4)``."""
+    T = np.asarray(T, np.float64)
+    R, p = T[:3, :3], T[:3, 3]
+    f = lambda x: jnp.asarray(R @ np.asarray(x, np.float64) + p, jnp.float32)
+    return ScrewAction(g_l=f(a.g_l), g_r=f(a.g_r), s_hat=jnp.asarray(R @ np.asarray(a.s_hat), jnp.float32),
+                       q=f(a.q), h=a.h, kind=a.kind)

@@ -1,0 +1,70 @@
+"""``open_bottle`` (revolute): twist a threaded cap off a bottle held by the left hand.
+
+The cap turns on a hinge about the bottle's axis with dry friction (``frictionloss``, the
+thread) and a little viscous damping; the thread disengages after ``thread_turn`` rad,
+which is the success rule ("the cap has turned off the thread"). The cap is knurled:
+an octagonal prism (two boxes), because a smooth cylinder rolling between capsule pads
+gives MuJoCo no grip to twist with (its contact point jumps between the cylinder's edges).
+
+Why a wrong axis fails: the cap can only turn about its hinge. A tilted axis or one
+shifted off the cap's centre asks the right hand to swing the cap sideways; the hinge
+refuses, the impedance controller builds up force until the wrench exceeds
+``high_force`` or the cap is pulled out of the pads (grasp lost).
+"""
+from __future__ import annotations
+
+import jax.numpy as jnp
+import numpy as np
+
+from screwjax.reward import Thresholds
+from screwjax.screw import ScrewAction
+from tasks.base import ObjectParts, Task
+from tasks import gripper
+
+# Hand orientations in the object frame (columns: hand x, y, z; z = approach).
+R_SIDE = np.array([[0, 0, 1], [0, 1, 0], [-1, 0, 0]], float)  # approach along +x, close along y
+R_TOP = np.array([[-1, 0, 0], [0, 1, 0], [0, 0, -1]], float)  # approach downwards, close along y
+
+
+class OpenBottle(Task):
+    name = "open_bottle"
+    kind = "revolute"
+    theta_total = 4.0  # rad, the authors' 0 -> 4.0 rad in 0.2 rad steps
+    thresholds = Thresholds(low_force=0.5, high_force=35.0, min_gap_l=0.02, min_gap_r=0.01)
+    obj_sensors = ("cap_turn",)
+    instances = (
+        dict(radius=0.035, height=0.18, cap=0.016, thread_turn=3.4, friction=0.08),  # training bottle
+        dict(radius=0.030, height=0.22, cap=0.014, thread_turn=3.4, friction=0.10),
+        dict(radius=0.042, height=0.15, cap=0.019, thread_turn=3.2, friction=0.07),
+        dict(radius=0.038, height=0.25, cap=0.015, thread_turn=3.6, friction=0.09),
+    )
+
+    def object_parts(self, p):
+        r, h, c = p["radius"], p["height"], p["cap"]
+        body = f"""
+    <body name="obj_base" mocap="true" pos="0.45 0 0">
+      <geom name="bottle" type="cylinder" size="{r} {h / 2}" pos="0 0 {h / 2}" rgba="0.2 0.45 0.8 1"/>
+      <geom name="neck" type="cylinder" size="{0.8 * c} 0.012" pos="0 0 {h + 0.01}" rgba="0.2 0.45 0.8 1"/>
+      <body name="cap" pos="0 0 {h + 0.02}">
+        <joint name="cap_turn" type="hinge" axis="0 0 1" frictionloss="{p['friction']}" damping="0.02" armature="0.0005"/>
+        <inertial pos="0 0 0.011" mass="0.02" diaginertia="3e-6 3e-6 3e-6"/>
+        <geom name="cap_a" type="box" size="{c} {c} 0.011" pos="0 0 0.011" rgba="0.92 0.92 0.92 1"/>
+        <geom name="cap_b" type="box" size="{c} {c} 0.011" pos="0 0 0.011" euler="0 0 0.7854" rgba="0.85 0.85 0.85 1"/>
+      </body>
+    </body>"""
+        pairs = gripper.pad_pairs("l", ["bottle"]) + "\n" + gripper.pad_pairs("r", ["cap_a", "cap_b"])
+        return ObjectParts(body, pairs, sensors='<jointpos name="cap_turn" joint="cap_turn"/>')
+
+    def true_action_local(self, p):
+        h = p["height"]
+        return ScrewAction(g_l=jnp.array([0.0, 0.0, 0.55 * h]), g_r=jnp.array([0.0, 0.0, h + 0.031]),
+                           s_hat=jnp.array([0.0, 0.0, 1.0]), q=jnp.array([0.0, 0.0, h]), kind=self.kind)
+
+    def grasp_rotations_local(self, p):
+        return R_SIDE, R_TOP
+
+    def success(self, obj, p):
+        return obj[:, 0] >= p["thread_turn"]
+
+    def progress(self, obj, p):
+        return obj[:, 0] / p["thread_turn"]
