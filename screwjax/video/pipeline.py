@@ -1,0 +1,253 @@
+"""RGB-D human video -> screw action (paper section IV-A), backend independent.
+
+:func:`extract_demo` chains :mod:`recording` (load + validate), a
+:class:`~screwjax.video.tracking.HandDetector` (MediaPipe by default),
+:func:`~screwjax.video.tracking.assign_hands`, :mod:`lifting` (3D wrist poses in the
+robot base frame, outliers dropped / short gaps interpolated, all reported),
+:mod:`contact` (grasp points and object cloud) and ``screwjax.extract.fit_screw``
+(screw axis of the right hand relative to the left). Everything returned is in the
+robot base frame, metres.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Callable, Optional
+
+import numpy as np
+
+from screwjax.video import contact as C
+from screwjax.video import lifting as L
+from screwjax.video.recording import Recording, load_recording
+from screwjax.video.tracking import HandAssignment, HandDetection, HandDetector, assign_hands
+
+N_CLOUD = 2048
+MIN_FRAMES = 3  # frames with both hands needed to fit a screw
+PLANE_SAMPLES = 30000  # RANSAC runs on a random subset of the depth points (speed)
+
+
+@dataclass
+class DemoResult:
+    """Everything :func:`extract_demo` measured.
+
+    Attributes:
+      kind, s_hat (3,), q (3,): fitted screw, base frame (m); scores: kind -> score.
+      s_hat_left, q_left: the same axis in the left hand's frame at the first used frame.
+      g_l, g_r: ``(3,)`` grasp points (m, base). contact_frames: hand -> frame index.
+      cloud: ``(2048, 3)`` float32 object points (m, base).
+      left, right: :class:`~screwjax.video.lifting.Trajectory` of each wrist (base).
+      lifted: hand -> per-frame :class:`~screwjax.video.lifting.LiftedHand` or None.
+      used: frame indices fed to ``fit_screw`` (both hands measured or interpolated).
+      assignment: tracker output after left/right assignment.
+      plane: ``(n (3,), d)`` table plane in the base frame. ref_frame: frame the cloud came from.
+      report: JSON-friendly summary (also written by ``scripts/extract_demo.py``).
+    """
+
+    kind: str
+    s_hat: np.ndarray
+    q: np.ndarray
+    scores: dict
+    s_hat_left: np.ndarray
+    q_left: np.ndarray
+    g_l: np.ndarray
+    g_r: np.ndarray
+    contact_frames: dict
+    cloud: np.ndarray
+    left: L.Trajectory
+    right: L.Trajectory
+    lifted: dict
+    used: list[int]
+    assignment: HandAssignment
+    plane: tuple
+    ref_frame: int
+    recording: Recording
+    report: dict = field(default_factory=dict)
+
+
+def _default_fit():
+    try:
+        from screwjax.extract import fit_screw
+    except ImportError as e:
+        raise ImportError(f"screwjax.extract.fit_screw is not available ({e})") from None
+    return fit_screw
+
+
+def _transform_axis(T: np.ndarray, s: np.ndarray, q: np.ndarray):
+    from screwjax.screw import transform_axis
+
+    sa, qa = transform_axis(np.asarray(T, np.float64), np.asarray(s, np.float64), np.asarray(q, np.float64))
+    return np.asarray(sa, np.float64), np.asarray(qa, np.float64)
+
+
+def axis_diagnostics(s_hat: np.ndarray, q: np.ndarray, cloud: np.ndarray) -> dict:
+    """Angles of the axis to base ``+z`` and to the horizontal plane (deg), and the
+    distance (m) from the axis line to the cloud centroid and to the centre of a circle
+    fitted to the cloud's horizontal footprint (a partial view of an upright cylinder has
+    a centroid biased towards the camera; the circle centre is not)."""
+    s = np.asarray(s_hat, float) / np.linalg.norm(s_hat)
+    ang_v = float(np.degrees(np.arccos(min(abs(s[2]), 1.0))))
+    c = cloud.astype(float).mean(0)
+
+    def line_dist(p):
+        d = p - q
+        return float(np.linalg.norm(d - np.dot(d, s) * s))
+
+    # Kasa circle fit on (x, y): x^2 + y^2 = 2 a x + 2 b y + c.
+    xy = cloud[:, :2].astype(float)
+    A = np.c_[2 * xy, np.ones(len(xy))]
+    sol = np.linalg.lstsq(A, (xy ** 2).sum(1), rcond=None)[0]
+    ctr = np.array([sol[0], sol[1], c[2]])
+    rad = float(np.sqrt(max(sol[2] + sol[0] ** 2 + sol[1] ** 2, 0)))
+    return {"angle_to_vertical_deg": ang_v, "angle_to_horizontal_deg": 90.0 - ang_v,
+            "axis_to_cloud_centroid_m": line_dist(c), "cloud_centroid": c.tolist(),
+            "axis_to_footprint_circle_centre_m": line_dist(ctr), "footprint_circle_centre": ctr.tolist(),
+            "footprint_circle_radius_m": rad}
+
+
+def extract_demo(folder: str | Path, detector: Optional[HandDetector] = None, progress: bool = False,
+                 fit_fn: Optional[Callable] = None, seed: int = 0) -> DemoResult:
+    """Run the whole front end on a recording folder (see :mod:`recording` for the layout).
+
+    Args:
+      folder: recording folder.
+      detector: hand-tracking backend; default :class:`~screwjax.video.tracking.MediaPipeHands`.
+      progress: tqdm bars for the per-frame loops.
+      fit_fn: ``fit_screw(left (N,4,4), right (N,4,4))``; default ``screwjax.extract.fit_screw``.
+      seed: RNG seed of RANSAC and the cloud resampling.
+    Raises:
+      ValueError: bad folder (see :func:`load_recording`), no hands in the whole video, fewer
+        than ``MIN_FRAMES`` frames with both hands, or no table plane / object points.
+    """
+    rec = load_recording(folder)
+    rng = np.random.default_rng(seed)
+    T = len(rec)
+    K, Tbc = rec.intrinsics.K, rec.camera_to_base
+    images = [rec.color(i) for i in range(T)]
+    if detector is None:
+        from screwjax.video.tracking import MediaPipeHands
+
+        detector = MediaPipeHands()
+    dets = detector.detect_sequence(images, progress=progress)
+    if len(dets) != T:
+        raise ValueError(f"hand detector returned {len(dets)} frames for a {T}-frame video")
+    n_det = [len(d) for d in dets]
+    if sum(n_det) == 0:
+        raise ValueError(f"{rec.folder}: no hands found in any of the {T} frames; the demo needs both hands "
+                         "visible (check lighting, that the hands are in view, and that colour frames are RGB)")
+    asg = assign_hands(dets)
+
+    depths = []
+    lifted: dict[str, list[Optional[L.LiftedHand]]] = {"left": [None] * T, "right": [None] * T}
+    fails: dict[str, dict[int, str]] = {"left": {}, "right": {}}
+    notes: list[tuple[int, str]] = list(asg.notes)
+    it = range(T)
+    if progress:
+        from tqdm import tqdm
+
+        it = tqdm(it, desc="lifting to 3D", unit="frame")
+    for t in it:
+        depth = rec.depth_m(t)
+        depths.append(depth)
+        for hand, det in (("left", asg.left[t]), ("right", asg.right[t])):
+            if det is None:
+                fails[hand][t] = "no detection"
+                continue
+            lh = L.lift_hand(det, depth, K, Tbc, hand)
+            lifted[hand][t] = lh
+            if lh.pose is None:
+                fails[hand][t] = lh.reason
+            notes += [(t, f"{hand}: {n}") for n in lh.notes]
+    trajs = {h: L.clean_trajectory([lh.pose if lh is not None else None for lh in lifted[h]], fails[h])
+             for h in ("left", "right")}
+    both = trajs["left"].usable & trajs["right"].usable
+    used = [int(t) for t in np.nonzero(both)[0]]
+    if len(used) < MIN_FRAMES:
+        raise ValueError(f"{rec.folder}: only {len(used)} frames have both hands (need {MIN_FRAMES}); "
+                         f"hands detected per frame: {n_det}; left: {trajs['left'].reasons}; right: {trajs['right'].reasons}")
+
+    fit = (fit_fn or _default_fit())(trajs["left"].poses[used], trajs["right"].poses[used])
+    s_left, q_left = np.asarray(fit.s_hat, float), np.asarray(fit.q, float)
+    s_base, q_base = _transform_axis(trajs["left"].poses[used[0]], s_left, q_left)
+
+    # --- object cloud: the scene before the hands arrive if such a frame exists ---
+    empty = [t for t in range(T) if n_det[t] == 0]
+    ref = empty[0] if empty else 0
+    mask = None
+    if not empty:
+        # No hand-free frame: mask the hands of frame 0 (tight margin, or the grasped
+        # object would vanish under the mask) plus their forearms.
+        mask = ~C.hand_mask([d.landmarks_px for d in dets[ref]], depths[ref].shape, C.CONTACT_DILATE_PX)
+    pts_cam, _ = L.depth_to_points(depths[ref], K, mask)
+    rng_ok = (pts_cam[:, 2] > L.MIN_RANGE_M) & (pts_cam[:, 2] < L.MAX_RANGE_M)
+    pts = L.transform_points(Tbc, pts_cam[rng_ok])
+    if len(pts) < 100:
+        raise ValueError(f"{rec.depth_paths[ref]}: only {len(pts)} valid depth points; cannot find the table or object")
+    sub = pts[rng.choice(len(pts), min(PLANE_SAMPLES, len(pts)), replace=False)]
+    n, d, _ = C.fit_plane_ransac(sub, rng, up=np.array([0.0, 0.0, 1.0]))
+    cand = pts[C.above_plane(pts, n, d)]
+    if len(cand) == 0:
+        raise ValueError(f"{rec.folder}: nothing stands above the table plane in frame {ref}")
+
+    contacts = {}
+    not_hand = [~C.hand_mask([d.landmarks_px for d in dets[t]], depths[t].shape, C.CONTACT_DILATE_PX)
+                for t in range(T)]
+    for hand in ("left", "right"):
+        tips, cands = [], []
+        for t in range(T):
+            lh = lifted[hand][t]
+            ok = lh is not None and lh.pose is not None and trajs[hand].status[t] == "measured"
+            tips.append(C.fingertips(lh.points) if ok else None)
+            det = getattr(asg, hand)[t]
+            cands.append(C.near_tip_points(depths[t], K, Tbc, (n, d), not_hand[t], C.fingertips(det.landmarks_px))
+                         if ok else None)
+        c = C.first_contact(tips, cands)
+        if c is None:
+            raise ValueError(f"{rec.folder}: the {hand} hand has no frame with valid fingertip depth near an object")
+        contacts[hand] = c
+        if not c.touched:
+            notes.append((c.frame, f"{hand}: fingertips never within {C.CONTACT_M * 100:.0f} cm of the object; "
+                                   "grasp point from the closest approach"))
+    lab = C.voxel_components(cand)
+    keep = np.zeros(len(cand), bool)
+    for c in contacts.values():
+        dist = np.linalg.norm(cand - c.point, axis=1)
+        near = dist < C.KEEP_NEAR_M
+        if not near.any():  # grasp point seen in a later frame only: nearest segment
+            near = dist == dist.min()
+            notes.append((ref, f"no object point within {C.KEEP_NEAR_M * 100:.0f} cm of g_{hand[0]} in the cloud frame; "
+                               f"kept the nearest segment ({dist.min() * 100:.1f} cm away)"))
+        keep |= np.isin(lab, np.unique(lab[near]))
+    obj = cand[keep]
+    cloud = C.resample_cloud(obj, N_CLOUD, rng).astype(np.float32)
+
+    res = DemoResult(kind=str(fit.kind), s_hat=s_base, q=q_base, scores={k: float(v) for k, v in dict(fit.scores).items()},
+                     s_hat_left=s_left, q_left=q_left, g_l=contacts["left"].point, g_r=contacts["right"].point,
+                     contact_frames={h: c.frame for h, c in contacts.items()}, cloud=cloud,
+                     left=trajs["left"], right=trajs["right"], lifted=lifted, used=used, assignment=asg,
+                     plane=(n, d), ref_frame=ref, recording=rec)
+    res.report = _report(res, n_det, notes, len(obj), contacts)
+    return res
+
+
+def _report(r: DemoResult, n_det: list[int], notes, n_obj: int, contacts) -> dict:
+    def traj(tr: L.Trajectory):
+        return {"measured": [t for t, s in enumerate(tr.status) if s == "measured"],
+                "interpolated": {str(t): tr.reasons[t] for t, s in enumerate(tr.status) if s == "interpolated"},
+                "dropped": {str(t): tr.reasons[t] for t, s in enumerate(tr.status) if s == "dropped"}}
+
+    return {
+        "kind": r.kind, "s_hat": r.s_hat.tolist(), "q": r.q.tolist(), "h": 0.0,
+        "g_l": np.asarray(r.g_l).tolist(), "g_r": np.asarray(r.g_r).tolist(),
+        "frame": "robot base (x forward, y left, z up), metres",
+        "scores": r.scores,
+        "axis_in_left_hand_frame": {"s_hat": r.s_hat_left.tolist(), "q": r.q_left.tolist(), "at_frame": r.used[0]},
+        "frames": {"total": len(r.recording), "used": r.used, "dropped": [t for t in range(len(r.recording)) if t not in r.used],
+                   "hands_detected_per_frame": n_det, "left": traj(r.left), "right": traj(r.right)},
+        "contact": {h: {"frame": c.frame, "fingertips_touching": c.tips_in_contact, "touched": c.touched}
+                    for h, c in contacts.items()},
+        "cloud": {"n_points": int(len(r.cloud)), "object_points_before_resampling": int(n_obj),
+                  "reference_frame": r.ref_frame, "table_plane": {"n": r.plane[0].tolist(), "d": r.plane[1]}},
+        "diagnostics": axis_diagnostics(r.s_hat, r.q, r.cloud),
+        "notes": [{"frame": int(t), "note": m} for t, m in sorted(notes, key=lambda x: x[0])],
+        "recording": str(r.recording.folder),
+    }

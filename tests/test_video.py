@@ -1,0 +1,180 @@
+"""Video front end: synthetic unit tests (no data, no MediaPipe) + one real recording."""
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import numpy as np
+import pytest
+from PIL import Image
+
+from screwjax.video import contact as C
+from screwjax.video import lifting as L
+from screwjax.video.recording import load_recording
+from screwjax.video.tracking import HandDetection, assign_hands, mediapipe_label_to_person
+
+SHARED = Path(__file__).resolve().parents[2] / "shared" / "data" / "screwmimic_demos"
+K = np.array([[500.0, 0, 320], [0, 500.0, 240], [0, 0, 1]])
+
+
+def test_backproject_project_roundtrip_and_synthetic_landmark():
+    # A flat wall 0.8 m away: a landmark at pixel (400, 300) must lift to a known point.
+    depth = np.full((480, 640), 0.8, np.float32)
+    z, r = L.sample_depth(depth, 400, 300)
+    assert z == pytest.approx(0.8) and r == L.PATCH_RADIUS_PX
+    p = L.backproject(np.array([400.0, 300.0]), z, K)
+    np.testing.assert_allclose(p, [80 / 500 * 0.8, 60 / 500 * 0.8, 0.8], atol=1e-9)
+    np.testing.assert_allclose(L.project(p, K), [400, 300], atol=1e-9)
+    # The base-frame point follows camera_to_base.
+    T = np.eye(4)
+    T[:3, :3] = [[0, 0, 1], [-1, 0, 0], [0, -1, 0]]  # optical z forward -> base x
+    T[:3, 3] = [0.1, 0.0, 1.2]
+    np.testing.assert_allclose(L.transform_points(T, p), [0.1 + 0.8, -p[0], 1.2 - p[1]], atol=1e-9)
+
+
+def test_depth_hole_search():
+    depth = np.full((100, 100), 1.0, np.float32)
+    depth[40:61, 40:61] = 0.0  # 21x21 hole
+    z, r = L.sample_depth(depth, 50, 50, radius=2, max_search=15)
+    assert z == pytest.approx(1.0) and r > 10
+    z, r = L.sample_depth(depth, 50, 50, radius=2, max_search=5)
+    assert np.isnan(z)
+    assert L.sample_depth(depth, -5, 50)[1] == -1
+
+
+def _hand(center=(320, 240), scale=40.0):
+    # 21 landmarks of a flat hand, fingers pointing +u, palm facing the camera.
+    lm = np.zeros((21, 2))
+    lm[0] = [0, 0]
+    for f, dv in zip(range(5), (-1.0, -0.5, 0.0, 0.5, 1.0)):
+        for k in range(4):
+            lm[1 + 4 * f + k] = [1.0 + 0.6 * k, dv * 0.8]
+    return lm * scale + np.asarray(center)
+
+
+def test_lift_hand_recovers_position_and_orientation_with_a_hole():
+    depth = np.full((480, 640), 0.7, np.float32)
+    depth[235:246, 315:326] = 0  # hole on the wrist
+    det = HandDetection(_hand(), p_left=0.1)
+    lh = L.lift_hand(det, depth, K, np.eye(4), "right")
+    assert lh.pose is not None
+    np.testing.assert_allclose(lh.pose[:3, 3], [0, 0, 0.7], atol=1e-6)
+    np.testing.assert_allclose(lh.pose[:3, 0], [1, 0, 0], atol=1e-6)  # wrist -> middle MCP
+    assert abs(abs(lh.pose[2, 2]) - 1) < 1e-6  # palm normal along the optical axis
+    np.testing.assert_allclose(lh.pose[:3, :3].T @ lh.pose[:3, :3], np.eye(3), atol=1e-9)
+
+
+def test_lift_hand_reports_missing_depth():
+    lh = L.lift_hand(HandDetection(_hand(), 0.5), np.zeros((480, 640), np.float32), K, np.eye(4), "left")
+    assert lh.pose is None and "no valid depth" in lh.reason
+
+
+def test_clean_trajectory_drops_jumps_and_interpolates():
+    poses = []
+    for t in range(10):
+        T = np.eye(4)
+        T[:3, 3] = [0.01 * t, 0, 0]
+        poses.append(T)
+    poses[4] = poses[4].copy()
+    poses[4][:3, 3] += [0, 0, 0.5]  # depth jump
+    poses[6] = None
+    tr = L.clean_trajectory(poses, {6: "no detection"})
+    assert tr.status[4] == "interpolated" and "depth jump" in tr.reasons[4]
+    assert tr.status[6] == "interpolated" and "no detection" in tr.reasons[6]
+    np.testing.assert_allclose(tr.poses[4, :3, 3], [0.04, 0, 0], atol=1e-9)
+    tr2 = L.clean_trajectory([None] + poses[1:4], {0: "no detection"})
+    assert tr2.status[0] == "dropped" and "no detection" in tr2.reasons[0]
+
+
+def test_plane_removal_and_components_and_resampling():
+    rng = np.random.default_rng(0)
+    table = np.c_[rng.uniform(0, 1, (4000, 2)), 0.7 + rng.normal(0, 0.002, 4000)]
+    box = rng.uniform([0.4, 0.4, 0.72], [0.5, 0.5, 0.85], (800, 3))
+    far = rng.uniform([0.9, 0.9, 0.9], [0.95, 0.95, 0.95], (100, 3))
+    P = np.concatenate([table, box, far])
+    n, d, inl = C.fit_plane_ransac(P, rng, up=np.array([0, 0, 1.0]))
+    assert n[2] > 0.999 and abs(-d - 0.7) < 0.005
+    assert inl[:4000].mean() > 0.99 and not inl[4000:].any()
+    above = P[C.above_plane(P, n, d)]
+    lab = C.voxel_components(above)
+    assert len(np.unique(lab)) == 2
+    cl = C.resample_cloud(above, 2048, rng)
+    assert cl.shape == (2048, 3)
+    small = C.resample_cloud(box[:10], 2048, rng)
+    assert small.shape == (2048, 3) and len(np.unique(small, axis=0)) == 10
+    with pytest.raises(ValueError):
+        C.resample_cloud(np.zeros((0, 3)), 16, rng)
+
+
+def test_handedness_mapping_and_assignment():
+    assert mediapipe_label_to_person("Left") == "right" and mediapipe_label_to_person("Right") == "left"
+    a, b = _hand((100, 200)), _hand((500, 200))
+    dets = [[HandDetection(a, 0.9), HandDetection(b, 0.1)] for _ in range(6)]
+    dets[3] = [HandDetection(a + 3, 0.2), HandDetection(b + 3, 0.2)]  # label flip: both "right"
+    dets[4] = []
+    asg = assign_hands(dets)
+    assert all(asg.left[t].landmarks_px[0, 0] < 300 for t in (0, 1, 2, 3, 5))
+    assert asg.left[4] is None and any(t == 4 for t, _ in asg.notes)
+
+
+def _write_rec(root: Path, n_color=3, n_depth=3, camera=True, intrinsics=True):
+    (root / "color").mkdir(parents=True)
+    (root / "depth").mkdir()
+    for i in range(n_color):
+        Image.fromarray(np.zeros((48, 64, 3), np.uint8)).save(root / "color" / f"{i:04d}.jpg")
+    for i in range(n_depth):
+        Image.fromarray(np.full((48, 64), 800, np.uint16)).save(root / "depth" / f"{i:04d}.png")
+    if camera:
+        cam = {"camera_to_base": np.eye(4).tolist()}
+        if intrinsics:
+            cam["intrinsics"] = {"fx": 50.0, "fy": 50.0, "cx": 32.0, "cy": 24.0}
+        (root / "camera.json").write_text(json.dumps(cam))
+    return root
+
+
+def test_bad_folders(tmp_path):
+    assert len(load_recording(_write_rec(tmp_path / "ok"))) == 3
+    bad = _write_rec(tmp_path / "nodepth")
+    for p in (bad / "depth").iterdir():
+        p.unlink()
+    (bad / "depth").rmdir()
+    with pytest.raises(ValueError, match="depth"):
+        load_recording(bad)
+    with pytest.raises(ValueError, match="3 colour frames but 2 depth"):
+        load_recording(_write_rec(tmp_path / "count", n_depth=2))
+    with pytest.raises(ValueError, match="intrinsics"):
+        load_recording(_write_rec(tmp_path / "noK", intrinsics=False))
+    with pytest.raises(ValueError, match="camera.json"):
+        load_recording(_write_rec(tmp_path / "nocam", camera=False))
+
+
+def test_no_hands_is_a_clear_error(tmp_path):
+    from screwjax.video.pipeline import extract_demo
+
+    class NoHands:
+        def detect_sequence(self, images, progress=False):
+            return [[] for _ in images]
+
+    with pytest.raises(ValueError, match="no hands found"):
+        extract_demo(_write_rec(tmp_path / "empty"), detector=NoHands())
+
+
+@pytest.mark.skipif(not SHARED.is_dir(), reason="shared recordings not present")
+def test_real_bottle_recording(tmp_path):
+    pytest.importorskip("mediapipe")
+    pytest.importorskip("screwjax.extract")
+    import importlib.util
+
+    spec = importlib.util.spec_from_file_location("extract_demo", Path(__file__).resolve().parents[1] / "scripts" / "extract_demo.py")
+    mod = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(mod)
+    assert mod.main([str(SHARED / "open_bottle_1"), "--out", str(tmp_path), "--no-progress"]) == 0
+    d = json.loads((tmp_path / "screw_action.json").read_text())
+    from screwjax.screw import ScrewAction
+
+    act = ScrewAction.from_dict(d)
+    assert act.kind == "revolute"  # what the paper assigns to opening a bottle
+    cloud = np.load(tmp_path / "cloud.npy")
+    assert cloud.shape == (2048, 3) and cloud.dtype == np.float32
+    assert (tmp_path / "demo.png").is_file()
+    assert len(d["frames"]["used"]) >= 3
