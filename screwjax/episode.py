@@ -8,7 +8,8 @@ hand back exactly this trace, so the same code below scores either.
 Timeline (all hands' targets are mocap poses, see ``tasks/gripper.py``):
 
 1. ``approach``: both hands move from a pre-grasp pose, backed off along their approach
-   axis, to the grasp points ``g_l``, ``g_r`` at the task's pre-defined orientations;
+   axis, to the grasp points ``g_l``, ``g_r`` at the task's pre-defined orientations,
+   then hold still for the last 40% of the phase;
 2. ``close``: the fingers close and squeeze (grip held by contact and friction only);
 3. ``manipulate``: the right hand tracks ``K`` waypoints ``T_k = exp([S] theta_k) T_0``
    relative to the left hand (paper eq. 1), ``settle`` physics steps per waypoint.
@@ -160,7 +161,9 @@ def controls_at(plan: Plan, t: Array, timing: Timing, finger_open: float) -> Con
     """Actuator targets and mocap poses applied *before* physics step ``t`` (0-based)."""
     t = jnp.asarray(t)
     dt = plan.left_pre.dtype
-    a_app = jnp.clip((t + 1) / timing.approach, 0.0, 1.0).astype(dt)
+    # Move during the first 60% of the approach, then hold so the impedance lag settles
+    # before the fingers close (a grasp closed while lagging keeps that pre-load).
+    a_app = jnp.clip((t + 1) / (0.6 * timing.approach), 0.0, 1.0).astype(dt)
     m = t - timing.manip_start
     k = jnp.clip(m // timing.settle, 0, timing.waypoints - 1)
     a_wp = jnp.where(m >= 0, ((m - k * timing.settle) + 1) / timing.settle, 0.0).astype(dt)

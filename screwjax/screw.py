@@ -208,3 +208,22 @@ def validate_axis(s_hat, q, name: str = "axis") -> None:
     if np.any(np.linalg.norm(s, axis=-1) < 1e-9):
         raise ValueError(f"{name}: s_hat has zero length; give a direction such as [0, 0, 1]")
 
+
+
+def perturb_axis(s_hat, q, deg: float, cm: float, rng: np.random.Generator):
+    """Rotate ``s_hat`` by ``deg`` degrees about a random axis normal to it and shift ``q``
+    by ``cm`` centimetres in a random direction normal to ``s_hat`` (host side, numpy).
+
+    Returns ``(s_hat', q')`` as float64 arrays ``(3,)``.
+    """
+    s = np.asarray(s_hat, np.float64)
+    s = s / np.linalg.norm(s)
+    qq = np.asarray(q, np.float64)
+    def normal_dir():
+        v = rng.normal(size=3)
+        v -= v.dot(s) * s
+        return v / np.linalg.norm(v)
+    a = normal_dir()
+    th = np.radians(deg)
+    s2 = np.cos(th) * s + np.sin(th) * np.cross(a, s)  # a is normal to s: a rotation about a
+    return s2 / np.linalg.norm(s2), qq + (cm / 100.0) * normal_dir()

@@ -1,0 +1,63 @@
+"""Small helpers shared by the command-line scripts (cache, seeds, JSON, progress)."""
+from __future__ import annotations
+
+import json
+import os
+import pathlib
+import sys
+import time
+
+
+def setup_jax(cache: bool = True) -> None:
+    """Persistent compilation cache (reruns skip MJX/XLA compiles) and quiet logs."""
+    os.environ.setdefault("TF_CPP_MIN_LOG_LEVEL", "2")
+    import jax
+    if cache:
+        d = os.environ.get("SCREWJAX_CACHE", str(pathlib.Path.home() / ".cache" / "screwjax" / "jax"))
+        pathlib.Path(d).mkdir(parents=True, exist_ok=True)
+        jax.config.update("jax_compilation_cache_dir", d)
+        jax.config.update("jax_persistent_cache_min_compile_time_secs", 1.0)
+
+
+def device_info() -> dict:
+    import jax
+    import platform
+    return {"jax": jax.__version__, "backend": jax.default_backend(),
+            "devices": [str(d) for d in jax.devices()], "cpu_count": os.cpu_count(),
+            "machine": platform.machine(), "python": platform.python_version()}
+
+
+def write_json(path, obj) -> pathlib.Path:
+    p = pathlib.Path(path)
+    p.parent.mkdir(parents=True, exist_ok=True)
+    p.write_text(json.dumps(obj, indent=2, default=_default))
+    return p
+
+
+def _default(o):
+    import numpy as np
+    if isinstance(o, (np.floating, np.integer)):
+        return o.item()
+    if isinstance(o, np.ndarray):
+        return o.tolist()
+    if isinstance(o, float) and o != o:
+        return None
+    raise TypeError(f"not JSON serialisable: {type(o)}")
+
+
+def fail(parser, msg: str):
+    """Exit with a clear argument error (no traceback)."""
+    parser.error(msg)
+
+
+class Timer:
+    def __enter__(self):
+        self.t0 = time.perf_counter()
+        return self
+
+    def __exit__(self, *a):
+        self.dt = time.perf_counter() - self.t0
+
+
+def eprint(*a):
+    print(*a, file=sys.stderr, flush=True)

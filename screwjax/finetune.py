@@ -1,0 +1,129 @@
+"""Self-supervised screw-action fine-tuning: one CEM trial on one task at one pose.
+
+``run_trial`` ties :mod:`screwjax.cem` (ask/tell) to an engine through
+:mod:`screwjax.execute`. With the MJX backend one CEM epoch (sample, roll out the whole
+population, score, refit) is a single jit-compiled call; with the C backend the rollout
+runs in MuJoCo's threads between the jitted ``ask`` and ``tell``. Success is read from the
+simulator (the paper's human judge) and stops the trial.
+"""
+from __future__ import annotations
+
+import functools
+from typing import Callable, Optional
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+
+from screwjax import cem
+from screwjax.engines import make_engine, resolve_backend
+from screwjax.episode import FAILURES
+from screwjax.execute import _plans, _scorer, pose_arrays
+from screwjax.metrics import axis_angle_error_deg, line_distance, offset_at_point
+from screwjax.screw import ScrewAction
+from tasks import gripper
+from tasks.base import Pose, Task
+
+
+def axis_errors(task: Task, s, q, pose: Pose, instance: int = 0) -> tuple[float, float]:
+    """Angle (deg) and position error (cm) of an axis against the task's truth at ``pose``.
+
+    For revolute kinds the position error is the line-to-line distance; for prismatic
+    axes (where the line's position is irrelevant) it is reported as 0.
+    """
+    t = task.true_action(pose, instance)
+    ang = float(axis_angle_error_deg(jnp.asarray(s), t.s_hat))
+    if task.kind == "prismatic":
+        return ang, 0.0
+    return ang, 100.0 * float(line_distance(jnp.asarray(s), jnp.asarray(q), t.s_hat, t.q))
+
+
+@functools.lru_cache(maxsize=None)
+def _epoch_fns(task: Task, instance: int, cfg: cem.CEMConfig, kind: str, backend: str, use_grasp: bool):
+    """Jitted pieces of one epoch, shared by every trial with the same settings."""
+    score = _scorer(task, instance, use_grasp)
+    eng = make_engine(backend, task.model(instance), task.timing, gripper.FINGER_OPEN)
+
+    def plans_of(init, eps, consts):
+        s, q, h, gl, gr = cem.candidates(cfg, init, eps)
+        P = cfg.population
+        rep = lambda x: jnp.broadcast_to(x, (P,) + x.shape)
+        R_l, R_r, op, oq = consts
+        return _plans(kind, s, q, gl, gr, rep(R_l), rep(R_r), rep(op), rep(oq), float(task.theta_total),
+                      task.timing)
+
+    ask = jax.jit(lambda st: cem.ask(cfg, st))
+    plans = jax.jit(plans_of)
+    tell = jax.jit(lambda st, eps, sig: cem.tell(cfg, st, eps, sig.waypoints, sig.mean_wrench, sig.failure))
+
+    if backend == "mjx":
+        def fused(st, init, consts):
+            st, eps = cem.ask(cfg, st)
+            tr = eng._run(plans_of(init, eps, consts))
+            sig = score(*tr)
+            return cem.tell(cfg, st, eps, sig.waypoints, sig.mean_wrench, sig.failure), eps, sig
+        return jax.jit(fused)
+
+    def split(st, init, consts):
+        st, eps = ask(st)
+        sig = score(*eng.rollout(plans(init, eps, consts)))
+        return tell(st, eps, sig), eps, sig
+    return split
+
+
+def run_trial(task: Task, init: ScrewAction, pose: Pose, cfg: cem.CEMConfig, key: jax.Array,
+              backend: str = "auto", instance: int = 0, use_grasp: bool = True,
+              on_epoch: Optional[Callable[[dict], None]] = None) -> dict:
+    """Fine-tune ``init`` (world frame) with CEM until the first success or ``cfg.epochs``.
+
+    Returns a JSON-friendly dict: success, epochs (refits before the success, the paper's
+    convention: 0 = the first epoch succeeded), episodes (index of the first successful
+    episode, 1-based; all episodes run if none succeeded), final axis and its errors,
+    and a per-epoch history.
+    """
+    cfg.validate()
+    backend = resolve_backend(backend)
+    step = _epoch_fns(task, instance, cfg, init.kind, backend, use_grasp)
+    R_l, R_r = task.grasp_rotations(pose, instance)
+    T, quat = pose_arrays([pose])
+    consts = tuple(jnp.asarray(x, jnp.float32) for x in (R_l, R_r, T[0, :3, 3], quat[0]))
+    ini = cem.Init(s_hat=jnp.asarray(init.s_hat, jnp.float32), q=jnp.asarray(init.q, jnp.float32),
+                   h=jnp.asarray(init.h, jnp.float32), g_l=jnp.asarray(init.g_l, jnp.float32),
+                   g_r=jnp.asarray(init.g_r, jnp.float32))
+    st = cem.init_state(cfg, key)
+    history, success, first_ep, final = [], False, None, None
+    P = cfg.population
+    for epoch in range(cfg.epochs):
+        st, eps, sig = step(st, ini, consts)
+        sig = jax.tree.map(np.asarray, sig)
+        s, q, h, gl, gr = jax.tree.map(np.asarray, cem.candidates(cfg, ini, jnp.asarray(eps)))
+        order = np.lexsort((np.nan_to_num(sig.mean_wrench, nan=1e9, posinf=1e9), -sig.waypoints))
+        i_best = int(order[0])
+        ang, cm = axis_errors(task, s[i_best], q[i_best], pose, instance)
+        mean_s, mean_q = (np.asarray(x)[0] for x in cem.candidates(cfg, ini, st.mu[None])[:2])
+        ang_mu, cm_mu = axis_errors(task, mean_s, mean_q, pose, instance)
+        rec = {"epoch": epoch + 1, "best_waypoints": int(sig.waypoints[i_best]),
+               "best_mean_wrench": float(sig.mean_wrench[i_best]),
+               "successes": int(sig.success.sum()),
+               "failures": {f: int((sig.failure == i).sum()) for i, f in enumerate(FAILURES)},
+               "best_axis_error_deg": ang, "best_axis_error_cm": cm,
+               "mean_axis_error_deg": ang_mu, "mean_axis_error_cm": cm_mu,
+               "sigma": np.asarray(st.sigma).tolist()}
+        history.append(rec)
+        if on_epoch:
+            on_epoch(rec)
+        if sig.success.any():
+            j = int(np.argmax(sig.success))
+            success, first_ep = True, epoch * P + j + 1
+            final = (s[j], q[j], h[j], gl[j], gr[j])
+            break
+    if final is None:
+        e, _ = cem.best(cfg, st)
+        final = tuple(np.asarray(x)[0] for x in cem.candidates(cfg, ini, e[None]))
+    ang, cm = axis_errors(task, final[0], final[1], pose, instance)
+    n_ep = first_ep if success else len(history) * P
+    return {"task": task.name, "success": success, "epochs": (n_ep - 1) // P if success else len(history),
+            "episodes": n_ep, "axis_error_deg": ang, "axis_error_cm": cm,
+            "final_axis": {"kind": init.kind, "s_hat": final[0].tolist(), "q": final[1].tolist(),
+                           "h": float(final[2]), "g_l": final[3].tolist(), "g_r": final[4].tolist()},
+            "pose": {"x": pose.x, "y": pose.y, "yaw": pose.yaw}, "history": history}

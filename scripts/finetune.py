@@ -1,0 +1,205 @@
+#!/usr/bin/env python
+"""Fine-tune screw actions with CEM in simulation: the paper's Table I.
+
+Each trial places the object at a novel pose, takes an initial screw action from the
+chosen source (--init), and runs CEM (sample -> roll out -> rank by sensed episode length,
+then mean wrench -> refit) until the first success or --epochs.
+
+Examples:
+  python scripts/finetune.py                                   # one task, paper budget, CPU
+  python scripts/finetune.py --task all --trials 3 --budget paper --init demo --demo-noise-level 3
+  python scripts/finetune.py --task open_bottle --population 256 --epochs 5 --backend mjx
+"""
+from __future__ import annotations
+
+import argparse
+import pathlib
+import sys
+import time
+
+from screwjax.cli import device_info, setup_jax, write_json
+
+
+def parse(argv=None):
+    from tasks import TASKS
+    p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    p.add_argument("--task", default="open_bottle", help=f"task name or 'all' ({', '.join(TASKS)})")
+    p.add_argument("--budget", choices=["paper", "batched", "custom"], default="paper",
+                   help="paper: 5 epochs x 5 episodes, 3 elites; batched: 5 x 256, 26 elites; "
+                        "custom: use --population/--epochs/--elites (default: paper)")
+    p.add_argument("--population", type=int, help="episodes per epoch (overrides --budget)")
+    p.add_argument("--epochs", type=int, help="CEM epochs (overrides --budget)")
+    p.add_argument("--elites", type=int, help="elite set size (overrides --budget)")
+    p.add_argument("--sigma-s", type=float, default=0.08, help="initial spread of s_hat components")
+    p.add_argument("--sigma-q", type=float, default=0.015, help="initial spread of q, m")
+    p.add_argument("--elite-pool", choices=["all", "epoch"], default="all")
+    p.add_argument("--param", choices=["q", "plucker"], default="q")
+    p.add_argument("--trials", type=int, default=1, help="trials per task, each at a novel pose")
+    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--init", choices=["gt", "demo", "model"], default="gt",
+                   help="gt: true axis perturbed by --init-noise-*; demo: fit_screw on a simulated "
+                        "noisy human demo; model: a trained predictor (--checkpoint)")
+    p.add_argument("--init-noise-deg", type=float, default=10.0)
+    p.add_argument("--init-noise-cm", type=float, default=2.0)
+    p.add_argument("--demo-noise-level", type=int, default=3, choices=[0, 1, 2, 3, 4, 5])
+    p.add_argument("--checkpoint", type=pathlib.Path, help="predictor checkpoint dir for --init model")
+    p.add_argument("--backend", choices=["auto", "mjx", "c"], default="auto",
+                   help="auto: MJX on a GPU/TPU, MuJoCo C on a CPU")
+    p.add_argument("--instance", type=int, default=0, help="object instance (0 = training object)")
+    p.add_argument("--out", type=pathlib.Path, default=pathlib.Path("runs/finetune"))
+    p.add_argument("--no-plot", action="store_true")
+    p.add_argument("--video", action="store_true", help="render the first successful episode (needs a GL backend)")
+    a = p.parse_args(argv)
+    budgets = {"paper": (5, 5, 3), "batched": (256, 5, 26), "custom": (5, 5, 3)}
+    P, E, T = budgets[a.budget]
+    a.population = a.population if a.population is not None else P
+    a.epochs = a.epochs if a.epochs is not None else E
+    a.elites = a.elites if a.elites is not None else T
+    if a.task != "all" and a.task not in TASKS:
+        p.error(f"--task: unknown task {a.task!r}; accepted: {', '.join(TASKS)}, all")
+    if a.trials < 1:
+        p.error(f"--trials must be >= 1, got {a.trials}")
+    if a.population < 1:
+        p.error(f"--population must be >= 1, got {a.population}")
+    if a.epochs < 1:
+        p.error(f"--epochs must be >= 1, got {a.epochs}")
+    if not 1 <= a.elites <= a.population:
+        p.error(f"--elites must be between 1 and --population ({a.population}), got {a.elites}")
+    for k in ("sigma_s", "sigma_q", "init_noise_deg", "init_noise_cm"):
+        if getattr(a, k) < 0:
+            p.error(f"--{k.replace('_', '-')} must be >= 0, got {getattr(a, k)}")
+    if a.init == "model" and a.checkpoint is None:
+        p.error("--init model needs --checkpoint DIR (from scripts/train.py)")
+    return p, a
+
+
+def initial_action(task, pose, a, rng):
+    """The trial's starting screw action (world frame) from the chosen source."""
+    import jax.numpy as jnp
+    import numpy as np
+    from screwjax.screw import ScrewAction, perturb_axis, transform_axis
+    true = task.true_action(pose, a.instance)
+    if a.init == "gt":
+        s, q = perturb_axis(true.s_hat, true.q, a.init_noise_deg, a.init_noise_cm, rng)
+        kind = task.kind
+    elif a.init == "demo":
+        from screwjax.extract import fit_screw
+        from tasks.demo import simulated_demo
+        L, R = simulated_demo(task, pose, a.demo_noise_level, rng, instance=a.instance)
+        fit = fit_screw(L, R)
+        s, q = (np.asarray(x, np.float64) for x in transform_axis(L[0], fit.s_hat, fit.q))
+        kind = fit.kind
+    else:
+        from screwjax.predict import predict_action  # wired by the PointNet work
+        return predict_action(a.checkpoint, task, pose, a.instance)
+    return ScrewAction(g_l=true.g_l, g_r=true.g_r, s_hat=jnp.asarray(s, jnp.float32),
+                       q=jnp.asarray(q, jnp.float32), kind=kind)
+
+
+def main(argv=None):
+    parser, a = parse(argv)
+    setup_jax()
+    import jax
+    import numpy as np
+    from tqdm import tqdm
+    from screwjax import cem
+    from screwjax.finetune import axis_errors, run_trial
+    from tasks import TASKS, get_task
+
+    names = list(TASKS) if a.task == "all" else [a.task]
+    cfg = cem.CEMConfig(population=a.population, elites=a.elites, epochs=a.epochs, sigma_s=a.sigma_s,
+                        sigma_q=a.sigma_q, elite_pool=a.elite_pool, param=a.param).validate()
+    tasks = []
+    for n in names:
+        try:
+            tasks.append(get_task(n))
+        except ModuleNotFoundError as e:
+            parser.error(f"--task {n}: its module is missing in this checkout ({e})")
+    rng = np.random.default_rng(a.seed)
+    key = jax.random.PRNGKey(a.seed)
+    t0 = time.time()
+    trials = []
+    for task in tasks:
+        for trial in range(a.trials):
+            pose = task.sample_pose(rng)
+            init = initial_action(task, pose, a, rng)
+            ang0, cm0 = axis_errors(task, init.s_hat, init.q, pose, a.instance)
+            key, k = jax.random.split(key)
+            bar = tqdm(total=a.epochs, desc=f"{task.name} trial {trial + 1}/{a.trials}", unit="epoch",
+                       leave=False, file=sys.stderr)
+            def on_epoch(rec):
+                bar.update(1)
+                bar.set_postfix(wp=rec["best_waypoints"], err=f"{rec['best_axis_error_deg']:.1f}deg",
+                                succ=rec["successes"])
+            r = run_trial(task, init, pose, cfg, k, backend=a.backend, instance=a.instance, on_epoch=on_epoch)
+            bar.close()
+            r.update(trial=trial + 1, init_axis_error_deg=ang0, init_axis_error_cm=cm0, init_kind=init.kind)
+            trials.append(r)
+            print(f"{task.name:13s} trial {trial + 1}: {'success' if r['success'] else 'FAIL   '} "
+                  f"epochs={r['epochs']} episodes={r['episodes']:3d}  axis error {ang0:5.1f} deg/{cm0:4.1f} cm "
+                  f"-> {r['axis_error_deg']:5.1f} deg/{r['axis_error_cm']:4.1f} cm", flush=True)
+    wall = time.time() - t0
+    from screwjax.engines import resolve_backend
+    config = {k: (str(v) if isinstance(v, pathlib.Path) else v) for k, v in vars(a).items()}
+    config.update(backend_resolved=resolve_backend(a.backend), wall_s=wall, device=device_info())
+    out = write_json(a.out / "finetune.json", {"config": config, "trials": trials})
+    print_table(trials, a)
+    print(f"\nwrote {out}  ({wall:.1f} s)")
+    if not a.no_plot:
+        print(f"wrote {plot(trials, a.out / 'finetune.png')}")
+    if a.video:
+        render_success(tasks, trials, a)
+
+
+def print_table(trials, a):
+    """The paper's Table I format, plus the final axis error against the ground truth."""
+    import numpy as np
+    print(f"\nTable I (simulation): budget {a.epochs} epochs x {a.population} episodes, init={a.init}"
+          + (f" level {a.demo_noise_level}" if a.init == "demo" else ""))
+    print(f"{'task':14s} {'# successes':>12s} {'avg (epochs, episodes)':>24s} {'final axis error':>20s}")
+    for name in dict.fromkeys(t["task"] for t in trials):
+        rs = [t for t in trials if t["task"] == name]
+        ok = [t for t in rs if t["success"]]
+        ep = f"({np.mean([t['epochs'] for t in ok]):.1f}, {np.mean([t['episodes'] for t in ok]):.1f})" if ok else "-"
+        err = f"{np.mean([t['axis_error_deg'] for t in rs]):.1f} deg, {np.mean([t['axis_error_cm'] for t in rs]):.1f} cm"
+        print(f"{name:14s} {len(ok):>6d}/{len(rs):<5d} {ep:>24s} {err:>20s}")
+    n_ok = sum(t["success"] for t in trials)
+    print(f"{'all':14s} {n_ok:>6d}/{len(trials):<5d}")
+
+
+def plot(trials, path):
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    fig, ax = plt.subplots(1, 2, figsize=(10, 3.8))
+    for t in trials:
+        e = [h["epoch"] for h in t["history"]]
+        lbl = f"{t['task']} #{t['trial']}"
+        ax[0].plot([0] + e, [t["init_axis_error_deg"]] + [h["mean_axis_error_deg"] for h in t["history"]], "o-", label=lbl)
+        ax[1].plot(e, [h["best_waypoints"] for h in t["history"]], "o-", label=lbl)
+    ax[0].set(xlabel="epoch", ylabel="axis error of the CEM mean (deg)", title="axis error")
+    ax[1].set(xlabel="epoch", ylabel="waypoints completed (best episode)", title="episode length")
+    ax[1].legend(fontsize=7)
+    fig.tight_layout()
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(path, dpi=120)
+    plt.close(fig)
+    return path
+
+
+def render_success(tasks, trials, a):
+    from screwjax.render import render_action_video
+    for t in trials:
+        if t["success"]:
+            task = next(x for x in tasks if x.name == t["task"])
+            path = a.out / f"{task.name}_trial{t['trial']}.mp4"
+            try:
+                render_action_video(task, t["final_axis"], t["pose"], path, instance=a.instance)
+                print(f"wrote {path}")
+            except Exception as e:  # rendering needs an OpenGL backend (osmesa/egl)
+                print(f"video skipped: {e}")
+            return
+
+
+if __name__ == "__main__":
+    main()
