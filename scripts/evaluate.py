@@ -1,0 +1,130 @@
+#!/usr/bin/env python
+"""Evaluate trained PointNet screw-action models on novel poses and unseen instances.
+
+    python scripts/evaluate.py --checkpoint DIR --task NAME --poses N --seed S --out FILE.json
+    python scripts/evaluate.py --checkpoint runs/bottle --synthetic bottle --poses 10 --out eval.json
+
+``DIR`` is a scripts/train.py output folder (with ``regression/`` and optionally
+``segmentation/``) or a regression checkpoint folder itself. Writes ``axis_error_deg`` and
+``axis_error_cm`` (mean over N novel poses of the training object), the same for every
+instance (``per_instance``; for ``--synthetic bottle``: the training bottle and three
+unseen bottles of other radius / height), and contact IoU when a segmentation net exists.
+"""
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import sys
+
+sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), ".."))
+
+import numpy as np  # noqa: E402
+
+
+def test_instances(args) -> dict:
+    """``{instance_name: [Example, ...]}`` of novel poses (world frame)."""
+    from screwjax import learn
+    rng = np.random.default_rng(args.seed)
+    if args.synthetic == "bottle":
+        out = {}
+        for spec in learn.TEST_BOTTLES:
+            out[spec.name] = [learn.synthetic_bottle(spec, n_points=args.points, seed=args.seed * 1000 + i + 17,
+                                                     **learn.random_bottle_pose(rng)) for i in range(args.poses)]
+        return out
+    if args.task:
+        # ------------------------------------------------------------------ TASK HOOK
+        # Novel poses of task NAME from the simulated depth camera; unseen instances from the
+        # task's object variants. Expected: get_task(args.task).novel_observations(n, seed).
+        try:
+            from tasks import get_task  # noqa: F401
+        except ImportError as e:
+            raise SystemExit(f"--task {args.task}: the task suite (tasks.get_task) is not importable yet "
+                             f"({e}); use --synthetic bottle or --demo-dir DIR") from e
+        raise SystemExit("--task: hook in scripts/evaluate.py:test_instances is not wired yet")
+        # ---------------------------------------------------------------- END TASK HOOK
+    raise SystemExit("give a data source: --task NAME, --synthetic bottle or --demo-dir DIR")
+
+
+def demo_instances(args) -> dict:
+    """Novel rigid poses of a real demonstration cloud (``--demo-dir``)."""
+    import jax
+    import jax.numpy as jnp
+    from screwjax import augment as aug
+    from screwjax import learn
+    sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+    from train import load_training_example
+    ex = load_training_example(args)[0][0]
+    cfg = aug.AugmentConfig(translate_xy=0.15, max_tilt=0.15, scale_prob=0.0, jitter_sigma=0.0)
+    out = []
+    for i in range(args.poses):
+        c, l, s, q = aug.augment_example(jax.random.PRNGKey(args.seed * 1000 + i), jnp.asarray(ex.cloud),
+                                         jnp.asarray(ex.labels), jnp.asarray(ex.s_hat), jnp.asarray(ex.q), cfg)
+        out.append(learn.Example(np.asarray(c), np.asarray(l), np.asarray(s), np.asarray(q)))
+    return {"demo_object": out}
+
+
+def main(argv=None) -> int:
+    p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    p.add_argument("--checkpoint", required=True)
+    p.add_argument("--task")
+    p.add_argument("--synthetic", choices=["bottle"])
+    p.add_argument("--demo-dir")
+    p.add_argument("--poses", type=int, default=10)
+    p.add_argument("--seed", type=int, default=1)
+    p.add_argument("--points", type=int, default=None, help="default: the training --points")
+    p.add_argument("--grasp-radius", type=float, default=0.03)
+    p.add_argument("--out", required=True)
+    args = p.parse_args(argv)
+
+    import jax
+    from screwjax import learn
+
+    reg_dir = os.path.join(args.checkpoint, "regression")
+    reg_dir = reg_dir if os.path.isdir(reg_dir) else args.checkpoint
+    seg_dir = os.path.join(args.checkpoint, "segmentation")
+    tr, st = learn.load_trained(reg_dir)
+    points = args.points or tr.cfg.points
+    args.points = max(points, 3000)
+    insts = demo_instances(args) if args.demo_dir else test_instances(args)
+    pred = learn.Predictor(tr, st)
+    seg = None
+    if os.path.isdir(seg_dir) and any(d.isdigit() for d in os.listdir(seg_dir)):
+        str_, sst = learn.load_trained(seg_dir)
+        seg = learn.Predictor(str_, sst)
+
+    key = jax.random.PRNGKey(args.seed)
+    result = dict(checkpoint=os.path.abspath(args.checkpoint), poses=args.poses, seed=args.seed, points=points,
+                  source="synthetic bottle" if args.synthetic else ("demo_dir" if args.demo_dir else args.task),
+                  per_instance={})
+    for name, exs in insts.items():
+        cl, lab = zip(*[learn.aug.resample_cloud(jax.random.fold_in(key, i), e.cloud, e.labels, points)
+                        for i, e in enumerate(exs)])
+        cl, lab = np.stack(cl), np.stack(lab)
+        s_true, q_true = np.stack([e.s_hat for e in exs]), np.stack([e.q for e in exs])
+        s, q = pred.axes(cl)
+        err = learn.axis_errors(s, q, s_true, q_true, centroid=cl.mean(1))
+        r = dict(axis_error_deg=float(err["angle_deg"].mean()), axis_error_cm=float(err["dist_cm"].mean()),
+                 offset_cm=float(err["offset_cm"].mean()),
+                 per_pose=[dict(angle_deg=float(a), dist_cm=float(d)) for a, d in zip(err["angle_deg"], err["dist_cm"])])
+        if seg is not None:
+            r["contacts"] = learn.contact_metrics(np.asarray(seg.contacts(cl)[0]), lab)
+        result["per_instance"][name] = r
+    first = next(iter(result["per_instance"].values()))
+    result["axis_error_deg"], result["axis_error_cm"] = first["axis_error_deg"], first["axis_error_cm"]
+    others = [v for k, v in list(result["per_instance"].items())[1:]]
+    if others:
+        result["unseen_axis_error_deg"] = float(np.mean([v["axis_error_deg"] for v in others]))
+        result["unseen_axis_error_cm"] = float(np.mean([v["axis_error_cm"] for v in others]))
+    os.makedirs(os.path.dirname(os.path.abspath(args.out)), exist_ok=True)
+    with open(args.out, "w") as f:
+        json.dump(result, f, indent=2)
+    print(json.dumps({k: v for k, v in result.items() if k != "per_instance"}))
+    for k, v in result["per_instance"].items():
+        print(f"  {k:12s} {v['axis_error_deg']:6.2f} deg {v['axis_error_cm']:6.2f} cm  offset {v['offset_cm']:6.2f} cm"
+              + (f"  IoU L/R {v['contacts']['iou_left']} / {v['contacts']['iou_right']}" if "contacts" in v else ""))
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,200 @@
+#!/usr/bin/env python
+"""Train the PointNet screw-action models on one demonstration of a task.
+
+    python scripts/train.py --task NAME --steps N --seed S --out DIR [--resume]
+    python scripts/train.py --synthetic bottle --steps 2000 --out runs/bottle
+    python scripts/train.py --demo-dir demos/open_bottle --out runs/real
+    python scripts/train.py --pretrain --steps 1000 --out runs/pretrained   # encoder only
+    python scripts/train.py --synthetic bottle --pretrained runs/pretrained --out runs/ft
+
+Leaves in DIR: ``regression/`` (and ``segmentation/``) orbax checkpoints, ``summary.json``
+and ``loss.png``. ``--resume`` continues an interrupted run to ``--steps`` total steps and
+reproduces the uninterrupted loss curve exactly (same seed / --steps-per-call).
+"""
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import sys
+import time
+
+sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), ".."))
+
+import numpy as np  # noqa: E402
+
+
+def load_training_example(args) -> tuple[list, dict]:
+    """The training set (list of :class:`screwjax.learn.Example`, world frame) and its source.
+
+    Sources: ``--demo-dir DIR`` (``cloud.npy`` (N, 3) m and ``screw_action.json`` with keys
+    kind, s_hat, q, g_l, g_r, as written by scripts/extract_demo.py; contact labels are the
+    points within ``--grasp-radius`` of g_l / g_r), ``--synthetic bottle``, or ``--task NAME``
+    (simulated camera; see the hook below).
+    """
+    from screwjax import learn
+    if args.demo_dir:
+        cloud = np.load(os.path.join(args.demo_dir, "cloud.npy"))
+        with open(os.path.join(args.demo_dir, "screw_action.json")) as f:
+            act = json.load(f)
+        missing = {"kind", "s_hat", "q"} - set(act)
+        if missing:
+            raise ValueError(f"{args.demo_dir}/screw_action.json lacks keys {sorted(missing)}")
+        g_l = np.asarray(act["g_l"], np.float32) if act.get("g_l") is not None else None
+        g_r = np.asarray(act["g_r"], np.float32) if act.get("g_r") is not None else None
+        labels = learn.labels_from_grasps(cloud, g_l, g_r, args.grasp_radius)
+        ex = learn.Example(np.asarray(cloud, np.float32), labels, np.asarray(act["s_hat"], np.float32),
+                           np.asarray(act["q"], np.float32), g_l, g_r)
+        return [ex], dict(source="demo_dir", path=os.path.abspath(args.demo_dir), kind=act["kind"])
+    if args.synthetic:
+        if args.synthetic != "bottle":
+            raise ValueError(f"unknown --synthetic {args.synthetic!r}; available: bottle")
+        n = max(3000, args.points)
+        ex = learn.synthetic_bottle(learn.TRAIN_BOTTLE, n_points=n, seed=args.seed)
+        return [ex], dict(source="synthetic", name="bottle", kind="revolute",
+                          bottle=learn.TRAIN_BOTTLE.__dict__)
+    if args.task:
+        # ------------------------------------------------------------------ TASK HOOK
+        # Wire the simulated task suite here: one demonstration of task NAME rendered by the
+        # (MJX) depth camera -> object cloud (N, 3) in the world frame, per-point contact labels
+        # and the demonstrated screw axis. Expected (to be confirmed with tasks/):
+        #   task = get_task(args.task); demo = task.demo_observation(seed=args.seed)
+        #   return [learn.Example(demo.cloud, demo.labels, demo.s_hat, demo.q)], {...}
+        try:
+            from tasks import get_task  # noqa: F401
+        except ImportError as e:
+            raise SystemExit(f"--task {args.task}: the task suite (tasks.get_task) is not importable yet "
+                             f"({e}); use --synthetic bottle or --demo-dir DIR for now") from e
+        raise SystemExit("--task: tasks.get_task exists but the camera -> cloud hook in "
+                         "scripts/train.py:load_training_example is not wired yet")
+        # ---------------------------------------------------------------- END TASK HOOK
+    raise SystemExit("give a data source: --task NAME, --synthetic bottle or --demo-dir DIR")
+
+
+def _plot(path: str, curves: dict) -> None:
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    fig, axes = plt.subplots(1, len(curves), figsize=(5 * len(curves), 3.5), squeeze=False)
+    for ax, (name, ys) in zip(axes[0], curves.items()):
+        ys = np.asarray(ys)
+        ax.plot(ys, lw=0.5, alpha=0.4, label="per step")
+        if len(ys) >= 20:
+            w = max(1, len(ys) // 50)
+            ax.plot(np.arange(w - 1, len(ys)), np.convolve(ys, np.ones(w) / w, "valid"), label=f"mean of {w}")
+        ax.set_yscale("log")
+        ax.set_xlabel("step")
+        ax.set_title(f"{name} training loss")
+        ax.legend()
+    fig.tight_layout()
+    fig.savefig(path, dpi=120)
+    plt.close(fig)
+
+
+def main(argv=None) -> int:
+    p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    src = p.add_argument_group("data source (one of)")
+    src.add_argument("--task", help="task name (simulated camera; hook not wired yet)")
+    src.add_argument("--demo-dir", help="folder with cloud.npy and screw_action.json")
+    src.add_argument("--synthetic", choices=["bottle"], help="synthetic training object")
+    p.add_argument("--pretrain", action="store_true",
+                   help="pretrain the encoder on procedural primitives instead (no data source)")
+    p.add_argument("--out", required=True)
+    p.add_argument("--steps", type=int, default=2000, help="total training steps (one batch each)")
+    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--resume", action="store_true", help="continue the checkpoints in --out")
+    p.add_argument("--loss", choices=["mse", "geometric"], default="mse")
+    p.add_argument("--pretrained", help="encoder checkpoint from --pretrain (regression net)")
+    p.add_argument("--nets", default="regression,segmentation", help="comma list: regression,segmentation")
+    p.add_argument("--batch", type=int, default=16)
+    p.add_argument("--points", type=int, default=2048)
+    p.add_argument("--steps-per-call", type=int, default=100, help="training steps per jit call (lax.scan)")
+    p.add_argument("--save-every", type=int, default=500, help="checkpoint interval in steps")
+    p.add_argument("--lr", type=float, default=1e-3)
+    p.add_argument("--lr-halve-every", type=int, default=500)
+    p.add_argument("--width-scale", type=float, default=1.0, help="shrink all layer widths (CPU runs)")
+    p.add_argument("--grasp-radius", type=float, default=0.03, help="m, contact labels from g_l/g_r")
+    p.add_argument("--no-progress", action="store_true")
+    args = p.parse_args(argv)
+
+    from tqdm import tqdm
+
+    from nets import pointnet as pn
+    from screwjax import learn
+
+    os.makedirs(args.out, exist_ok=True)
+    nets = [n.strip() for n in args.nets.split(",") if n.strip()]
+    for n in nets:
+        if n not in ("regression", "segmentation"):
+            raise SystemExit(f"unknown net {n!r} in --nets")
+
+    if args.pretrain:
+        like = pn.regression_config(args.width_scale)
+        cfg = pn.classification_config(len(learn.PRIMITIVES), like)
+        tcfg = learn.TrainConfig(batch=args.batch, points=args.points, seed=args.seed, lr=args.lr,
+                                 lr_halve_every=args.lr_halve_every)
+        jobs = [("classification", cfg, tcfg, None)]
+        source = dict(source="procedural primitives", classes=list(learn.PRIMITIVES))
+    else:
+        examples, source = load_training_example(args)
+        jobs = []
+        for n in nets:
+            cfg = pn.regression_config(args.width_scale) if n == "regression" else pn.segmentation_config(args.width_scale)
+            tcfg = learn.TrainConfig(loss=args.loss, batch=args.batch, points=args.points, seed=args.seed,
+                                     lr=args.lr, lr_halve_every=args.lr_halve_every)
+            jobs.append((n, cfg, tcfg, learn.make_pool(examples, args.points, seed=args.seed,
+                                                       need_contacts=(n == "segmentation"))))
+
+    summary = dict(source=source, args=vars(args), nets={})
+    curves = {}
+    for name, cfg, tcfg, pool in jobs:
+        ckpt = os.path.abspath(os.path.join(args.out, name))
+        tr = learn.Trainer(cfg, tcfg, pool)
+        has_ckpt = os.path.isdir(ckpt) and any(d.isdigit() for d in os.listdir(ckpt))
+        if has_ckpt and not args.resume:
+            raise SystemExit(f"{ckpt} already holds checkpoints: pass --resume or a new --out")
+        if has_ckpt:
+            state = tr.restore(ckpt)
+            print(f"[{name}] resumed at step {int(state.step)}")
+        else:
+            state = tr.init_state()
+            if args.pretrained and name == "regression":
+                model = learn.load_pretrained_encoder(tr.model(state), args.pretrained, cfg)
+                state = tr.set_model(state, model)
+                print(f"[{name}] encoder loaded from {args.pretrained}")
+        start = int(state.step)
+        bar = tqdm(total=args.steps, initial=start, desc=name, disable=args.no_progress, unit="step")
+
+        def progress(step, loss, bar=bar):
+            bar.update(step - bar.n)
+            bar.set_postfix(loss=f"{loss:.4g}")
+        t0 = time.time()
+        state = tr.train(state, args.steps, args.steps_per_call, checkpoint_dir=ckpt, save_every=args.save_every,
+                         progress=progress, extra_meta=dict(source=source, pretrained=args.pretrained))
+        bar.close()
+        info = dict(steps=int(state.step), resumed_from=start, wall_s=round(time.time() - t0, 2),
+                    final_loss_mean_last_50=float(np.mean(tr.history[-50:])) if tr.history else None,
+                    checkpoint=ckpt, model_config=cfg.to_dict(), train_config=tcfg.to_dict(),
+                    pretrained=args.pretrained if name == "regression" else None)
+        if name == "classification":
+            info["accuracy_fresh_shapes"] = learn.classification_accuracy(tr, state)
+        elif name == "regression":
+            pr = learn.Predictor(tr, state)
+            ex = examples[0]
+            import jax
+            c = learn.aug.resample_cloud(jax.random.PRNGKey(0), ex.cloud, n=args.points)[None]
+            s, q = pr.axes(c)
+            err = learn.axis_errors(s, q, ex.s_hat[None], ex.q[None])
+            info["training_view_error"] = dict(angle_deg=float(err["angle_deg"][0]), dist_cm=float(err["dist_cm"][0]))
+        curves[name] = tr.history
+        summary["nets"][name] = info
+    with open(os.path.join(args.out, "summary.json"), "w") as f:
+        json.dump(summary, f, indent=2)
+    _plot(os.path.join(args.out, "loss.png"), curves)
+    print(json.dumps({k: {kk: v[kk] for kk in ("steps", "wall_s", "final_loss_mean_last_50")}
+                      for k, v in summary["nets"].items()}))
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

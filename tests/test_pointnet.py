@@ -1,0 +1,182 @@
+"""PointNet nets, augmentation, training, checkpoints (CPU, tiny nets, few points)."""
+from __future__ import annotations
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+import pytest
+from flax import nnx
+
+from nets import pointnet as pn
+from screwjax import augment as aug
+from screwjax import learn
+
+POINTS, BATCH, SPC = 32, 4, 2
+# Tiny regression net; no input T-Net in the training tests (saves compile time, the
+# feature T-Net and its regulariser stay in the loop).
+TINY = pn.regression_config(1 / 16, input_transform=False)
+TCFG = learn.TrainConfig(batch=BATCH, points=POINTS, seed=3, lr_halve_every=2)
+
+
+@pytest.fixture(scope="module")
+def bottle():
+    return learn.synthetic_bottle(n_points=400, seed=0)
+
+
+@pytest.fixture(scope="module")
+def pool(bottle):
+    return learn.make_pool([bottle], POINTS)
+
+
+def _params_equal(a, b) -> bool:
+    return all(bool(jnp.all(x == y)) for x, y in zip(jax.tree.leaves(a), jax.tree.leaves(b)))
+
+
+# ------------------------------------------------------------------ augmentation
+
+def test_augment_keeps_axis_and_labels_consistent():
+    key = jax.random.PRNGKey(0)
+    s = jnp.array([0.2, -0.1, 0.97]) / jnp.linalg.norm(jnp.array([0.2, -0.1, 0.97]))
+    q = jnp.array([0.1, 0.05, 0.0])
+    cloud = jax.random.uniform(key, (50, 3), minval=-0.1, maxval=0.1)
+    # points 0 and 1 lie on the axis: after the transform they must lie on the new axis,
+    # and their difference must be parallel to the new direction
+    cloud = cloud.at[0].set(q + 0.03 * s).at[1].set(q - 0.07 * s)
+    labels = jnp.arange(50, dtype=jnp.int32) % 3
+    cfg = aug.AugmentConfig(jitter_sigma=0.0, scale_prob=1.0)
+    B = 8
+    c2, l2, s2, q2 = jax.jit(aug.augment_batch, static_argnums=5)(jax.random.PRNGKey(1), jnp.tile(cloud, (B, 1, 1)), jnp.tile(labels, (B, 1)),
+                                       jnp.tile(s, (B, 1)), jnp.tile(q, (B, 1)), cfg)
+    assert c2.shape == (B, 50, 3) and s2.shape == (B, 3)
+    np.testing.assert_array_equal(np.asarray(l2), np.tile(labels, (B, 1)))  # contact labels unchanged
+    np.testing.assert_allclose(np.linalg.norm(s2, axis=-1), 1.0, atol=1e-5)  # direction stays unit
+    for i in (0, 1):
+        assert float(jnp.max(aug.point_line_distance(c2[:, i], s2, q2))) < 1e-5
+    d = c2[:, 0] - c2[:, 1]
+    cosang = jnp.abs(jnp.sum(d * s2, -1)) / jnp.linalg.norm(d, axis=-1)
+    np.testing.assert_allclose(np.asarray(cosang), 1.0, atol=1e-5)
+    # per-sample keys: the samples differ; yaw covers the circle, tilt stays small
+    assert float(jnp.std(s2[:, 0])) > 1e-3
+    assert float(jnp.min(s2 @ jnp.array([0.0, 0, 1]))) > np.cos(np.arccos(float(s[2])) + cfg.max_tilt) - 1e-5
+    # rigid + uniform scale: pairwise distance ratios are preserved
+    d0 = jnp.linalg.norm(cloud[2] - cloud[3]) / jnp.linalg.norm(cloud[4] - cloud[5])
+    d1 = jnp.linalg.norm(c2[:, 2] - c2[:, 3], axis=-1) / jnp.linalg.norm(c2[:, 4] - c2[:, 5], axis=-1)
+    np.testing.assert_allclose(np.asarray(d1), float(d0), rtol=1e-4)
+
+
+def test_batch_labels_follow_points(pool):
+    b = jax.jit(learn.make_batch, static_argnums=(2, 3, 4))(jax.random.PRNGKey(2), pool, BATCH, POINTS,
+                                                            learn.aug.AugmentConfig())
+    assert b["x"].shape == (BATCH, POINTS, 3) and b["labels"].shape == (BATCH, POINTS)
+    assert float(jnp.max(jnp.linalg.norm(b["x"], axis=-1))) <= 1.0 + 1e-5
+    # the normalised-frame axis maps back onto the world axis of the (augmented) cloud
+    s_w, q_w = pn.denormalize_axis(jnp.concatenate([b["s"], b["q"]], -1), b["centroid"], b["scale"])
+    assert float(jnp.max(jnp.abs(jnp.sum(b["q"] * b["s"], -1)))) < 1e-5  # canonical: foot from centroid
+    np.testing.assert_allclose(np.linalg.norm(s_w, axis=-1), 1.0, atol=1e-5)
+
+
+def test_resample_cloud():
+    c = np.random.default_rng(0).normal(size=(100, 3)).astype(np.float32)
+    lab = (np.arange(100) % 3).astype(np.int32)
+    c2, l2 = aug.resample_cloud(jax.random.PRNGKey(0), c, lab, n=64)
+    assert c2.shape == (64, 3) and l2.shape == (64,)
+    # labels follow their points
+    idx = [int(np.argmin(np.linalg.norm(c - p, axis=1))) for p in np.asarray(c2)]
+    np.testing.assert_array_equal(lab[idx], np.asarray(l2))
+    assert aug.resample_cloud(jax.random.PRNGKey(0), c, n=150, allow_repeat=True).shape == (150, 3)
+
+
+# ------------------------------------------------------------------ networks
+
+@pytest.mark.parametrize("make", [lambda: pn.regression_config(1 / 16), lambda: pn.segmentation_config(1 / 16),
+                                  lambda: pn.classification_config(5, pn.regression_config(1 / 16))])
+def test_output_shapes_and_tnet_identity(make):
+    cfg = make()
+    model = pn.build_model(cfg, seed=0)
+    x = jax.random.normal(jax.random.PRNGKey(0), (3, 40, 3))
+    # jit the forward: eager NNX dispatches (and compiles) op by op, much slower on a CPU
+    out, a = nnx.jit(lambda m, x: m(x, train=False))(model, x)
+    expect = {"regression": (3, 6), "segmentation": (3, 40, 3), "classification": (3, 5)}[cfg.kind]
+    assert out.shape == expect
+    k = cfg.point_widths[cfg.feature_transform_after]
+    assert a.shape == (3, k, k)
+    np.testing.assert_array_equal(np.asarray(a), np.broadcast_to(np.eye(k), a.shape))  # identity at init
+    a_in = nnx.jit(lambda t, x: t(x, train=False))(model.encoder.input_tnet, x)
+    np.testing.assert_array_equal(np.asarray(a_in), np.broadcast_to(np.eye(3), (3, 3, 3)))
+    assert float(learn.feature_transform_regularizer(a)) == 0.0
+    if cfg.kind == "segmentation":
+        np.testing.assert_allclose(np.asarray(jnp.exp(out).sum(-1)), 1.0, atol=1e-5)
+
+
+def test_losses_geometry():
+    s = jnp.array([[0.0, 0, 1]])
+    q = jnp.array([[0.1, 0.0, 0.0]])
+    # sign-flipped direction and a point shifted along the axis: zero geometric loss
+    out = jnp.array([[0.0, 0, -1, 0.1, 0.0, 0.7]])
+    assert float(learn.geometric_axis_loss(out, s, q)) < 1e-6
+    assert float(learn.mse_axis_loss(out, s, q)) > 0.1
+    assert float(learn.geometric_axis_loss(jnp.array([[1.0, 0, 0, 0.3, 0, 0]]), s, q)) > 0.5
+
+
+# ------------------------------------------------------------------ training + checkpoints
+
+def test_one_step_reduces_loss(pool):
+    tr = learn.Trainer(TINY, TCFG, pool)
+    st = tr.init_state()
+    batch = jax.jit(learn.make_batch, static_argnums=(2, 3, 4))(jax.random.PRNGKey(5), pool, BATCH, POINTS,
+                                                                learn.aug.AugmentConfig())
+    k = jax.random.PRNGKey(6)
+    st2, before = tr.train_on_batch(st, batch, k)  # returns the loss before the step
+    _, after = tr.train_on_batch(st2, batch, k)  # same batch and dropout mask
+    assert int(st2.step) == 1 and after < before
+
+
+def test_checkpoint_roundtrip_and_exact_resume(pool, tmp_path):
+    full = learn.Trainer(TINY, TCFG, pool)
+    s_full = full.train(full.init_state(), 4, SPC, checkpoint_dir=str(tmp_path / "full"))
+    # round trip: what was saved is what comes back
+    back = learn.Trainer(TINY, TCFG, pool)
+    s_back = back.restore(str(tmp_path / "full"))
+    assert int(s_back.step) == 4 and back.history == full.history
+    assert _params_equal(s_full._asdict(), s_back._asdict())
+    # interrupted after 2 steps, then resumed by a fresh trainer: identical to the full run
+    part = learn.Trainer(TINY, TCFG, pool)
+    part.train(part.init_state(), 4, SPC, checkpoint_dir=str(tmp_path / "cut"), stop_after=2)
+    res = learn.Trainer(TINY, TCFG, pool)
+    s_res = res.restore(str(tmp_path / "cut"))
+    assert int(s_res.step) == 2
+    s_res = res.train(s_res, 4, SPC, checkpoint_dir=str(tmp_path / "cut"))
+    assert res.history == full.history
+    assert _params_equal(s_full.params, s_res.params) and _params_equal(s_full.rest, s_res.rest)
+    assert _params_equal(s_full.opt_state, s_res.opt_state)
+    # a checkpoint from a different architecture is refused clearly
+    other = learn.Trainer(pn.regression_config(1 / 8, input_transform=False), TCFG, pool)
+    with pytest.raises(ValueError, match="different architecture"):
+        other.restore(str(tmp_path / "full"))
+    with pytest.raises(ValueError, match="no checkpoint"):
+        other.restore(str(tmp_path / "missing"))
+
+
+# ------------------------------------------------------------------ bad input
+
+def test_bad_inputs(bottle):
+    nan_cloud = bottle.cloud.copy()
+    nan_cloud[5, 1] = np.nan
+    with pytest.raises(ValueError, match="NaN"):
+        learn.make_pool([bottle._replace(cloud=nan_cloud)], POINTS)
+    with pytest.raises(ValueError, match="NaN"):
+        aug.resample_cloud(jax.random.PRNGKey(0), nan_cloud, n=POINTS)
+    with pytest.raises(ValueError, match="fewer"):
+        learn.make_pool([bottle], 10_000)
+    with pytest.raises(ValueError, match="fewer"):
+        aug.resample_cloud(jax.random.PRNGKey(0), bottle.cloud, n=10_000)
+    with pytest.raises(ValueError, match="no contact labels"):
+        learn.make_pool([bottle._replace(labels=np.zeros_like(bottle.labels))], POINTS, need_contacts=True)
+    with pytest.raises(ValueError, match="labels"):
+        learn.make_pool([bottle._replace(labels=bottle.labels[:-1])], POINTS)
+    with pytest.raises(ValueError, match="zero length"):
+        learn.make_pool([bottle._replace(s_hat=np.zeros(3))], POINTS)
+    with pytest.raises(ValueError):
+        pn.PointNetConfig(kind="regression", num_outputs=3)
+    with pytest.raises(ValueError, match="loss"):
+        learn.TrainConfig(loss="l1")
