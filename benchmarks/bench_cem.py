@@ -1,0 +1,106 @@
+#!/usr/bin/env python
+"""CEM epoch wall time and rollout throughput: MJX (vmap of scan) vs MuJoCo C (mujoco.rollout).
+
+For each task and population P: compile the fused MJX epoch (ask -> rollout -> score ->
+tell, one jit call), time 5 epochs after compilation, and time the same rollouts (same
+plans, same episode) in MuJoCo C with one thread per CPU core. Writes JSON.
+
+  python benchmarks/bench_cem.py --quick                 # CPU smoke run
+  python benchmarks/bench_cem.py --tasks open_bottle --populations 64,256,512,1024,4096
+"""
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import pathlib
+import subprocess
+import time
+
+from screwjax.cli import device_info, setup_jax
+
+
+def gpu_name() -> str:
+    try:
+        return subprocess.run(["nvidia-smi", "--query-gpu=name", "--format=csv,noheader"],
+                              capture_output=True, text=True, timeout=20).stdout.strip() or "none"
+    except Exception:
+        return "none"
+
+
+def main():
+    p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    p.add_argument("--tasks", default="open_bottle")
+    p.add_argument("--populations", default="64,256,512,1024,4096")
+    p.add_argument("--epochs", type=int, default=5)
+    p.add_argument("--c-populations", default=None, help="populations for the C engine (default: same)")
+    p.add_argument("--skip-mjx", action="store_true")
+    p.add_argument("--quick", action="store_true", help="tiny CPU smoke run")
+    p.add_argument("--out", type=pathlib.Path, default=pathlib.Path("runs/bench_cem.json"))
+    a = p.parse_args()
+    if a.quick:
+        a.populations, a.epochs = "4", 2
+    setup_jax()
+    import jax
+    import jax.numpy as jnp
+    import numpy as np
+    from screwjax import cem
+    from screwjax.engines import CEngine
+    from screwjax.execute import pose_arrays
+    from screwjax.finetune import _epoch_fns
+    from tasks import get_task, gripper
+
+    pops = [int(x) for x in a.populations.split(",")]
+    cpops = [int(x) for x in (a.c_populations or a.populations).split(",")]
+    res = {"device": device_info(), "gpu": gpu_name(), "epochs": a.epochs, "rows": []}
+    print(json.dumps({k: res[k] for k in ("device", "gpu")}), flush=True)
+    for name in a.tasks.split(","):
+        task = get_task(name)
+        pose = task.sample_pose(np.random.default_rng(0))
+        true = task.true_action(pose)
+        R_l, R_r = task.grasp_rotations(pose)
+        T, quat = pose_arrays([pose])
+        consts = tuple(jnp.asarray(x, jnp.float32) for x in (R_l, R_r, T[0, :3, 3], quat[0]))
+        ini = cem.Init(s_hat=true.s_hat, q=true.q, h=jnp.zeros(()), g_l=true.g_l, g_r=true.g_r)
+        nstep = task.timing.nstep
+        for P in sorted(set(pops) | set(cpops)):
+            cfg = cem.CEMConfig(population=P, elites=max(1, P // 10), epochs=a.epochs)
+            row = {"task": name, "population": P, "nstep": nstep}
+            if P in pops and not a.skip_mjx:
+                step = _epoch_fns(task, 0, cfg, task.kind, "mjx", True)
+                st = cem.init_state(cfg, jax.random.PRNGKey(0))
+                t0 = time.perf_counter()
+                st1, eps, sig = step(st, ini, consts)
+                jax.block_until_ready(sig)
+                row["mjx_compile_s"] = time.perf_counter() - t0
+                t0 = time.perf_counter()
+                for _ in range(a.epochs):
+                    st, eps, sig = step(st, ini, consts)
+                jax.block_until_ready(sig)
+                dt = time.perf_counter() - t0
+                row.update(mjx_epochs_s=dt, mjx_epoch_s=dt / a.epochs, mjx_rollouts_per_s=P * a.epochs / dt,
+                           mjx_steps_per_s=P * a.epochs * nstep / dt,
+                           mjx_success_frac=float(np.mean(np.asarray(sig.success))))
+            if P in cpops:
+                from screwjax.execute import _plans
+                s, q, h, gl, gr = cem.candidates(cfg, ini, jnp.zeros((P, cfg.dim)))
+                rep = lambda x: jnp.broadcast_to(x, (P,) + x.shape)
+                plans = _plans(task.kind, s, q, gl, gr, rep(consts[0]), rep(consts[1]), rep(consts[2]),
+                               rep(consts[3]), float(task.theta_total), task.timing)
+                eng = CEngine(task.model(0), task.timing, gripper.FINGER_OPEN)
+                eng.rollout(plans)  # warm-up: jit of the control sequence for this batch shape
+                t0 = time.perf_counter()
+                tr = eng.rollout(plans)
+                dt = time.perf_counter() - t0
+                row.update(c_threads=eng.nthread, c_batch_s=dt, c_rollouts_per_s=P / dt, c_steps_per_s=P * nstep / dt)
+            if "mjx_rollouts_per_s" in row and "c_rollouts_per_s" in row:
+                row["mjx_over_c"] = row["mjx_rollouts_per_s"] / row["c_rollouts_per_s"]
+            res["rows"].append(row)
+            print(json.dumps(row), flush=True)
+    a.out.parent.mkdir(parents=True, exist_ok=True)
+    a.out.write_text(json.dumps(res, indent=2))
+    print(f"wrote {a.out}")
+
+
+if __name__ == "__main__":
+    main()

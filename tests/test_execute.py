@@ -1,0 +1,98 @@
+"""Screw-action execution on open_bottle with the MuJoCo C engine, the CEM on top of it,
+and clear errors for bad input."""
+from __future__ import annotations
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+import pytest
+
+from screwjax import cem
+from screwjax.execute import execute, validate_action
+from screwjax.finetune import run_trial
+from screwjax.screw import ScrewAction, perturb_axis
+from tasks import get_task
+
+K = 20
+
+
+def stack(actions):
+    return ScrewAction(**{k: jnp.stack([jnp.asarray(getattr(a, k), jnp.float32) for a in actions])
+                          for k in ("g_l", "g_r", "s_hat", "q")}, kind=actions[0].kind)
+
+
+def perturbed(true, deg, cm, seed):
+    s, q = perturb_axis(true.s_hat, true.q, deg, cm, np.random.default_rng(seed))
+    return ScrewAction(g_l=true.g_l, g_r=true.g_r, s_hat=jnp.asarray(s, jnp.float32), q=jnp.asarray(q, jnp.float32),
+                       kind=true.kind)
+
+
+@pytest.fixture(scope="module")
+def bottle_batch():
+    task = get_task("open_bottle")
+    rng = np.random.default_rng(3)
+    poses = [task.sample_pose(rng) for _ in range(3)]
+    p = poses[0]
+    t = task.true_action(p)
+    # 1 cm along the object's x, normal to the pads' closing direction (a shift along the
+    # closing direction is absorbed by the independently servoed fingers).
+    x_obj = p.matrix()[:3, 0]
+    one_cm = ScrewAction(g_l=t.g_l, g_r=t.g_r, s_hat=t.s_hat, q=t.q + jnp.asarray(0.01 * x_obj, jnp.float32),
+                         kind=t.kind)
+    acts = [task.true_action(x) for x in poses] + [perturbed(t, 25, 0, 1), perturbed(t, 0, 4, 2), one_cm]
+    sig = execute(task, stack(acts), poses + [p] * 3, backend="c")
+    return jax.tree.map(np.asarray, sig)
+
+
+def test_true_axis_succeeds_at_novel_poses(bottle_batch):
+    s = bottle_batch
+    assert s.success[:3].all() and (s.waypoints[:3] == K).all() and (s.failure[:3] == 0).all()
+
+
+def test_wrong_axes_fail_physically(bottle_batch):
+    s = bottle_batch
+    # 25 deg tilt and 4 cm shift: the hinge refuses the motion -> force limit or slipped grasp.
+    for i in (3, 4):
+        assert not s.success[i] and s.failure[i] in (2, 3)
+    # 1 cm: between the badly wrong and the true axis, so CEM has a gradient to climb.
+    assert s.waypoints[4] < s.waypoints[5] < K
+    assert s.mean_wrench[:3].max() < s.mean_wrench[3:5].min()
+
+
+def test_bad_input_is_refused():
+    task = get_task("open_bottle")
+    t = task.true_action()
+    with pytest.raises(ValueError, match="finite"):
+        validate_action(ScrewAction(t.g_l, t.g_r, jnp.array([jnp.nan, 0, 1.0]), t.q, kind="revolute"))
+    with pytest.raises(ValueError, match="zero length"):
+        validate_action(ScrewAction(t.g_l, t.g_r, jnp.zeros(3), t.q, kind="revolute"))
+    with pytest.raises(ValueError, match="workspace"):
+        validate_action(ScrewAction(t.g_l, jnp.array([5.0, 0, 0.2]), t.s_hat, t.q, kind="revolute"))
+    with pytest.raises(ValueError, match="unknown screw kind"):
+        validate_action(ScrewAction(t.g_l, t.g_r, t.s_hat, t.q, kind="helical"))
+    with pytest.raises(ValueError, match="accepted: open_bottle"):
+        get_task("open_door")
+
+
+@pytest.fixture(scope="module")
+def trial_runs():
+    task = get_task("open_bottle")
+    pose = task.sample_pose(np.random.default_rng(0))
+    t = task.true_action(pose)
+    init = perturbed(t, 8, 1.5, 0)
+    cfg = cem.CEMConfig(population=8, elites=3, epochs=4)
+    runs = [run_trial(task, init, pose, cfg, jax.random.PRNGKey(s), backend="c") for s in (0, 0, 1)]
+    return runs
+
+
+def test_cem_improves_a_wrong_axis(trial_runs):
+    r = trial_runs[0]
+    # Either it succeeded, or the best episode got longer than the initial action's.
+    init_wp = r["history"][0]["best_waypoints"]
+    assert r["success"] or max(h["best_waypoints"] for h in r["history"]) > init_wp
+    assert any(t["success"] for t in trial_runs)
+
+
+def test_cem_is_deterministic(trial_runs):
+    a, b, _ = trial_runs
+    assert a["episodes"] == b["episodes"] and a["final_axis"] == b["final_axis"]

@@ -1,0 +1,143 @@
+"""Episode scoring, ranking and the CEM's statistics (no physics: synthetic traces)."""
+from __future__ import annotations
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+import pytest
+
+from screwjax import cem
+from screwjax.episode import FAIL_GRASP, FAIL_HIGH, FAIL_LOW, FAIL_NAN, FAIL_NONE, Timing
+from screwjax.reward import SensorLayout, Thresholds, episode_signals, rank_key
+
+TM = Timing(approach=10, close=10, settle=10, waypoints=4, record_every=5)
+# Synthetic sensordata columns: force(3) torque(3) quat(4) gap_l(2) gap_r(2) touch_l(2) touch_r(2) obj(1)
+LAY = SensorLayout(force=(0, 1, 2), torque=(3, 4, 5), ft_quat=(6, 7, 8, 9), gap_l=(10, 11), gap_r=(12, 13),
+                   touch_l=(14, 15), touch_r=(16, 17), obj=(18,), payload_force=(0.0, 0.0, 0.0),
+                   payload_com=(0.0, 0.0, 0.0))
+TH = Thresholds(low_force=1.0, high_force=20.0, min_gap_l=0.01, min_gap_r=0.01, min_touch=0.5)
+
+
+def trace(force_z):
+    """A held grasp with a given world-frame force_z per record (identity sensor frame)."""
+    R = TM.nrecord
+    sd = np.zeros((R, 19), np.float32)
+    sd[:, 6] = 1.0
+    sd[:, 10:14] = 0.02
+    sd[:, 14:18] = 5.0
+    sd[:, 2] = force_z
+    sd[:, 18] = np.linspace(0, 1, R)
+    return sd
+
+
+def score(sd, finite=None, use_grasp=True):
+    finite = np.ones(sd.shape[0], bool) if finite is None else finite
+    f = lambda o: o[:, 0] >= 0.99
+    return jax.tree.map(np.asarray, episode_signals(jnp.asarray(sd), jnp.asarray(finite), LAY, TH, TM, f,
+                                                    lambda o: o[:, 0], use_grasp))
+
+
+def test_timing_layout():
+    wp = TM.record_waypoint()
+    assert TM.nstep == 60 and TM.nrecord == 12
+    assert list(wp[:4]) == [-1, -1, -1, -1] and list(wp[4:]) == [0, 0, 1, 1, 2, 2, 3, 3]
+    with pytest.raises(ValueError, match="multiple of record_every"):
+        Timing(approach=7, record_every=5)
+
+
+def test_success_and_failures():
+    ok = score(trace(np.full(12, 5.0) * (np.arange(12) >= 4)))
+    assert ok.failure == FAIL_NONE and ok.waypoints == 4 and ok.success
+    assert ok.mean_wrench == pytest.approx(5.0, rel=1e-5)
+    hi = trace(np.where(np.arange(12) >= 8, 50.0, 5.0) * (np.arange(12) >= 4))
+    s = score(hi)
+    assert s.failure == FAIL_HIGH and s.waypoints == 2 and not s.success
+    lo = trace(np.where(np.arange(12) >= 8, 0.1, 5.0) * (np.arange(12) >= 4))
+    s = score(lo)
+    assert s.failure == FAIL_LOW and s.waypoints == 2
+    lost = trace(np.full(12, 5.0) * (np.arange(12) >= 4))
+    lost[10:, 12:14] = 0.0
+    s = score(lost)
+    assert s.failure == FAIL_GRASP and s.waypoints == 3
+    assert score(lost, use_grasp=False).failure == FAIL_NONE  # ablation
+    bad = trace(np.full(12, 5.0) * (np.arange(12) >= 4))
+    bad[7, 2] = np.nan
+    fin = np.ones(12, bool)
+    fin[7:] = False
+    s = score(bad, fin)
+    assert s.failure == FAIL_NAN and s.waypoints == 1 and np.isinf(s.mean_wrench)
+
+
+def test_rank_key_ties_and_nan():
+    wp = jnp.array([10, 10, 12, 3, 20])
+    w = jnp.array([5.0, 4.0, 30.0, 1.0, jnp.nan])
+    fail = jnp.array([FAIL_HIGH, FAIL_HIGH, FAIL_GRASP, FAIL_LOW, FAIL_NAN])
+    order = list(np.argsort(np.asarray(rank_key(wp, w, fail)), kind="stable"))
+    assert order == [2, 1, 0, 3, 4]  # longest first, ties by lower wrench, NaN last
+    order = list(np.argsort(np.asarray(rank_key(wp, w, fail, use_wrench=False)), kind="stable"))
+    assert order == [2, 0, 1, 3, 4]  # without the tie-break the earlier episode wins
+    # A 0.1 N difference still breaks a tie in float32, and never outweighs one waypoint.
+    c = np.asarray(rank_key(jnp.array([5, 5, 4]), jnp.array([1.0, 1.1, 0.0]), jnp.zeros(3, int)))
+    assert c[0] < c[1] < c[2]
+
+
+def test_cem_sampling_statistics():
+    cfg = cem.CEMConfig(population=4000, elites=10, epochs=2, first_uniform=False, include_mean=False)
+    st = cem.init_state(cfg, jax.random.PRNGKey(0))
+    st, eps = cem.ask(cfg, st)
+    np.testing.assert_allclose(eps.mean(0), 0.0, atol=0.01)
+    np.testing.assert_allclose(eps.std(0), cfg.sigma0(), rtol=0.05)
+    cfg_u = cem.CEMConfig(population=4000, elites=10, epochs=2)
+    _, eps_u = cem.ask(cfg_u, cem.init_state(cfg_u, jax.random.PRNGKey(1)))
+    assert np.all(np.abs(eps_u) <= cfg_u.sigma0() + 1e-7)  # authors' first epoch: uniform in +-sigma
+    assert np.all(eps_u[0] == 0)  # candidate 0 is the mean (the initial action itself)
+
+
+def test_cem_elite_refit_and_nan():
+    cfg = cem.CEMConfig(population=6, elites=2, epochs=2, smoothing=1.0, floor_s=0.0, floor_q=0.0)
+    st = cem.init_state(cfg, jax.random.PRNGKey(0))
+    eps = jnp.arange(36, dtype=jnp.float32).reshape(6, 6) / 100
+    wp = jnp.array([1, 9, 3, 9, 2, 20])
+    w = jnp.array([1.0, 2.0, 1.0, 1.0, 1.0, jnp.nan])
+    fail = jnp.array([1, 1, 1, 1, 1, FAIL_NAN])
+    st2 = cem.tell(cfg, st, eps, wp, w, fail)
+    elite = eps[jnp.array([3, 1])]  # 9 waypoints; the NaN rollout (20 "waypoints") ranks last
+    np.testing.assert_allclose(st2.mu, elite.mean(0), rtol=1e-6)
+    np.testing.assert_allclose(st2.sigma, elite.std(0), rtol=1e-5, atol=1e-7)
+    # An all-NaN epoch keeps the distribution finite.
+    st3 = cem.tell(cfg, st, jnp.full((6, 6), jnp.nan), wp, w, jnp.full(6, FAIL_NAN))
+    assert np.all(np.isfinite(st3.mu)) and np.all(np.isfinite(st3.sigma))
+
+
+def test_cem_archive_pool():
+    cfg = cem.CEMConfig(population=2, elites=1, epochs=2, elite_pool="all")
+    st = cem.init_state(cfg, jax.random.PRNGKey(0))
+    good = jnp.ones((2, 6)) * 0.01
+    st = cem.tell(cfg, st, good, jnp.array([10, 1]), jnp.ones(2), jnp.zeros(2, int))
+    st = cem.tell(cfg, st, jnp.ones((2, 6)) * 0.5, jnp.array([2, 2]), jnp.ones(2), jnp.zeros(2, int))
+    np.testing.assert_allclose(st.mu, good[0])  # the best episode so far is from epoch 1
+    cfg_e = cem.CEMConfig(population=2, elites=1, epochs=2, elite_pool="epoch")
+    st = cem.init_state(cfg_e, jax.random.PRNGKey(0))
+    st = cem.tell(cfg_e, st, good, jnp.array([10, 1]), jnp.ones(2), jnp.zeros(2, int))
+    st = cem.tell(cfg_e, st, jnp.ones((2, 6)) * 0.5, jnp.array([2, 2]), jnp.ones(2), jnp.zeros(2, int))
+    np.testing.assert_allclose(st.mu, 0.5)
+
+
+@pytest.mark.parametrize("kw,msg", [(dict(population=0), "population"), (dict(population=3, elites=4), "elites"),
+                                    (dict(sigma_q=-1.0), "sigma_q"), (dict(epochs=0), "epochs"),
+                                    (dict(elite_pool="best"), "elite_pool")])
+def test_cem_invalid_config(kw, msg):
+    with pytest.raises(ValueError, match=msg):
+        cem.CEMConfig(**kw).validate()
+
+
+def test_candidates_plucker_matches_q():
+    init = cem.Init(s_hat=jnp.array([0.0, 0.0, 1.0]), q=jnp.array([0.4, 0.1, 0.0]), h=jnp.zeros(()),
+                    g_l=jnp.zeros(3), g_r=jnp.zeros(3))
+    z = jnp.zeros((1, 6))
+    for param in ("q", "plucker"):
+        s, q, *_ = cem.candidates(cem.CEMConfig(param=param), init, z)
+        np.testing.assert_allclose(s[0], init.s_hat, atol=1e-6)
+        # Same line: q differs only along s.
+        d = np.asarray(q[0] - init.q)
+        np.testing.assert_allclose(d - d.dot(s[0]) * np.asarray(s[0]), 0.0, atol=1e-6)
