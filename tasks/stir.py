@@ -1,0 +1,193 @@
+"""``stir`` (revolute3d): stir a pot with a ladle held by the right hand.
+
+Scene (object frame = the pot's base, a mocap body ``obj_base``; the robot stands at -x):
+
+- the pot: a flat bottom and a 12-sided wall of boxes (inner apothem ``radius``, height
+  ``height``) with a handle on the +y side that the left hand pinches from above;
+- the ladle: a flat shaft (box) with a round bowl at its tip (sphere), *propped against
+  the pot's side* as in the paper: the bowl rests on the bottom at ``stir_r`` from the
+  axis on the robot's side, the shaft leans on the -x rim. The ladle is a free rigid body
+  (three slide joints and a ball joint, all frictionless and undamped, relative to the
+  pot's base: a free joint must be a top-level body in MuJoCo, and its world-frame
+  ``qpos0`` would not follow the sampled pot pose, see ``screwjax/engines._initial_qpos``).
+  Nothing holds it but the right pads' contact and friction: if it is wrenched out of
+  the pads, the finger gap / pad touch sensors report ``grasp_lost``;
+- the contents ("beans"): one rigid body on a hinge about the pot's axis with dry
+  friction (``frictionloss``) and viscous damping, whose paddle sits just ahead of the
+  ladle's bowl. Stirring the contents round the pot is what the ladle pushes against, so
+  the correct motion is *not* force-free and ``low_force`` means something: a ladle that
+  circles without sweeping the contents (a circle too small or not around the axis) feels
+  only its own inertia.
+
+The right hand keeps its (tilted, along the shaft) orientation during revolute3d, so
+the bowl translates on a circle: with the true axis (the pot's axis shifted by the fixed
+hand-to-bowl offset, so that the *bowl* circles the pot's centre at ``stir_r``, a few mm
+inside the wall) it sweeps the contents once around. Success: the bowl's centre sweeps
+>= 300 deg around the pot's axis while inside the pot (below the rim, inside the wall),
+from a ``framepos`` sensor of the bowl in the pot frame; ``progress`` = swept angle /
+300 deg. ``theta_total`` = 2 pi.
+
+Why a wrong axis fails (physics, not a rule):
+
+- tilted axis: the bowl's circle tilts, so on part of it the bowl is driven into the
+  pot's bottom; the bottom refuses, the impedance controller's force builds up in the
+  F/T sensor until ``high_force``; the tilt angle sets how deep (25 deg: ~2 cm, early;
+  5 deg: a few mm, late or at the deepest point);
+- axis shifted away from the bowl's start, or sideways: the circle grows and leaves the
+  pot: the bowl hits the wall (high force; if the wall wins against the grip, the ladle
+  twists out of the pads: grasp lost);
+- axis shifted towards the bowl's start: the circle shrinks and no longer goes round
+  the pot's axis; the paddle is pushed a little and then left behind, the ladle moves
+  through the contents without load: ``low_force`` (and no sweep, no success).
+
+Thresholds (from wrench traces measured with ``/tmp/tasks_b_check.py``; the wrench norm
+counts torque / 0.1 m, and the bowl sits ~0.2 m below the F/T site, so a force at the
+bowl reads about 2.2 times larger): see the ``thresholds`` comment in the class.
+"""
+from __future__ import annotations
+
+import jax.numpy as jnp
+import numpy as np
+
+from screwjax.episode import Timing
+from screwjax.reward import Thresholds
+from screwjax.screw import ScrewAction
+from tasks.base import ObjectParts, Task
+from tasks import gripper
+
+N_WALL = 12
+WALL_T = 0.008  # m, wall thickness
+BOTTOM_T = 0.01  # m, bottom thickness (its top is at z = BOTTOM_T)
+TIP_R = 0.012  # m, ladle bowl radius (a sphere)
+SHAFT_R = 0.005  # m, radius of the shaft (a capsule) below the grip
+GRIP_HW = 0.008  # m, half-width of the grip section (hand x)
+FOOT_R, FOOT_HL = 0.004, 0.010  # m: the ladle stands on a foot of two crossed capsules
+# (rounded: a flat box foot catches its edges on the bottom when the ladle tilts in the pads)
+PADDLE_H = 0.03  # m, height of the contents' paddle above the bottom
+PADDLE_GAP = 0.0015  # m, between the bowl and the paddle at rest
+GRIP_HT = 0.014  # m, half-thickness of the handle's grip section between the pads: gap 0.028 m
+# (the finger servo's force is kp * travel: a thin handle would be held with only ~7 N)
+GRASP_ABOVE_RIM = 0.035  # m, pinch point above the rim
+# <pair friction> takes 5 numbers (tangent1 tangent2 spin roll1 roll2); gripper.PAD_FRICTION
+# has 3, which MuJoCo reads as tangent1=1.2, tangent2=0.02, spin=1e-4 (anisotropic). Use
+# the isotropic pad friction meant there.
+PAD_FRICTION5 = "1.2 1.2 0.02 0.0001 0.0001"
+HAND_CIRCLE_GAIN = 1.15  # measured: followed / commanded circle radius at 2 pi per 1.2 s
+SWEEP_GOAL = np.deg2rad(300.0)  # rad
+# Left hand: pinch the handle from above, pads closing along the object x axis.
+R_LEFT = np.array([[0, 1, 0], [1, 0, 0], [0, 0, -1]], float)  # columns: hand x, y, z
+
+
+def _geometry(p: dict) -> dict:
+    """Derived ladle geometry (object frame, m): the ladle stands upright on its foot."""
+    R, H = p["radius"], p["height"]
+    r_s = (R - TIP_R - p["margin"]) / HAND_CIRCLE_GAIN  # bowl centre's distance from the axis
+    z_t = BOTTOM_T + TIP_R  # bowl centre height (the bowl's lowest point is on the bottom)
+    z_g = H + GRASP_ABOVE_RIM
+    return dict(r_s=r_s, z_t=z_t, z_g=z_g, L_low=z_g - z_t, x_g=-r_s, L_up=0.04)
+
+
+class Stir(Task):
+    name = "stir"
+    kind = "revolute3d"
+    theta_total = float(2 * np.pi)  # rad: one full turn of the bowl around the pot
+    # low_force: TODO fill from measurements
+    thresholds = Thresholds(low_force=1.2, high_force=6.5, min_gap_l=0.01, min_gap_r=0.014)
+    # A slower approach (0.4 s instead of 0.16 s): the impedance-controlled hand lags its
+    # target by ~v * 2 / omega (2 cm at the default speed) and the fingers close while it
+    # is still sliding down the shaft, dragging the free ladle into the pot's bottom.
+    timing = Timing(approach=150)
+    obj_sensors = ("ladle_tip", "beans_turn")
+    instances = (
+        dict(radius=0.075, height=0.09, margin=0.006, friction=0.015, damping=0.01),  # training pot
+        dict(radius=0.065, height=0.08, margin=0.006, friction=0.012, damping=0.009),
+        dict(radius=0.090, height=0.10, margin=0.007, friction=0.015, damping=0.01),
+        dict(radius=0.080, height=0.12, margin=0.006, friction=0.015, damping=0.01),
+    )
+
+    def object_parts(self, p):
+        R, H = p["radius"], p["height"]
+        g = _geometry(p)
+        Ro = R + WALL_T
+        half_side = Ro * np.tan(np.pi / N_WALL) + 0.002
+        wall_h = (H - BOTTOM_T) / 2
+        walls = []
+        for k in range(N_WALL):
+            a = 2 * np.pi * k / N_WALL
+            c, s = np.cos(a), np.sin(a)
+            rc = R + WALL_T / 2
+            walls.append(f'<geom name="wall{k}" type="box" size="{WALL_T / 2} {half_side:.5f} {wall_h:.5f}" '
+                         f'pos="{rc * c:.5f} {rc * s:.5f} {BOTTOM_T + wall_h:.5f}" euler="0 0 {a:.6f}" '
+                         f'rgba="0.55 0.55 0.6 1"/>')
+        L_low, L_up = g["L_low"], g["L_up"]
+        # Paddle: a radial blade just ahead (CCW: -y at angle pi) of the bowl.
+        r_in, r_out = 0.012, R - 2 * TIP_R
+        pad_t = 0.002
+        y_p = -(TIP_R + PADDLE_GAP + pad_t)
+        body = f"""
+    <body name="obj_base" mocap="true" pos="0.45 0 0">
+      <geom name="bottom" type="box" size="{Ro:.5f} {Ro:.5f} {BOTTOM_T / 2}" pos="0 0 {BOTTOM_T / 2}" rgba="0.5 0.5 0.55 1"/>
+      {chr(10).join(walls)}
+      <geom name="handle" type="box" size="0.01 0.035 0.012" pos="0 {Ro + 0.033:.5f} {H - 0.015:.5f}" rgba="0.2 0.2 0.2 1"/>
+      <site name="pot_axis" pos="0 0 {BOTTOM_T}" size="0.004"/>
+      <body name="beans" pos="0 0 {BOTTOM_T}">
+        <joint name="beans_turn" type="hinge" axis="0 0 1" frictionloss="{p['friction']}" damping="{p['damping']}" armature="0.0002"/>
+        <inertial pos="0 0 0.01" mass="0.05" diaginertia="5e-5 5e-5 5e-5"/>
+        <geom name="paddle" type="box" size="{(r_out - r_in) / 2:.5f} {pad_t} {PADDLE_H / 2}" pos="{-(r_in + r_out) / 2:.5f} {y_p:.5f} {PADDLE_H / 2}" rgba="0.6 0.35 0.2 1"/>
+      </body>
+      <body name="ladle" pos="{g['x_g']:.6f} 0 {g['z_g']:.6f}">
+        <joint name="ladle_x" type="slide" axis="1 0 0" damping="0" armature="0"/>
+        <joint name="ladle_y" type="slide" axis="0 1 0" damping="0" armature="0"/>
+        <joint name="ladle_z" type="slide" axis="0 0 1" damping="0" armature="0"/>
+        <joint name="ladle_rot" type="ball" damping="0" armature="0"/>
+        <geom name="shaft" type="capsule" fromto="0 0 {-L_low:.5f} 0 0 {L_up:.5f}" size="{SHAFT_R}" mass="0.02" rgba="0.85 0.75 0.55 1"/>
+        <geom name="grip" type="box" size="{GRIP_HT} {GRIP_HW} 0.03" pos="0 0 0" mass="0.01" rgba="0.35 0.2 0.1 1"/>
+        <geom name="bowl" type="sphere" size="{TIP_R}" pos="0 0 {-L_low:.5f}" mass="0.03" rgba="0.85 0.75 0.55 1"/>
+        <geom name="foot_x" type="capsule" size="{FOOT_R} {FOOT_HL}" pos="0 0 {-L_low - TIP_R + FOOT_R:.5f}" euler="0 1.5707963 0" mass="0.03" rgba="0.8 0.7 0.5 1"/>
+        <geom name="foot_y" type="capsule" size="{FOOT_R} {FOOT_HL}" pos="0 0 {-L_low - TIP_R + FOOT_R:.5f}" euler="1.5707963 0 0" mass="0.03" rgba="0.8 0.7 0.5 1"/>
+        <site name="ladle_tip" pos="0 0 {-L_low:.5f}" size="0.003"/>
+      </body>
+    </body>"""
+        fr = 'condim="3" friction="0.3 0.3 0.005 0.0001 0.0001" solref="0.006 1" solimp="0.95 0.99 0.001"'
+        # The ladle's foot stands in the beans on the bottom: a compliant contact (direct
+        # stiffness/damping, 3 kN/m). A stiff one has to stop the whole held hand (an ~11 kg
+        # effective mass behind the impedance) on every mm the hand bobs: 20 N spikes.
+        soft = 'condim="1" solref="-3000 -60" solimp="0.95 0.99 0.001"'
+        pairs = [gripper.pad_pairs("l", ["handle"], friction=PAD_FRICTION5),
+                 gripper.pad_pairs("r", ["grip"], friction=PAD_FRICTION5),
+                 *[f'<pair geom1="{f}" geom2="bottom" {soft}/>' for f in ("foot_x", "foot_y")],
+                 f'<pair geom1="bowl" geom2="paddle" condim="3" friction="0.1 0.1 0.005 0.0001 0.0001" solref="0.03 1" solimp="0.95 0.99 0.001"/>']
+        pairs += [f'<pair geom1="bowl" geom2="wall{k}" {fr}/>' for k in range(N_WALL)]
+        sensors = ('<framepos name="ladle_tip" objtype="site" objname="ladle_tip" reftype="site" refname="pot_axis"/>\n'
+                   '<jointpos name="beans_turn" joint="beans_turn"/>')
+        return ObjectParts(body, "\n".join(pairs), sensors=sensors)
+
+    def true_action_local(self, p):
+        g = _geometry(p)
+        R, H = p["radius"], p["height"]
+        # The hand circles the pot's axis shifted by the hand-to-bowl offset, so the bowl
+        # circles the pot's centre.
+        return ScrewAction(g_l=jnp.array([0.0, R + WALL_T + 0.04, H - 0.015]),
+                           g_r=jnp.array([g["x_g"], 0.0, g["z_g"]]),
+                           s_hat=jnp.array([0.0, 0.0, 1.0]),
+                           q=jnp.array([0.0, 0.0, g["z_g"]]), kind=self.kind)
+
+    def grasp_rotations_local(self, p):
+        # Top grasp of the upright grip, pads closing radially (object x).
+        R_r = np.array([[0, 1, 0], [1, 0, 0], [0, 0, -1]], float)
+        return R_LEFT, R_r
+
+    # ----- success / progress from the bowl's swept angle --------------------------------
+    def _sweep(self, obj, p):
+        x, y, z = obj[:, 0], obj[:, 1], obj[:, 2]
+        ang = jnp.arctan2(y, x)
+        d = jnp.diff(ang, prepend=ang[:1])
+        d = jnp.mod(d + jnp.pi, 2 * jnp.pi) - jnp.pi
+        inside = (z < p["height"] - BOTTOM_T) & (jnp.hypot(x, y) < p["radius"])
+        return jnp.cumsum(jnp.where(inside, d, 0.0))
+
+    def success(self, obj, p):
+        return self._sweep(obj, p) >= SWEEP_GOAL
+
+    def progress(self, obj, p):
+        return jnp.clip(self._sweep(obj, p) / SWEEP_GOAL, 0.0, 1.0)
