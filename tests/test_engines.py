@@ -34,7 +34,7 @@ def batch(task):
     return make_plans(task, A, [pose] * 3)
 
 
-def compare(name):
+def check_engines_agree(name):
     if name not in available_tasks():
         pytest.skip(f"task {name} not in this checkout")
     task = get_task(name)
@@ -56,10 +56,10 @@ def compare(name):
 @pytest.mark.xfail(strict=False, reason="MJX loses the grasp at yawed poses (open bug, see docs/status.md)")
 @pytest.mark.parametrize("name", CI_TASKS)
 def test_mjx_matches_c(name):
-    compare(name)
+    check_engines_agree(name)
 
 
 @pytest.mark.slow
 @pytest.mark.parametrize("name", [t for t in TASKS if t not in CI_TASKS])
 def test_mjx_matches_c_all(name):
-    compare(name)
+    check_engines_agree(name)
