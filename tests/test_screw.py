@@ -1,0 +1,86 @@
+"""Screw axes <-> twists and waypoint generation (screwjax.screw)."""
+from __future__ import annotations
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+import pytest
+
+from screwjax import lie, screw
+
+
+def _unit(v):
+    v = np.asarray(v, np.float64)
+    return v / np.linalg.norm(v)
+
+
+@pytest.fixture(autouse=True)
+def x64():
+    with jax.enable_x64(True):
+        yield
+
+
+def test_screw_twist_roundtrip_random():
+    rng = np.random.default_rng(0)
+    for _ in range(20):
+        s = _unit(rng.normal(size=3))
+        q = rng.normal(size=3)
+        h = rng.uniform(-0.5, 0.5)
+        theta = rng.uniform(0.1, 3.0)
+        S = screw.screw_to_twist(s, q, h)
+        s2, q2, h2, t2 = screw.twist_to_screw(S * theta)
+        np.testing.assert_allclose(s2, s, atol=1e-12)
+        np.testing.assert_allclose(t2, theta, atol=1e-12)
+        np.testing.assert_allclose(h2, h, atol=1e-12)
+        # q2 is the point of the line nearest the origin: on the same line as q.
+        np.testing.assert_allclose(np.cross(np.asarray(q2) - q, s), 0, atol=1e-12)
+        np.testing.assert_allclose(np.dot(q2, s), 0, atol=1e-12)
+
+
+def test_prismatic_twist_roundtrip():
+    s = _unit([1.0, 2.0, -0.5])
+    s2, q2, h2, t2 = screw.twist_to_screw(screw.prismatic_twist(s) * 0.2)
+    np.testing.assert_allclose(s2, s, atol=1e-12)
+    np.testing.assert_allclose(t2, 0.2, atol=1e-12)
+    assert np.isinf(h2)
+
+
+def test_exp_of_revolute_twist_rotates_about_line():
+    """exp([S] theta) is the rotation by theta about the line (s, q): p' = q + R (p - q)."""
+    s, q = _unit([0.3, -0.2, 1.0]), np.array([0.1, 0.2, -0.3])
+    theta = 1.3
+    T = np.asarray(lie.exp_se3(screw.screw_to_twist(s, q) * theta))
+    R = np.asarray(lie.rot_axis_angle(s, theta))
+    p = np.array([0.5, -0.1, 0.2])
+    np.testing.assert_allclose(T[:3, :3], R, atol=1e-12)
+    np.testing.assert_allclose(T[:3, :3] @ p + T[:3, 3], q + R @ (p - q), atol=1e-12)
+
+
+@pytest.mark.parametrize("kind", screw.KINDS)
+def test_waypoints_closed_form(kind):
+    s, q = _unit([0.1, 0.2, 1.0]), np.array([0.05, -0.02, 0.1])
+    R0 = np.asarray(lie.rot_axis_angle(np.array([1.0, 0, 0]), 2.0))
+    p0 = np.array([0.12, 0.03, 0.2])
+    T0 = np.asarray(lie.make_se3(R0, p0))
+    theta = np.linspace(0, 3.5, 8)
+    W = np.asarray(screw.screw_waypoints(screw.kind_code(kind), s, q, T0, theta))
+    for t, Tk in zip(theta, W):
+        Rt = np.asarray(lie.rot_axis_angle(s, t))
+        if kind == "prismatic":
+            np.testing.assert_allclose(Tk[:3, :3], R0, atol=1e-12)
+            np.testing.assert_allclose(Tk[:3, 3], p0 + t * s, atol=1e-12)
+        else:
+            np.testing.assert_allclose(Tk[:3, 3], q + Rt @ (p0 - q), atol=1e-12)
+            np.testing.assert_allclose(Tk[:3, :3], R0 if kind == "revolute3d" else Rt @ R0, atol=1e-12)
+    np.testing.assert_allclose(W[0], T0, atol=1e-12)
+
+
+def test_transform_axis_and_kind_code():
+    T = np.asarray(lie.exp_se3(np.array([0.1, -0.4, 0.3, 0.5, 0.2, -0.1])))
+    s, q = _unit([0, 1.0, 1.0]), np.array([0.1, 0.0, 0.2])
+    sa, qa = screw.transform_axis(T, s, q)
+    np.testing.assert_allclose(sa, T[:3, :3] @ s, atol=1e-12)
+    np.testing.assert_allclose(qa, T[:3, :3] @ q + T[:3, 3], atol=1e-12)
+    assert screw.kind_code("revolute3d") == 2
+    with pytest.raises(ValueError, match="accepted"):
+        screw.kind_code("helical")
