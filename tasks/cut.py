@@ -37,8 +37,21 @@ Why a wrong axis fails (physics, not a rule):
   4 cm error can do is misplace the *grasp*: 4 cm along the handle and the pads close
   beside it (``grasp_lost``); 4 cm across it is absorbed by the fingers' travel.
 
-Thresholds (from wrench traces measured with ``/tmp/tasks_b_check.py``): see the comment
-at ``thresholds`` in the class.
+Thresholds (instance 0, wrench traces from ``/tmp/tasks_b_check.py``): the true cut reads a
+nearly constant 4.3-5.5 N (the clay's preload + spring + damping, along the F/T axis); a
+knife moving without clay (lifted or lost) 0.1-0.4 N; a 5 deg out-of-plane tilt rises with
+depth to ~10 N at the bottom, 25 deg past 7.5 N within 3-4 waypoints. ``low_force`` = 2 N
+(between free motion and cutting), ``high_force`` = 7.5 N (1.4x the true peak; the 5 deg
+tilt crosses it about 60 % of the way down). ``grace_waypoints`` = 2: the knife can be
+lifted a few mm while the fingers close (the hand rings about its target), so the first
+~6 mm of travel may be in air. ``min_gap_r`` = 0.014 m is half the handle's thickness,
+``min_gap_l`` = 0.04 m half the block's length the left pads span. ``theta_total`` is
+longer than the clay left under the notch because the hand lags ~1.5 cm behind its target
+under load; the block's bottom (the joint's lower limit, slightly soft: a board) stops
+the knife.
+
+Framework notes: ``theta_total`` is per task, so all instances leave the same 58 mm of
+clay under their notch.
 """
 from __future__ import annotations
 
@@ -76,8 +89,8 @@ class Cut(Task):
     kind = "prismatic"
     theta_total = 0.072  # m: 58 mm of clay under the notch + ~2 cm the impedance hand lags behind
     thresholds = Thresholds(low_force=2.0, high_force=7.5, min_gap_l=0.04, min_gap_r=0.014, grace_waypoints=2)
-    # Slower approach (0.6 s): the impedance hand rings ~1 cm past its target after a fast
-    # approach and would press the knife into the clay while the fingers close.
+    # Slower approach (0.6 s): after the default fast approach the impedance hand still
+    # travels (and rings ~1 cm about its target) when the fingers close.
     timing = Timing(approach=150)
     obj_sensors = ("cut_depth",)
     instances = (
@@ -116,9 +129,9 @@ class Cut(Task):
                  gripper.pad_pairs("r", ["handle"], friction=PAD_FRICTION5),
                  f'<pair geom1="blade" geom2="half_pos" {wall}/>',
                  f'<pair geom1="blade" geom2="half_neg" {wall}/>',
-                 # the edge on the uncut clay: frictionless (the joint's frictionloss is the
-                 # cutting resistance; contact friction on a held tool only adds pyramid-cone
-                 # artefacts), firm.
+                 # the edge on the uncut clay: frictionless (the joint is the cutting
+                 # resistance; contact friction on a held tool only adds pyramid-cone
+                 # artefacts: sticking friction pushes the bodies apart), firm.
                  '<pair geom1="blade" geom2="uncut" condim="1" solref="0.006 1" solimp="0.95 0.99 0.001"/>']
         sensors = '<jointpos name="cut_depth" joint="cut_depth"/>'
         return ObjectParts(body, "\n".join(pairs), sensors=sensors)

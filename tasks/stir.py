@@ -4,45 +4,53 @@ Scene (object frame = the pot's base, a mocap body ``obj_base``; the robot stand
 
 - the pot: a flat bottom and a 12-sided wall of boxes (inner apothem ``radius``, height
   ``height``) with a handle on the +y side that the left hand pinches from above;
-- the ladle: a flat shaft (box) with a round bowl at its tip (sphere), *propped against
-  the pot's side* as in the paper: the bowl rests on the bottom at ``stir_r`` from the
-  axis on the robot's side, the shaft leans on the -x rim. The ladle is a free rigid body
-  (three slide joints and a ball joint, all frictionless and undamped, relative to the
-  pot's base: a free joint must be a top-level body in MuJoCo, and its world-frame
-  ``qpos0`` would not follow the sampled pot pose, see ``screwjax/engines._initial_qpos``).
-  Nothing holds it but the right pads' contact and friction: if it is wrenched out of
-  the pads, the finger gap / pad touch sensors report ``grasp_lost``;
-- the contents ("beans"): one rigid body on a hinge about the pot's axis with dry
-  friction (``frictionloss``) and viscous damping, whose paddle sits just ahead of the
-  ladle's bowl. Stirring the contents round the pot is what the ladle pushes against, so
-  the correct motion is *not* force-free and ``low_force`` means something: a ladle that
-  circles without sweeping the contents (a circle too small or not around the axis) feels
-  only its own inertia.
+- the ladle: a round bowl (sphere) on a shaft (capsule) with a thick grip (box, for the
+  pads) at the top, standing upright in the pot on a small foot (two crossed capsules),
+  its bowl ``r_s`` from the axis on the robot's side. It is a free rigid body (three slide
+  joints and a ball joint, frictionless and undamped, relative to the pot's base: a free
+  joint must be a top-level body in MuJoCo, and its world-frame ``qpos0`` would not follow
+  the sampled pot pose, see ``screwjax/engines._initial_qpos``). Nothing holds it but the
+  right pads' contact and friction: wrenched out of the pads, the finger gap / pad touch
+  sensors report ``grasp_lost``;
+- the contents ("beans", 3 cm deep): one rigid body on a hinge about the pot's axis with
+  dry friction (``friction``, N m) and viscous damping (N m s), whose paddle sits just
+  ahead of the bowl. Sweeping the contents round the pot is what the bowl pushes against,
+  so the correct motion is not force-free and ``low_force`` means something: a ladle that
+  circles without sweeping the contents (a circle that misses the axis, or a bowl lifted
+  out of the beans) feels only its own inertia.
 
-The right hand keeps its (tilted, along the shaft) orientation during revolute3d, so
-the bowl translates on a circle: with the true axis (the pot's axis shifted by the fixed
-hand-to-bowl offset, so that the *bowl* circles the pot's centre at ``stir_r``, a few mm
-inside the wall) it sweeps the contents once around. Success: the bowl's centre sweeps
->= 300 deg around the pot's axis while inside the pot (below the rim, inside the wall),
-from a ``framepos`` sensor of the bowl in the pot frame; ``progress`` = swept angle /
-300 deg. ``theta_total`` = 2 pi.
+With the true axis (the pot's axis, vertical) the hand, whose orientation revolute3d keeps
+fixed, carries the upright ladle once round the pot and the bowl sweeps the contents.
+Success: the bowl's centre sweeps >= 300 deg around the pot's axis while inside the pot
+(below the rim, inside the wall), from a ``framepos`` sensor of the bowl in the pot frame;
+``progress`` = swept angle / 300 deg. ``theta_total`` = 2 pi.
+
+The bowl's rest radius leaves room for how the impedance hand follows a circle: an
+effective ~11 kg, ~12 rad/s, zeta ~0.35 system (measured), it runs the 1.2 s circle ~15 %
+wider than commanded (``HAND_CIRCLE_GAIN``), so the commanded circle is that much smaller
+than the free space between bowl and wall.
 
 Why a wrong axis fails (physics, not a rule):
 
-- tilted axis: the bowl's circle tilts, so on part of it the bowl is driven into the
-  pot's bottom; the bottom refuses, the impedance controller's force builds up in the
-  F/T sensor until ``high_force``; the tilt angle sets how deep (25 deg: ~2 cm, early;
-  5 deg: a few mm, late or at the deepest point);
-- axis shifted away from the bowl's start, or sideways: the circle grows and leaves the
-  pot: the bowl hits the wall (high force; if the wall wins against the grip, the ladle
-  twists out of the pads: grasp lost);
-- axis shifted towards the bowl's start: the circle shrinks and no longer goes round
-  the pot's axis; the paddle is pushed a little and then left behind, the ladle moves
-  through the contents without load: ``low_force`` (and no sweep, no success).
+- tilted axis: the circle tilts; where it goes down the bowl is driven into the bottom
+  (a compliant contact, the beans under the foot: 3 kN/m) and the F/T wrench rises to
+  ``high_force`` (25 deg: ~4 cm deep, at once; 5 deg: 4-9 mm, at the deepest point
+  half-way round). Where the tilt *lifts* the bowl, 25 deg takes it out of the 3 cm of
+  beans (``low_force``) while 5 deg (9 mm lift at most) still stirs and succeeds;
+- axis shifted away from the bowl's start or sideways: the circle grows and the bowl hits
+  the wall (``high_force``; 4 cm at once, 1 cm where the circle meets the wall);
+- axis shifted towards the bowl's start: the circle shrinks; 4 cm and it no longer goes
+  round the axis: the paddle is pushed a little and left behind (``low_force``, no sweep);
+  1 cm still goes round, hitting the wall on the far side late (or succeeding).
 
-Thresholds (from wrench traces measured with ``/tmp/tasks_b_check.py``; the wrench norm
-counts torque / 0.1 m, and the bowl sits ~0.2 m below the F/T site, so a force at the
-bowl reads about 2.2 times larger): see the ``thresholds`` comment in the class.
+Thresholds (instance 0, wrench traces from ``/tmp/tasks_b_check.py``; the wrench norm counts
+torque / 0.1 m and the bowl is ~0.2 m below the F/T site, so a force at the bowl reads
+about 2.2 times larger): the true stir reads 3.3 N mean, 4.4 N peak (instances 1-3: peaks
+3.8-5.2 N); a ladle moving without load 0.3-0.7 N; a 5 deg tilt into the bottom peaks
+7.0-9.2 N, a wall hit 6.5-33 N. ``low_force`` = 1.2 N sits between free motion and
+stirring; ``high_force`` = 6.5 N is 1.5x the true peak and below the slightly-wrong peaks.
+``min_gap_r`` = 0.014 m is half the grip's thickness (0.028 m), ``min_gap_l`` = 0.01 m
+half the handle's (0.02 m).
 """
 from __future__ import annotations
 
@@ -91,11 +99,12 @@ class Stir(Task):
     name = "stir"
     kind = "revolute3d"
     theta_total = float(2 * np.pi)  # rad: one full turn of the bowl around the pot
-    # low_force: TODO fill from measurements
+    # see the module docstring (Thresholds)
     thresholds = Thresholds(low_force=1.2, high_force=6.5, min_gap_l=0.01, min_gap_r=0.014)
-    # A slower approach (0.4 s instead of 0.16 s): the impedance-controlled hand lags its
-    # target by ~v * 2 / omega (2 cm at the default speed) and the fingers close while it
-    # is still sliding down the shaft, dragging the free ladle into the pot's bottom.
+    # A slower approach (0.6 s instead of 0.16 s): the impedance-controlled hand lags its
+    # target by ~2 cm at the default speed and rings ~1 cm past it; the fingers would close
+    # while it still slides down the grip, ramming the free ladle into the pot's bottom
+    # (it bounces out of the pads).
     timing = Timing(approach=150)
     obj_sensors = ("ladle_tip", "beans_turn")
     instances = (
