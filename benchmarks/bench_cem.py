@@ -46,7 +46,7 @@ def main():
     import numpy as np
     from screwjax import cem
     from screwjax.engines import CEngine
-    from screwjax.execute import pose_arrays
+    from tasks.base import world_to_sim
     from screwjax.finetune import _epoch_fns
     from tasks import get_task, gripper
 
@@ -59,8 +59,7 @@ def main():
         pose = task.sample_pose(np.random.default_rng(0))
         true = task.true_action(pose)
         R_l, R_r = task.grasp_rotations(pose)
-        T, quat = pose_arrays([pose])
-        consts = tuple(jnp.asarray(x, jnp.float32) for x in (R_l, R_r, T[0, :3, 3], quat[0]))
+        consts = tuple(jnp.asarray(x, jnp.float32) for x in (R_l, R_r, world_to_sim(pose)))
         ini = cem.Init(s_hat=true.s_hat, q=true.q, h=jnp.zeros(()), g_l=true.g_l, g_r=true.g_r)
         nstep = task.timing.nstep
         for P in sorted(set(pops) | set(cpops)):
@@ -86,7 +85,7 @@ def main():
                 s, q, h, gl, gr = cem.candidates(cfg, ini, jnp.zeros((P, cfg.dim)))
                 rep = lambda x: jnp.broadcast_to(x, (P,) + x.shape)
                 plans = _plans(task.kind, s, q, gl, gr, rep(consts[0]), rep(consts[1]), rep(consts[2]),
-                               rep(consts[3]), float(task.theta_total), task.timing)
+                               float(task.theta_total), task.timing)
                 eng = CEngine(task.model(0), task.timing, gripper.FINGER_OPEN)
                 eng.rollout(plans)  # warm-up: jit of the control sequence for this batch shape
                 t0 = time.perf_counter()

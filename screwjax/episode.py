@@ -74,12 +74,12 @@ class Timing:
 
 @struct.dataclass
 class Plan:
-    """Everything the controller needs for one episode, all in the world frame.
+    """Everything the controller needs for one episode, in the simulation frame.
 
     Shapes are unbatched here; engines vmap over a leading batch axis.
     """
 
-    obj_pos: Array  # (3,) object base position, m
+    obj_pos: Array  # (3,) object base position in the simulation frame, m
     obj_quat: Array  # (4,) object base orientation (w, x, y, z)
     left_pre: Array  # (4, 4) left hand pre-grasp pose
     left_wp: Array  # (K + 1, 4, 4) left hand grasp pose then per-waypoint poses
@@ -116,7 +116,13 @@ def interp_pose(Ta: Array, Tb: Array, a: Array) -> Array:
     return lie.make_se3(Ra @ dR, p)
 
 
-def make_plan(kind: str, s_hat, q, g_l, g_r, R_l, R_r, obj_pos, obj_quat, theta_total: float,
+# Every task's MJCF puts its object base here; rollouts always simulate the object at this
+# pose and move the hands instead (see ``make_plan``).
+SIM_OBJECT_POS = (0.45, 0.0, 0.0)
+SIM_OBJECT_QUAT = (1.0, 0.0, 0.0, 0.0)
+
+
+def make_plan(kind: str, s_hat, q, g_l, g_r, R_l, R_r, world_to_sim, theta_total: float,
               timing: Timing, pregrasp: float = 0.06, h=0.0, left_traj=None) -> Plan:
     """Turn a screw action (world frame) into a :class:`Plan`.
 
@@ -125,12 +131,22 @@ def make_plan(kind: str, s_hat, q, g_l, g_r, R_l, R_r, obj_pos, obj_quat, theta_
       s_hat, q: ``(3,)`` axis direction and point, world frame, m.
       g_l, g_r: ``(3,)`` grasp points (the hands' pinch points), world frame, m.
       R_l, R_r: ``(3, 3)`` grasp orientations of the hands, world frame.
-      obj_pos, obj_quat: object base pose (world), m and ``(w, x, y, z)``.
+      world_to_sim: ``(4, 4)`` rigid transform from the world frame to the simulation frame,
+        in which the object base sits at ``SIM_OBJECT_POS`` (see
+        :func:`tasks.base.world_to_sim`). The table and gravity are invariant under this
+        planar motion, so simulating the object at one fixed pose and moving everything
+        else is exact, keeps one compiled model for every pose, and avoids moving a mocap
+        body with jointed children (which MJX 3.17 does not propagate to the children).
       theta_total: total joint displacement, rad (revolute kinds) or m (prismatic).
       pregrasp: approach distance, m, along each hand's ``-z``.
       left_traj: optional ``(K, 4, 4)`` world poses of the left hand during the motion.
     """
     K = timing.waypoints
+    X = jnp.asarray(world_to_sim)
+    Rx = X[:3, :3]
+    s_hat, q = Rx @ jnp.asarray(s_hat), Rx @ jnp.asarray(q) + X[:3, 3]
+    g_l, g_r = Rx @ jnp.asarray(g_l) + X[:3, 3], Rx @ jnp.asarray(g_r) + X[:3, 3]
+    R_l, R_r = Rx @ jnp.asarray(R_l), Rx @ jnp.asarray(R_r)
     TL = lie.make_se3(R_l, g_l)
     TR = lie.make_se3(R_r, g_r)
     back = lambda T: lie.make_se3(T[:3, :3], T[:3, 3] - pregrasp * T[:3, 2])
@@ -139,9 +155,9 @@ def make_plan(kind: str, s_hat, q, g_l, g_r, R_l, R_r, obj_pos, obj_quat, theta_
     s_l, q_l = _to_frame(lie.inv_se3(TL), s_hat, q)
     T0 = lie.inv_se3(TL) @ TR
     rel = screw_waypoints(KIND_CODES[kind], s_l, q_l, T0, theta, h)
-    left = jnp.broadcast_to(TL, (K, 4, 4)) if left_traj is None else jnp.asarray(left_traj, TL.dtype)
+    left = jnp.broadcast_to(TL, (K, 4, 4)) if left_traj is None else X @ jnp.asarray(left_traj, TL.dtype)
     right = left @ rel
-    return Plan(obj_pos=jnp.asarray(obj_pos, TL.dtype), obj_quat=jnp.asarray(obj_quat, TL.dtype),
+    return Plan(obj_pos=jnp.asarray(SIM_OBJECT_POS, TL.dtype), obj_quat=jnp.asarray(SIM_OBJECT_QUAT, TL.dtype),
                 left_pre=back(TL), left_wp=jnp.concatenate([TL[None], left], 0),
                 right_pre=back(TR), right_wp=jnp.concatenate([TR[None], right], 0))
 

@@ -19,7 +19,7 @@ from screwjax.episode import FAILURES, Plan, make_plan
 from screwjax.reward import Signals, episode_signals
 from screwjax.screw import ScrewAction, kind_code, validate_axis
 from tasks import gripper
-from tasks.base import WORKSPACE_HI, WORKSPACE_LO, Pose, Task
+from tasks.base import WORKSPACE_HI, WORKSPACE_LO, Pose, Task, world_to_sim
 
 
 def validate_action(a: ScrewAction, name: str = "action") -> None:
@@ -36,15 +36,10 @@ def validate_action(a: ScrewAction, name: str = "action") -> None:
                              f"[{WORKSPACE_LO.tolist()}, {WORKSPACE_HI.tolist()}] (world frame, m)")
 
 
-def pose_arrays(poses: Sequence[Pose]):
-    T = np.stack([p.matrix() for p in poses])
-    return T, np.stack([p.quat() for p in poses])
-
-
 @functools.partial(jax.jit, static_argnames=("kind", "timing", "theta_total"))
-def _plans(kind, s_hat, q, g_l, g_r, R_l, R_r, obj_pos, obj_quat, theta_total, timing):
+def _plans(kind, s_hat, q, g_l, g_r, R_l, R_r, world_to_sim, theta_total, timing):
     f = lambda *a: make_plan(kind, *a, theta_total=theta_total, timing=timing)
-    return jax.vmap(f)(s_hat, q, g_l, g_r, R_l, R_r, obj_pos, obj_quat)
+    return jax.vmap(f)(s_hat, q, g_l, g_r, R_l, R_r, world_to_sim)
 
 
 def make_plans(task: Task, actions: ScrewAction, poses: Sequence[Pose], instance: int = 0) -> Plan:
@@ -57,9 +52,8 @@ def make_plans(task: Task, actions: ScrewAction, poses: Sequence[Pose], instance
     rots = [task.grasp_rotations(p, instance) for p in poses]
     R_l = jnp.asarray(np.stack([r[0] for r in rots]), jnp.float32)
     R_r = jnp.asarray(np.stack([r[1] for r in rots]), jnp.float32)
-    T, quat = pose_arrays(poses)
-    return _plans(actions.kind, s, q, gl, gr, R_l, R_r, jnp.asarray(T[:, :3, 3], jnp.float32),
-                  jnp.asarray(quat, jnp.float32), float(task.theta_total), task.timing)
+    X = jnp.asarray(np.stack([world_to_sim(p) for p in poses]), jnp.float32)
+    return _plans(actions.kind, s, q, gl, gr, R_l, R_r, X, float(task.theta_total), task.timing)
 
 
 @functools.lru_cache(maxsize=None)

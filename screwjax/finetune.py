@@ -18,11 +18,11 @@ import numpy as np
 from screwjax import cem
 from screwjax.engines import make_engine, resolve_backend
 from screwjax.episode import FAILURES
-from screwjax.execute import _plans, _scorer, pose_arrays
+from screwjax.execute import _plans, _scorer
 from screwjax.metrics import axis_angle_error_deg, line_distance, offset_at_point
 from screwjax.screw import ScrewAction
 from tasks import gripper
-from tasks.base import Pose, Task
+from tasks.base import Pose, Task, world_to_sim
 
 
 def axis_errors(task: Task, s, q, pose: Pose, instance: int = 0) -> tuple[float, float]:
@@ -48,9 +48,8 @@ def _epoch_fns(task: Task, instance: int, cfg: cem.CEMConfig, kind: str, backend
         s, q, h, gl, gr = cem.candidates(cfg, init, eps)
         P = cfg.population
         rep = lambda x: jnp.broadcast_to(x, (P,) + x.shape)
-        R_l, R_r, op, oq = consts
-        return _plans(kind, s, q, gl, gr, rep(R_l), rep(R_r), rep(op), rep(oq), float(task.theta_total),
-                      task.timing)
+        R_l, R_r, X = consts
+        return _plans(kind, s, q, gl, gr, rep(R_l), rep(R_r), rep(X), float(task.theta_total), task.timing)
 
     ask = jax.jit(lambda st: cem.ask(cfg, st))
     plans = jax.jit(plans_of)
@@ -85,8 +84,7 @@ def run_trial(task: Task, init: ScrewAction, pose: Pose, cfg: cem.CEMConfig, key
     backend = resolve_backend(backend)
     step = _epoch_fns(task, instance, cfg, init.kind, backend, use_grasp)
     R_l, R_r = task.grasp_rotations(pose, instance)
-    T, quat = pose_arrays([pose])
-    consts = tuple(jnp.asarray(x, jnp.float32) for x in (R_l, R_r, T[0, :3, 3], quat[0]))
+    consts = tuple(jnp.asarray(x, jnp.float32) for x in (R_l, R_r, world_to_sim(pose)))
     ini = cem.Init(s_hat=jnp.asarray(init.s_hat, jnp.float32), q=jnp.asarray(init.q, jnp.float32),
                    h=jnp.asarray(init.h, jnp.float32), g_l=jnp.asarray(init.g_l, jnp.float32),
                    g_r=jnp.asarray(init.g_r, jnp.float32))

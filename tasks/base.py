@@ -7,8 +7,9 @@ orientations, failure thresholds, and object-instance parameters (instance 0 is 
 training object; others are "a new object of the same category").
 
 Object poses are ``(x, y, yaw)`` of the object's base on the table (m, m, rad). The base
-is a mocap body: clamped to the table (a heavy or held base), with its pose part of each
-rollout's state, so one compiled model serves every pose.
+is clamped to the table (a heavy or held base). Rollouts simulate it at its MJCF pose
+``Pose()`` and move the hands by the inverse transform, which is exact because the table
+and gravity are invariant under planar motions; so one compiled model serves every pose.
 """
 from __future__ import annotations
 
@@ -46,6 +47,12 @@ class Pose:
 
     def quat(self) -> np.ndarray:
         return np.array([np.cos(self.yaw / 2), 0.0, 0.0, np.sin(self.yaw / 2)])
+
+
+def world_to_sim(pose: Pose) -> np.ndarray:
+    """``(4, 4)`` transform from the world frame to the simulation frame, where the object
+    base sits at the MJCF's default pose ``Pose()`` (see ``screwjax.episode.make_plan``)."""
+    return Pose().matrix() @ np.linalg.inv(pose.matrix())
 
 
 @dataclasses.dataclass(frozen=True)

@@ -24,13 +24,15 @@ FINGER_KP = 1500.0  # N/m, finger position servo
 FINGER_FORCE = 30.0  # N, force limit of each finger (grip force)
 # Impedance weld. MuJoCo's soft-constraint spring is  k_eff = d k / ((1 - d) w)  with w the
 # body's invweight0, so with impedance d = 0.9 these values give (measured by
-# tests/test_gripper.py) about 1.6 kN/m translational and 30 N m/rad rotational stiffness,
-# about critically damped for the 1.1 kg hand.
+# a static deflection test) about 1.6 kN/m translational and 30 N m/rad rotational
+# stiffness. The damping is light: a step response overshoots by about 30 % (measured),
+# which the episode's approach hold lets settle before the fingers close.
 WELD_SOLREF = (-158.6, -8.6)
 WELD_IMPEDANCE = 0.9
 WELD_TORQUESCALE = 4.77
 FT_OFFSET = 0.10  # m behind the pinch point, where a real wrist sensor would sit
-PAD_FRICTION = "1.2 0.02 0.0001"  # sliding, torsional (m), rolling (m)
+# A <pair>'s friction has five numbers: tangent 1, tangent 2, torsion (m), roll 1, roll 2 (m).
+PAD_FRICTION = "1.2 1.2 0.02 0.0001 0.0001"
 
 HANDS = ("l", "r")
 
@@ -88,10 +90,16 @@ def hand_sensors(p: str) -> str:
     return "\n".join(s)
 
 
-def pad_pairs(p: str, geoms: list[str], friction: str = PAD_FRICTION, condim: int = 4) -> str:
-    """Explicit contact pairs between both pads of hand ``p`` and each geom in ``geoms``."""
+def pad_pairs(p: str, geoms: list[str], friction: str = PAD_FRICTION, condim: int = 4,
+              solref: str = "0.008 1", solimp: str = "0.95 0.99 0.001") -> str:
+    """Explicit contact pairs between both pads of hand ``p`` and each geom in ``geoms``.
+
+    ``friction`` must have five numbers (a pair's friction is anisotropic: with three, the
+    second tangent direction would get the torsional value)."""
+    if len(friction.split()) != 5:
+        raise ValueError(f"pad friction needs 5 numbers (tangent1 tangent2 torsion roll1 roll2), got {friction!r}")
     return "\n".join(
-        f'<pair geom1="{p}_pad_{s}" geom2="{g}" condim="{condim}" friction="{friction}" solref="0.008 1" solimp="0.95 0.99 0.001"/>'
+        f'<pair geom1="{p}_pad_{s}" geom2="{g}" condim="{condim}" friction="{friction}" solref="{solref}" solimp="{solimp}"/>'
         for g in geoms for s in ("a", "b"))
 
 
