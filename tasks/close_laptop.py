@@ -4,7 +4,8 @@ The laptop's base is a plate (the mocap base ``obj_base``, standing on a thin ru
 stand so its side edge overhangs); the left hand pinches the base's left (+y) side edge,
 pads closing vertically on its thickness. The lid hangs on a hinge along the base's back
 edge (object ``y`` axis) and starts open at ``open_deg`` (about 100 deg, leaning back);
-the right hand pinches the lid's top edge, pads closing on the lid's thickness. The
+the right hand pinches the lid's right side edge 3 cm below its top corner, pads
+closing on the lid's thickness. The
 hinge is a real laptop hinge: dry friction (``frictionloss``, larger than the lid's
 gravity torque, so the lid stays wherever it is left) plus a little viscous damping,
 and a joint limit at 0 deg (lid shut on the base). Success: lid angle < 10 deg.
@@ -21,18 +22,22 @@ refuses all of it; the impedance controller builds the error up into force/torqu
 wrist sensor until it exceeds ``high_force``. The error grows with the angle turned, so a
 slightly wrong axis (5 deg, 1 cm) gets further than a badly wrong one (25 deg, 4 cm).
 
+Contacts: the pads' <pair> friction is given with five numbers (see ``PAD_FRICTION``).
+
 Thresholds (measured with ``/tmp/tasks_a_check.py``, C engine, instance 0):
 
-- ``low_force = 0.8`` N: the true action's per-waypoint mean wrench stays at 3-7 N (the
+- ``low_force = 0.8`` N: the true action's per-waypoint mean wrench stays at 4-10 N (the
   hinge's 0.45 N m friction and 0.4 N m s/rad damping at a ~0.2 m lever; gravity helps
   near the end); a hand swinging in free air senses < 0.3 N. 0.8 N sits well between.
-- ``high_force = 10`` N: the true action peaks at 6-7 N (all instances, all poses tried);
-  10 N is reached within 0-9 waypoints by a 25 deg / 4 cm error, later by a 5 deg / 1 cm
-  one. The wrench of a wrong axis grows slowly because the pinched lid can slide and pivot
-  a little in the pads, so the margin over the true action is kept small on purpose.
-- ``min_gap_l = 0.012`` m (base plate 0.02 m thick) and ``min_gap_r = 0.005`` m (lid
-  0.016 m thick, 0.008-0.012 for the other instances): fingers closing past these mean the
-  plate left the pads.
+- ``high_force = 14`` N: the true action peaks at 10-12 N (all instances, all poses tried;
+  the pinch's small push left by the approach overshoot relaxes a little as the lid turns,
+  which the tared wrench reads); 14 N is reached within 1-11 waypoints by a 25 deg / 4 cm
+  error, later by a 5 deg / 1 cm one. The margin over the true action is small (~1.2x):
+  a wrong axis's wrench grows slowly because the pinched lid slides and pivots a little in
+  the pads.
+- ``min_gap_l = 0.012`` m (base plate 0.016-0.024 m thick) and ``min_gap_r = 0.005`` m (lid
+  0.016 m thick incl. bezel, 0.009-0.012 for the other instances): fingers closing past
+  these mean the plate left the pads.
 """
 from __future__ import annotations
 
@@ -47,15 +52,30 @@ from tasks import gripper
 # A <pair>'s friction has five numbers (tangent 1, tangent 2, torsion, roll 1, roll 2);
 # gripper.PAD_FRICTION's three would make the second sliding direction 0.02.
 PAD_FRICTION = "1.2 1.2 0.02 0.0001 0.0001"
+# Stiffer pad contacts on the lid (gripper.pad_pairs uses solref 0.008): less creep of the
+# soft friction constraint, so the pinch holds its place on the lid.
+PAD_SOFT = ("0.008 1", "0.95 0.99 0.001")
+
+
+def pad_pairs(p: str, geoms: list[str], solref: str = "0.008 1", solimp: str = "0.95 0.99 0.001") -> str:
+    """``gripper.pad_pairs`` with five-number friction and a settable contact softness."""
+    return "\n".join(
+        f'<pair geom1="{p}_pad_{s}" geom2="{g}" condim="4" friction="{PAD_FRICTION}" solref="{solref}" solimp="{solimp}"/>'
+        for g in geoms for s in ("a", "b"))
 
 # Left hand: approach the base's +y edge along -y, pads close vertically (object frame).
 R_LEFT = np.array([[1, 0, 0], [0, 0, -1], [0, 1, 0]], float)  # columns: hand x, y, z
 # Right hand in the *lid* frame (lid along its local -x from the hinge, normal local z):
-# approach along local +x (from the top edge towards the hinge), pads close along local z.
-R_RIGHT_LID = np.array([[0, 0, 1], [1, 0, 0], [0, 1, 0]], float)
+# approach the lid's right (-y) side edge along +y, parallel to the hinge, pads close along
+# local z. Approaching parallel to the hinge matters: the hand's approach overshoots and
+# leaves a small push along the approach axis in the pads, which the wrench tare removes in
+# the world frame; along the hinge axis that push does not turn with the lid, so the tare
+# stays valid all the way (approaching from the top edge, it turned by 90 deg and read as
+# a growing false wrench).
+R_RIGHT_LID = np.array([[-1, 0, 0], [0, 0, 1], [0, 1, 0]], float)
 
 STAND_H = 0.02  # m, rubber stand under the base plate
-EDGE_IN = 0.014  # m, right pinch point inside the lid's top edge (the approach overshoots ~1 cm deeper)
+EDGE_IN = 0.014  # m, right pinch point inside the lid's side edge (the approach overshoots ~1 cm deeper)
 
 
 def _ry(a: float) -> np.ndarray:
@@ -67,7 +87,7 @@ class CloseLaptop(Task):
     name = "close_laptop"
     kind = "revolute"
     theta_total = 1.7  # rad, close ~97 deg (the lid lags the hand by ~4 deg at the end)
-    thresholds = Thresholds(low_force=0.8, high_force=10.0, min_gap_l=0.012, min_gap_r=0.005)
+    thresholds = Thresholds(low_force=0.8, high_force=14.0, min_gap_l=0.012, min_gap_r=0.005)
     obj_sensors = ("lid_hinge",)
     instances = (
         # depth/width/lid_len: half-depth of the base (x), half-width (y), lid length (m)
@@ -75,9 +95,9 @@ class CloseLaptop(Task):
              friction=0.45, damping=0.4, lid_mass=0.30),  # training laptop (13")
         dict(depth=0.10, width=0.14, thick=0.018, lid_len=0.19, lid_thick=0.009, open_deg=98.0,
              friction=0.40, damping=0.35, lid_mass=0.25),  # 11" netbook
-        dict(depth=0.125, width=0.18, thick=0.024, lid_len=0.235, lid_thick=0.012, open_deg=102.0,
+        dict(depth=0.125, width=0.18, thick=0.024, lid_len=0.235, lid_thick=0.012, open_deg=100.0,
              friction=0.55, damping=0.5, lid_mass=0.40),  # 15" laptop
-        dict(depth=0.11, width=0.15, thick=0.016, lid_len=0.21, lid_thick=0.008, open_deg=99.0,
+        dict(depth=0.11, width=0.15, thick=0.016, lid_len=0.21, lid_thick=0.012, open_deg=99.0,
              friction=0.40, damping=0.4, lid_mass=0.25),  # thin ultrabook, opened wider
     )
 
@@ -106,7 +126,7 @@ class CloseLaptop(Task):
         <geom name="screen" type="box" size="{L / 2 - 0.012} {w - 0.012} 0.0005" pos="{-L / 2} 0 -0.0005" rgba="0.05 0.08 0.12 1"/>
       </body>
     </body>"""
-        pairs = gripper.pad_pairs("l", ["lap_base"], PAD_FRICTION) + "\n" + gripper.pad_pairs("r", ["lid"], PAD_FRICTION)
+        pairs = pad_pairs("l", ["lap_base"]) + "\n" + pad_pairs("r", ["lid"], *PAD_SOFT)
         return ObjectParts(body, pairs, sensors='<jointpos name="lid_hinge" joint="lid_hinge"/>')
 
     def _lid_pose(self, p):
@@ -114,7 +134,7 @@ class CloseLaptop(Task):
 
     def true_action_local(self, p):
         R, h = self._lid_pose(p)
-        g_r = R @ np.array([-p["lid_len"] + EDGE_IN, -0.55 * p["width"], p["lid_thick"] / 2]) + h
+        g_r = R @ np.array([-p["lid_len"] + 0.03, -p["width"] + EDGE_IN, p["lid_thick"] / 2]) + h
         g_l = np.array([-0.35 * p["depth"], p["width"] - 0.012, STAND_H + p["thick"] / 2])
         return ScrewAction(g_l=jnp.asarray(g_l, jnp.float32), g_r=jnp.asarray(g_r, jnp.float32),
                            s_hat=jnp.array([0.0, -1.0, 0.0]), q=jnp.asarray(h, jnp.float32), kind=self.kind)

@@ -11,7 +11,8 @@ sits on the track with its pull tab standing up; the right hand pinches the tab 
   teeth) and damping; its range is the zip's length ``travel``;
 - across the track (``x``) and out of the jacket (``z``): two short slide joints with
   springs (``cloth`` N/m, the fabric the track is sewn into gives a little) and hard
-  limits at +-12 mm (the fabric is taut).
+  limits: +-12 mm sideways and upwards (the fabric is taut), 2 mm downwards (the table
+  under the jacket).
 
 Success: the slider has covered at least 90 % of ``travel``.
 
@@ -22,8 +23,15 @@ drags it sideways or lifts it out of the jacket at ``sin(error)`` m per m pulled
 cloth springs and the hand's impedance in series turn that growing offset into a growing
 force and torque at the wrist (the wrench rises steadily, faster for a larger error) until
 ``high_force``; pulled upwards, the tab may instead slide out of the pads (grasp lost).
+Pulled 5 deg *downwards* the zipper completes: the approach leaves the right hand pressing
+the tab ~1 cm down (tared away), and a downward error first releases that press.
 A shifted axis (``q``) does not change a pure translation at all, so the 4 cm / 1 cm shift
 tests are not meaningful here: shifted axes behave exactly like the true one.
+
+The right pads' contacts are stiffer than ``gripper.pad_pairs``' (solref 0.004): with
+the default, the soft friction constraint lets the tab creep out of the pads (~3 cm over
+the pull) at a fraction of the friction limit. ``timing.close = 100`` steps lets the
+approach overshoot settle before the wrench is tared.
 
 Thresholds (measured with ``/tmp/tasks_a_check.py``, C engine):
 

@@ -2,11 +2,14 @@
 
 The box (the mocap base ``obj_base``, origin at the centre of its mouth on the table) is a
 tunnel open towards ``-y``: two side walls, a roof and a back wall; the table is its floor.
+The tunnel is ``clearance`` m larger than the roll on every side.
 The left hand pinches the back wall's top edge from above. The roll lies on the table
 beside the box, aligned with the tunnel, its front ``s0`` m inside the mouth. It is a
 body on three slide joints (its orientation is fixed, so the box-shaped contact geometry
-behaves like the round roll drawn around it; it can translate freely in 3D), resting on
-the table by contact, held by the right hand only through the pads' contact and friction
+behaves like the round roll drawn around it; it can translate freely in 3D). Its weight
+(~1.5 N) is compensated (``gravcomp``) so it floats centred in the tunnel's cross-section:
+resting it on the table made the table contact chatter (50 N spikes at the wrist). It is
+held by the right hand only through the pads' contact and friction
 (approach along ``+y`` from behind the roll, pads squeeze its sides). The axial slide
 carries dry friction and damping: the paper dragging on the table and the box's lining.
 Success: at least 90 % of the roll's length inside the box.
@@ -15,7 +18,7 @@ The true action is a translation of ``theta_total = 0.19`` m along ``+y`` (objec
 which takes every instance's roll to full insertion (``s0 = length - 0.19``); the hand's
 lag leaves it at ~95 %.
 
-Why a wrong axis fails: the tunnel is only ``clearance`` m wider and taller than the roll.
+Why a wrong axis fails: the tunnel is only ``clearance`` m larger than the roll all round.
 A tilted push direction carries the roll sideways into a side wall, down into the table
 or up into the roof, after ``clearance / sin(error)`` m of travel; from then on the hand's
 impedance turns the growing offset into force and torque at the wrist, plus friction on the
@@ -23,6 +26,9 @@ wall, until ``high_force``. The larger the tilt, the earlier: 25 deg fails withi
 waypoints, 5 deg after about half the insertion. A shifted axis (``q``) does not change a
 pure translation at all (the paper: for prismatic axes ``q`` is any point), so the 4 cm /
 1 cm shift tests are not meaningful here: shifted axes behave exactly like the true one.
+
+``timing.close = 100`` steps: the hand's approach overshoot pushes the roll ~1 cm in and
+recoils; the longer close lets that settle before the wrench is tared.
 
 Thresholds (measured with ``/tmp/tasks_a_check.py``, C engine):
 
