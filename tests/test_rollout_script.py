@@ -1,0 +1,114 @@
+"""scripts/rollout.py end to end (MuJoCo C engine): the JSON it writes, clear errors for bad
+input (exit code 2, no traceback), and rendering (skipped when no GL backend works)."""
+from __future__ import annotations
+
+import importlib.util
+import json
+import pathlib
+
+import numpy as np
+import pytest
+
+ROOT = pathlib.Path(__file__).resolve().parents[1]
+
+
+def _load_script():
+    spec = importlib.util.spec_from_file_location("rollout_script", ROOT / "scripts" / "rollout.py")
+    mod = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(mod)
+    return mod
+
+
+@pytest.fixture(scope="module")
+def script():
+    return _load_script()
+
+
+@pytest.fixture(scope="module")
+def bottle_run(script, tmp_path_factory):
+    d = tmp_path_factory.mktemp("rollout")
+    out, plot = d / "r.json", d / "w.png"
+    res = script.main(["--task", "open_bottle", "--batch", "2", "--backend", "c", "--seed", "1",
+                       "--out", str(out), "--plot", str(plot), "--quiet"])
+    return res, json.loads(out.read_text()), plot
+
+
+def test_json_shape_and_values(bottle_run):
+    res, js, plot = bottle_run
+    assert js["task"] == "open_bottle" and js["backend"] == "c"
+    assert len(js["rollouts"]) == 2
+    poses = []
+    for r in js["rollouts"]:
+        assert set(r) >= {"success", "failure", "waypoints_completed", "mean_wrench", "pose", "axis"}
+        assert r["failure"] in ("none", "low_force", "high_force", "grasp_lost", "nan")
+        assert 0 <= r["waypoints_completed"] <= js["waypoints_total"]
+        assert set(r["pose"]) == {"x", "y", "yaw"}
+        assert {"kind", "s_hat", "q", "g_l", "g_r"} <= set(r["axis"])
+        assert abs(np.linalg.norm(r["axis"]["s_hat"]) - 1) < 1e-5
+        # The true axis on the training bottle: success at both novel poses, no failure.
+        assert r["success"] and r["failure"] == "none" and r["waypoints_completed"] == js["waypoints_total"]
+        assert r["axis_error_deg"] < 1e-3 and r["axis_error_cm"] < 1e-3
+        assert js["thresholds"]["low_force"] < r["mean_wrench"] < js["thresholds"]["high_force"]
+        poses.append((r["pose"]["x"], r["pose"]["y"], r["pose"]["yaw"]))
+    assert poses[0] != poses[1]  # each rollout at its own pose
+    assert js["rollouts"][0] == json.loads(json.dumps(res["rollouts"][0]))
+    assert plot.stat().st_size > 10_000
+
+
+def test_perturbed_axis_is_perturbed_by_the_requested_amount(script):
+    res = script.main(["--task", "open_bottle", "--batch", "2", "--backend", "c", "--seed", "2",
+                       "--perturb-deg", "25", "--quiet"])
+    for r in res["rollouts"]:
+        assert abs(r["axis_error_deg"] - 25) < 0.01
+        assert not r["success"] and r["failure"] in ("high_force", "grasp_lost")
+
+
+@pytest.mark.parametrize("args, msg", [
+    (["--task", "no_such_task"], "unknown task"),
+    (["--axis", "nan,0,1,0,0,0.1"], "finite"),
+    (["--axis", "0,0,0,0,0,0.1"], "zero length"),
+    (["--axis", "0,0,1"], "6 comma-separated"),
+    (["--grasp", "3,0,0.1,0,0,0.2"], "outside the workspace"),
+    (["--pose", "5,0,0"], "outside the workspace"),
+    (["--batch", "0"], "positive integer"),
+    (["--backend", "gpu"], "invalid choice"),
+])
+def test_bad_input_exits_2_with_message(script, capsys, args, msg):
+    with pytest.raises(SystemExit) as e:
+        script.main(args + ["--backend", "c"] if "--backend" not in args else args)
+    assert e.value.code == 2
+    err = capsys.readouterr().err
+    assert msg in err and "Traceback" not in err
+
+
+def test_help_lists_flags(script, capsys):
+    with pytest.raises(SystemExit) as e:
+        script.main(["--help"])
+    assert e.value.code == 0
+    out = capsys.readouterr().out
+    for flag in ("--task", "--axis", "--perturb-deg", "--perturb-cm", "--batch", "--backend", "--out",
+                 "--video", "--plot", "--seed"):
+        assert flag in out
+
+
+def test_render_replays_the_c_engine_and_draws(tmp_path):
+    from screwjax import render
+    from screwjax.execute import make_plans, rollout_plans
+    from tasks import get_task
+    from tasks.base import Pose
+    task, pose = get_task("open_bottle"), Pose(0.47, 0.03, 0.2)
+    a = task.true_action(pose)
+    # The replay steps the C engine's own controls: the same sensor trace.
+    ref = np.asarray(rollout_plans(task, make_plans(task, a, [pose]), backend="c").sensordata[0])
+    np.testing.assert_allclose(render.replay_trace(task, a, pose).astype(np.float32), ref, atol=1e-4)
+    ok, why = render.gl_available()
+    if not ok:
+        pytest.skip(f"no GL backend: {why}")
+    img = render.render_still(task, pose, tmp_path / "s.png", width=160, height=120, frame="world")
+    assert img.shape == (120, 160, 3) and img.std() > 5 and (tmp_path / "s.png").stat().st_size > 1000
+    frames = render.render_frames(task, a.to_dict(), {"x": 0.47, "y": 0.03, "yaw": 0.2}, width=64, height=48,
+                                  steps=[0, task.timing.nstep], shadows=False)
+    assert [f.step for f in frames] == [0, task.timing.nstep]
+    assert np.abs(frames[0].image.astype(int) - frames[1].image.astype(int)).mean() > 0.5  # hands moved
+    p = render.write_video([f.image for f in frames], tmp_path / "v.mp4", fps=5)
+    assert p.exists() and p.suffix in (".mp4", ".gif")
