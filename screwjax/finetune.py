@@ -14,8 +14,9 @@ from typing import Callable, Optional
 import jax
 import jax.numpy as jnp
 import numpy as np
+from jax.sharding import Mesh
 
-from screwjax import cem
+from screwjax import cem, shard
 from screwjax.engines import make_engine, resolve_backend
 from screwjax.episode import FAILURES
 from screwjax.execute import _plans, _scorer
@@ -39,14 +40,19 @@ def axis_errors(task: Task, s, q, pose: Pose, instance: int = 0) -> tuple[float,
 
 
 @functools.lru_cache(maxsize=None)
-def _epoch_fns(task: Task, instance: int, cfg: cem.CEMConfig, kind: str, backend: str, use_grasp: bool):
-    """Jitted pieces of one epoch, shared by every trial with the same settings."""
+def _epoch_fns(task: Task, instance: int, cfg: cem.CEMConfig, kind: str, backend: str, use_grasp: bool,
+               mesh: Optional[Mesh] = None):
+    """Jitted pieces of one epoch, shared by every trial with the same settings.
+
+    ``mesh`` (MJX only, more than one device): the population is padded and sharded over
+    it by :func:`screwjax.shard.make_epoch`; ``None`` keeps the unsharded fused step.
+    """
     score = _scorer(task, instance, use_grasp)
     eng = make_engine(backend, task.model(instance), task.timing, gripper.FINGER_OPEN)
 
     def plans_of(init, eps, consts):
         s, q, h, gl, gr = cem.candidates(cfg, init, eps)
-        P = cfg.population
+        P = eps.shape[0]  # cfg.population, or a device's share of the padded population
         rep = lambda x: jnp.broadcast_to(x, (P,) + x.shape)
         R_l, R_r, X = consts
         return _plans(kind, s, q, gl, gr, rep(R_l), rep(R_r), rep(X), float(task.theta_total), task.timing)
@@ -54,6 +60,10 @@ def _epoch_fns(task: Task, instance: int, cfg: cem.CEMConfig, kind: str, backend
     ask = jax.jit(lambda st: cem.ask(cfg, st))
     plans = jax.jit(plans_of)
     tell = jax.jit(lambda st, eps, sig: cem.tell(cfg, st, eps, sig.waypoints, sig.mean_wrench, sig.failure))
+
+    if backend == "mjx" and mesh is not None:
+        evaluate = lambda eps, init, consts: score(*eng._run(plans_of(init, eps, consts)))
+        return shard.make_epoch(cfg, evaluate, mesh, n_args=2)
 
     if backend == "mjx":
         def fused(st, init, consts):
@@ -72,23 +82,35 @@ def _epoch_fns(task: Task, instance: int, cfg: cem.CEMConfig, kind: str, backend
 
 def run_trial(task: Task, init: ScrewAction, pose: Pose, cfg: cem.CEMConfig, key: jax.Array,
               backend: str = "auto", instance: int = 0, use_grasp: bool = True,
-              on_epoch: Optional[Callable[[dict], None]] = None) -> dict:
+              on_epoch: Optional[Callable[[dict], None]] = None,
+              mesh: Optional[Mesh | int] = None) -> dict:
     """Fine-tune ``init`` (world frame) with CEM until the first success or ``cfg.epochs``.
 
     Returns a JSON-friendly dict: success, epochs (refits before the success, the paper's
     convention: 0 = the first epoch succeeded), episodes (index of the first successful
     episode, 1-based; all episodes run if none succeeded), final axis and its errors,
     and a per-epoch history.
+
+    ``mesh``: a :class:`jax.sharding.Mesh` (or a device count for
+    :func:`screwjax.shard.make_mesh`) to shard the population over (MJX backend only;
+    ignored by the C engine). ``None`` or a single device keeps the unsharded path.
     """
     cfg.validate()
     backend = resolve_backend(backend)
-    step = _epoch_fns(task, instance, cfg, init.kind, backend, use_grasp)
+    if isinstance(mesh, int):
+        mesh = shard.make_mesh(mesh)
+    if backend != "mjx" or (mesh is not None and mesh.devices.size == 1):
+        mesh = None
+    step = (_epoch_fns(task, instance, cfg, init.kind, backend, use_grasp) if mesh is None else
+            _epoch_fns(task, instance, cfg, init.kind, backend, use_grasp, mesh))
     R_l, R_r = task.grasp_rotations(pose, instance)
     consts = tuple(jnp.asarray(x, jnp.float32) for x in (R_l, R_r, world_to_sim(pose)))
     ini = cem.Init(s_hat=jnp.asarray(init.s_hat, jnp.float32), q=jnp.asarray(init.q, jnp.float32),
                    h=jnp.asarray(init.h, jnp.float32), g_l=jnp.asarray(init.g_l, jnp.float32),
                    g_r=jnp.asarray(init.g_r, jnp.float32))
     st = cem.init_state(cfg, key)
+    if mesh is not None:
+        st, ini, consts = shard.replicate((st, ini, consts), mesh)
     history, success, first_ep, final = [], False, None, None
     P = cfg.population
     for epoch in range(cfg.epochs):

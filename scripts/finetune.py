@@ -9,6 +9,10 @@ Examples:
   python scripts/finetune.py                                   # one task, paper budget, CPU
   python scripts/finetune.py --task all --trials 3 --budget paper --init demo --demo-noise-level 3
   python scripts/finetune.py --task open_bottle --population 256 --epochs 5 --backend mjx
+  python scripts/finetune.py --backend mjx --population 256 --devices 4   # shard over 4 GPUs
+
+Multi-host: set JAX_COORDINATOR_ADDRESS, JAX_NUM_PROCESSES and JAX_PROCESS_ID (or
+SCREWJAX_DISTRIBUTED=auto under Slurm / Open MPI) on every process; see docs/scaling.md.
 """
 from __future__ import annotations
 
@@ -45,6 +49,9 @@ def parse(argv=None):
     p.add_argument("--checkpoint", type=pathlib.Path, help="predictor checkpoint dir for --init model")
     p.add_argument("--backend", choices=["auto", "mjx", "c"], default="auto",
                    help="auto: MJX on a GPU/TPU, MuJoCo C on a CPU")
+    p.add_argument("--devices", type=int, default=None,
+                   help="devices to shard each CEM population over (MJX backend only; default: all "
+                        "local devices; 1 = unsharded). Multi-host: devices per process")
     p.add_argument("--instance", type=int, default=0, help="object instance (0 = training object)")
     p.add_argument("--out", type=pathlib.Path, default=pathlib.Path("runs/finetune"))
     p.add_argument("--no-plot", action="store_true")
@@ -68,6 +75,8 @@ def parse(argv=None):
     for k in ("sigma_s", "sigma_q", "init_noise_deg", "init_noise_cm"):
         if getattr(a, k) < 0:
             p.error(f"--{k.replace('_', '-')} must be >= 0, got {getattr(a, k)}")
+    if a.devices is not None and a.devices < 1:
+        p.error(f"--devices must be >= 1, got {a.devices}")
     if a.init == "model" and a.checkpoint is None:
         p.error("--init model needs --checkpoint DIR (from scripts/train.py)")
     return p, a
@@ -99,12 +108,33 @@ def initial_action(task, pose, a, rng):
 def main(argv=None):
     parser, a = parse(argv)
     setup_jax()
+    from screwjax import shard
+    try:
+        shard.maybe_init_distributed()
+    except ValueError as e:
+        parser.error(str(e))
     import jax
     import numpy as np
     from tqdm import tqdm
     from screwjax import cem
+    from screwjax.engines import resolve_backend
     from screwjax.finetune import axis_errors, run_trial
     from tasks import TASKS, get_task
+
+    main_proc = shard.is_main_process()
+    mesh = None
+    if resolve_backend(a.backend) == "mjx":
+        try:
+            mesh = shard.make_mesh(a.devices)
+        except ValueError as e:
+            parser.error(f"--devices: {e}")
+        lay = shard.describe(mesh, a.population)
+        if main_proc and lay["devices"] > 1:
+            print(f"population {a.population} sharded over {lay['devices']} devices "
+                  f"({lay['processes']} process(es)), padded to {lay['padded_population']}", flush=True)
+    elif a.devices not in (None, 1):
+        print(f"note: --devices {a.devices} ignored: the MuJoCo C engine runs on CPU threads "
+              f"(use --backend mjx to shard over devices)", flush=True)
 
     names = list(TASKS) if a.task == "all" else [a.task]
     cfg = cem.CEMConfig(population=a.population, elites=a.elites, epochs=a.epochs, sigma_s=a.sigma_s,
@@ -126,22 +156,26 @@ def main(argv=None):
             ang0, cm0 = axis_errors(task, init.s_hat, init.q, pose, a.instance)
             key, k = jax.random.split(key)
             bar = tqdm(total=a.epochs, desc=f"{task.name} trial {trial + 1}/{a.trials}", unit="epoch",
-                       leave=False, file=sys.stderr)
+                       leave=False, file=sys.stderr, disable=not main_proc)
             def on_epoch(rec):
                 bar.update(1)
                 bar.set_postfix(wp=rec["best_waypoints"], err=f"{rec['best_axis_error_deg']:.1f}deg",
                                 succ=rec["successes"])
-            r = run_trial(task, init, pose, cfg, k, backend=a.backend, instance=a.instance, on_epoch=on_epoch)
+            r = run_trial(task, init, pose, cfg, k, backend=a.backend, instance=a.instance, on_epoch=on_epoch,
+                          mesh=mesh)
             bar.close()
             r.update(trial=trial + 1, init_axis_error_deg=ang0, init_axis_error_cm=cm0, init_kind=init.kind)
             trials.append(r)
-            print(f"{task.name:13s} trial {trial + 1}: {'success' if r['success'] else 'FAIL   '} "
-                  f"epochs={r['epochs']} episodes={r['episodes']:3d}  axis error {ang0:5.1f} deg/{cm0:4.1f} cm "
-                  f"-> {r['axis_error_deg']:5.1f} deg/{r['axis_error_cm']:4.1f} cm", flush=True)
+            if main_proc:
+                print(f"{task.name:13s} trial {trial + 1}: {'success' if r['success'] else 'FAIL   '} "
+                      f"epochs={r['epochs']} episodes={r['episodes']:3d}  axis error {ang0:5.1f} deg/{cm0:4.1f} cm "
+                      f"-> {r['axis_error_deg']:5.1f} deg/{r['axis_error_cm']:4.1f} cm", flush=True)
     wall = time.time() - t0
-    from screwjax.engines import resolve_backend
+    if not main_proc:  # multi-host: every process computed the same trials; process 0 writes
+        return
     config = {k: (str(v) if isinstance(v, pathlib.Path) else v) for k, v in vars(a).items()}
-    config.update(backend_resolved=resolve_backend(a.backend), wall_s=wall, device=device_info())
+    config.update(backend_resolved=resolve_backend(a.backend), wall_s=wall, device=device_info(),
+                  sharding=shard.describe(mesh, a.population))
     out = write_json(a.out / "finetune.json", {"config": config, "trials": trials})
     print_table(trials, a)
     print(f"\nwrote {out}  ({wall:.1f} s)")
