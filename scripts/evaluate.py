@@ -33,16 +33,29 @@ def test_instances(args) -> dict:
                                                      **learn.random_bottle_pose(rng)) for i in range(args.poses)]
         return out
     if args.task:
-        # ------------------------------------------------------------------ TASK HOOK
-        # Novel poses of task NAME from the simulated depth camera; unseen instances from the
-        # task's object variants. Expected: get_task(args.task).novel_observations(n, seed).
+        # Novel poses of the training object (instance 0) and of every unseen instance
+        # (task.instances[1:]) through the simulated depth camera; the labels are the
+        # task's ground truth at each pose (true axis, contacts from the true grasp points).
+        from screwjax import camera
+        from tasks import get_task
+        sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+        from train import camera_config
         try:
-            from tasks import get_task  # noqa: F401
-        except ImportError as e:
-            raise SystemExit(f"--task {args.task}: the task suite (tasks.get_task) is not importable yet "
-                             f"({e}); use --synthetic bottle or --demo-dir DIR") from e
-        raise SystemExit("--task: hook in scripts/evaluate.py:test_instances is not wired yet")
-        # ---------------------------------------------------------------- END TASK HOOK
+            task = get_task(args.task)
+        except (ValueError, ModuleNotFoundError) as e:
+            raise SystemExit(f"--task {args.task}: {e}") from e
+        cfg = camera_config(args)
+        out = {}
+        for inst in range(len(task.instances)):
+            poses = [task.sample_pose(rng) for _ in range(args.poses)]
+            obs = camera.get_camera(task, inst, cfg).capture(poses, seed=args.seed * 1000 + inst)
+            exs = []
+            for i, pose in enumerate(poses):
+                a = task.true_action(pose, inst)
+                exs.append(learn.Example(obs.points[i], obs.labels[i], np.asarray(a.s_hat, np.float32),
+                                         np.asarray(a.q, np.float32), np.asarray(a.g_l), np.asarray(a.g_r)))
+            out["training object" if inst == 0 else f"instance {inst}"] = exs
+        return out
     raise SystemExit("give a data source: --task NAME, --synthetic bottle or --demo-dir DIR")
 
 
@@ -64,6 +77,20 @@ def demo_instances(args) -> dict:
     return {"demo_object": out}
 
 
+def print_appendix_table(result: dict, label: str) -> None:
+    """The paper's appendix table: per object, mean line distance (m) and angle (deg);
+    plus contact accuracy when a segmentation net was evaluated."""
+    rows = result["per_instance"]
+    print(f"\n{'object':22s} | {label}")
+    print("-" * 24 + "+" + "-" * 40)
+    for k, v in rows.items():
+        cell = f"{v['axis_error_cm'] / 100:.2f} m, {v['axis_error_deg']:.1f} deg"
+        if "contacts" in v:
+            cell += f"  (contact acc {v['contacts']['accuracy']:.2f})"
+        print(f"{k:22s} | {cell}")
+    print()
+
+
 def main(argv=None) -> int:
     p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("--checkpoint", required=True)
@@ -74,6 +101,8 @@ def main(argv=None) -> int:
     p.add_argument("--seed", type=int, default=1)
     p.add_argument("--points", type=int, default=None, help="default: the training --points")
     p.add_argument("--grasp-radius", type=float, default=0.03)
+    p.add_argument("--camera-size", default="160x160", help="--task: depth-camera window WxH pixels")
+    p.add_argument("--label", default=None, help="column name in the printed table (default: the checkpoint)")
     p.add_argument("--out", required=True)
     args = p.parse_args(argv)
 
@@ -120,6 +149,7 @@ def main(argv=None) -> int:
     with open(args.out, "w") as f:
         json.dump(result, f, indent=2)
     print(json.dumps({k: v for k, v in result.items() if k != "per_instance"}))
+    print_appendix_table(result, args.label or os.path.basename(os.path.normpath(args.checkpoint)))
     for k, v in result["per_instance"].items():
         print(f"  {k:12s} {v['axis_error_deg']:6.2f} deg {v['axis_error_cm']:6.2f} cm  offset {v['offset_cm']:6.2f} cm"
               + (f"  IoU L/R {v['contacts']['iou_left']} / {v['contacts']['iou_right']}" if "contacts" in v else ""))

@@ -54,21 +54,65 @@ def load_training_example(args) -> tuple[list, dict]:
         return [ex], dict(source="synthetic", name="bottle", kind="revolute",
                           bottle=learn.TRAIN_BOTTLE.__dict__)
     if args.task:
-        # ------------------------------------------------------------------ TASK HOOK
-        # Wire the simulated task suite here: one demonstration of task NAME rendered by the
-        # (MJX) depth camera -> object cloud (N, 3) in the world frame, per-point contact labels
-        # and the demonstrated screw axis. Expected (to be confirmed with tasks/):
-        #   task = get_task(args.task); demo = task.demo_observation(seed=args.seed)
-        #   return [learn.Example(demo.cloud, demo.labels, demo.s_hat, demo.q)], {...}
-        try:
-            from tasks import get_task  # noqa: F401
-        except ImportError as e:
-            raise SystemExit(f"--task {args.task}: the task suite (tasks.get_task) is not importable yet "
-                             f"({e}); use --synthetic bottle or --demo-dir DIR for now") from e
-        raise SystemExit("--task: tasks.get_task exists but the camera -> cloud hook in "
-                         "scripts/train.py:load_training_example is not wired yet")
-        # ---------------------------------------------------------------- END TASK HOOK
+        # One simulated demonstration of task NAME: the depth camera's cloud of the training
+        # object at one pose (screwjax.camera), the screw axis fitted to a noisy simulated
+        # human demo at that pose (screwjax.extract.fit_screw, mapped from the left hand's
+        # frame to the world), contact labels from the task's grasp points.
+        ex, info = task_demo_example(args.task, args.seed, args.demo_noise_level, camera_config(args))
+        return [ex], info
     raise SystemExit("give a data source: --task NAME, --synthetic bottle or --demo-dir DIR")
+
+
+def camera_config(args):
+    """The virtual depth camera of ``--camera-size WxH`` (Tiago intrinsics, see screwjax.camera)."""
+    from screwjax.camera import CameraConfig
+    try:
+        w, h = (int(v) for v in args.camera_size.lower().split("x"))
+    except ValueError as e:
+        raise SystemExit(f"--camera-size must look like 160x160, got {args.camera_size!r}") from e
+    return CameraConfig(width=w, height=h, points=max(args.points, 2048), grasp_radius=args.grasp_radius)
+
+
+def task_demo_example(name: str, seed: int, noise_level: int, cam_cfg, instance: int = 0):
+    """(Example, source info) of one simulated demonstration of task ``name``.
+
+    The demo pose is ``task.sample_pose(default_rng(seed))``; the demo is
+    ``tasks.demo.simulated_demo`` at level ``noise_level``; its fitted axis (world frame)
+    labels the camera's cloud of the object at that pose.
+    """
+    from screwjax import camera
+    from screwjax.extract import fit_screw
+    from screwjax.screw import transform_axis
+    from tasks import get_task
+    from tasks.demo import simulated_demo
+    from screwjax.finetune import axis_errors
+    try:
+        task = get_task(name)
+    except (ValueError, ModuleNotFoundError) as e:
+        raise SystemExit(f"--task {name}: {e}") from e
+    rng = np.random.default_rng(seed)
+    pose = task.sample_pose(rng)
+    L, R = simulated_demo(task, pose, noise_level, rng, instance=instance)
+    fit = fit_screw(L, R)
+    # The predictor's actions have the task's kind (screwjax.predict), so the label is that
+    # kind's fit; the MAP kind is recorded (at level 3 a prismatic push can come out as a
+    # large-radius revolute3d, whose axis is perpendicular to the push).
+    kf = fit.fits[task.kind]
+    s, q = (np.asarray(x, np.float32) for x in transform_axis(L[0], kf.s_hat, kf.q))
+    ex = camera.example(task, pose, s, q, instance=instance, cfg=cam_cfg, seed=seed)
+    ang, cm = axis_errors(task, s, q, pose, instance)
+    info = dict(source="task", task=name, kind=task.kind, instance=instance,
+                pose=dict(x=pose.x, y=pose.y, yaw=pose.yaw), demo_noise_level=noise_level,
+                demo_map_kind=fit.kind, label_kind=task.kind, demo_axis_error_deg=ang, demo_axis_error_cm=cm,
+                camera=camera_dict(cam_cfg), n_object_points=int(len(np.unique(ex.cloud, axis=0))))
+    print(f"[task {name}] demo at {pose}: MAP kind {fit.kind}, {task.kind} axis error {ang:.2f} deg / {cm:.2f} cm "
+          f"against the truth; cloud {info['n_object_points']} object points")
+    return ex, info
+
+
+def camera_dict(cfg) -> dict:
+    import dataclasses
+    return dataclasses.asdict(cfg)
 
 
 def _plot(path: str, curves: dict) -> None:
@@ -94,7 +138,7 @@ def _plot(path: str, curves: dict) -> None:
 def main(argv=None) -> int:
     p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     src = p.add_argument_group("data source (one of)")
-    src.add_argument("--task", help="task name (simulated camera; hook not wired yet)")
+    src.add_argument("--task", help="task name: simulated depth camera + one simulated demo (screwjax.camera)")
     src.add_argument("--demo-dir", help="folder with cloud.npy and screw_action.json")
     src.add_argument("--synthetic", choices=["bottle"], help="synthetic training object")
     p.add_argument("--pretrain", action="store_true",
@@ -113,6 +157,9 @@ def main(argv=None) -> int:
     p.add_argument("--lr", type=float, default=1e-3)
     p.add_argument("--lr-halve-every", type=int, default=500)
     p.add_argument("--width-scale", type=float, default=1.0, help="shrink all layer widths (CPU runs)")
+    p.add_argument("--demo-noise-level", type=int, default=3, choices=[0, 1, 2, 3, 4, 5],
+                   help="--task: noise level of the simulated human demo (paper levels 1-5)")
+    p.add_argument("--camera-size", default="160x160", help="--task: depth-camera window WxH pixels")
     p.add_argument("--grasp-radius", type=float, default=0.03, help="m, contact labels from g_l/g_r")
     p.add_argument("--no-progress", action="store_true")
     args = p.parse_args(argv)

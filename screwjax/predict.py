@@ -1,0 +1,85 @@
+"""Screw actions from the trained PointNet: camera cloud at a pose -> ScrewAction (world frame).
+
+``predict_action(checkpoint_dir, task, pose, instance)`` is what ``scripts/finetune.py
+--init model`` calls: the simulated head camera (:mod:`screwjax.camera`) observes the object
+at ``pose``, the regression net (``checkpoint_dir/regression`` from ``scripts/train.py``,
+or a regression checkpoint folder itself) predicts the axis ``(s_hat, q)`` in the world
+frame, and the action gets ``kind = task.kind``.
+
+Grasp points: by default (``grasps="true"``) the task's pre-defined grasp points, as
+``--init demo`` does, so that CEM compares axis sources only. ``grasps="model"`` uses the
+segmentation net (``checkpoint_dir/segmentation``): the mean of the points predicted left /
+right. Those are surface points of the visible contact regions, not pinch points inside
+the object (a bottle's side grasp pinches its axis), so they are reported rather than
+executed by default; a class with no predicted point falls back to the true grasp point.
+"""
+from __future__ import annotations
+
+import functools
+import os
+from typing import Optional
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+
+from screwjax import augment as aug
+from screwjax import learn
+from screwjax.camera import CameraConfig, get_camera
+from screwjax.screw import ScrewAction
+from tasks.base import Pose, Task
+
+
+def _has_ckpt(d: str) -> bool:
+    return os.path.isdir(d) and any(x.isdigit() for x in os.listdir(d))
+
+
+@functools.lru_cache(maxsize=16)
+def load(checkpoint_dir: str, net: str = "regression"):
+    """``(Predictor, CameraConfig of its training camera, points, meta)`` of ``checkpoint_dir/net`` (cached per path).
+
+    Raises ``ValueError`` if there is no such checkpoint.
+    """
+    d = os.path.join(checkpoint_dir, net)
+    if not _has_ckpt(d):
+        if net == "regression" and _has_ckpt(checkpoint_dir):
+            d = checkpoint_dir
+        else:
+            raise ValueError(f"no {net} checkpoint under {checkpoint_dir} (train one with scripts/train.py)")
+    meta = learn.read_meta(d)
+    tr, st = learn.load_trained(d)
+    cam = (meta.get("source") or {}).get("camera")
+    cfg = CameraConfig(**cam) if cam else CameraConfig()
+    return learn.Predictor(tr, st), cfg, tr.cfg.points, meta
+
+
+def predict_axis(checkpoint_dir, task: Task, poses, instance: int = 0, seed: int = 0):
+    """Predicted axes for a list of poses: ``(s_hat (B, 3), q (B, 3), clouds (B, n, 3))``, world."""
+    pred, cfg, points, _ = load(os.path.abspath(str(checkpoint_dir)))
+    obs = get_camera(task, instance, cfg).capture(list(poses), seed=seed, grasps=False)
+    key = jax.random.PRNGKey(seed)
+    clouds = jnp.stack([aug.resample_cloud(jax.random.fold_in(key, i), c, n=points)
+                        for i, c in enumerate(obs.points)])
+    s, q = pred.axes(clouds)
+    return np.asarray(s), np.asarray(q), np.asarray(clouds)
+
+
+def predict_action(checkpoint_dir, task: Task, pose: Pose, instance: int = 0, grasps: str = "true",
+                   seed: int = 0) -> ScrewAction:
+    """The model's screw action for the object ``instance`` at ``pose`` (world frame).
+
+    ``grasps``: ``"true"`` (the task's grasp points) or ``"model"`` (segmentation net).
+    """
+    if grasps not in ("true", "model"):
+        raise ValueError(f"grasps must be 'true' or 'model', got {grasps!r}")
+    s, q, clouds = predict_axis(checkpoint_dir, task, [pose], instance, seed)
+    true = task.true_action(pose, instance)
+    g_l, g_r = np.asarray(true.g_l), np.asarray(true.g_r)
+    if grasps == "model":
+        seg, _, _, _ = load(os.path.abspath(str(checkpoint_dir)), "segmentation")
+        _, gl, vl, gr, vr = (np.asarray(x)[0] for x in seg.contacts(clouds))
+        g_l = gl if vl else g_l
+        g_r = gr if vr else g_r
+    return ScrewAction(g_l=jnp.asarray(g_l, jnp.float32), g_r=jnp.asarray(g_r, jnp.float32),
+                       s_hat=jnp.asarray(s[0], jnp.float32), q=jnp.asarray(q[0], jnp.float32),
+                       kind=task.kind)
