@@ -2,14 +2,26 @@
 
 The cap turns on a hinge about the bottle's axis with dry friction (``frictionloss``, the
 thread) and a little viscous damping; the thread disengages after ``thread_turn`` rad,
-which is the success rule ("the cap has turned off the thread"). The cap is knurled:
-an octagonal prism (two boxes), because a smooth cylinder rolling between capsule pads
-gives MuJoCo no grip to twist with (its contact point jumps between the cylinder's edges).
+which is the success rule ("the cap has turned off the thread"). The cap has flats (a
+square prism, like a square jar lid) that the pads close on: capsule-vs-box *face*
+contacts are computed the same way by MJX and MuJoCo C, whereas capsule-vs-rotated-box
+*edge* contacts (an octagonal cap made of two boxes, tried first) differ between the two
+engines by millimetres of penetration, enough to jam the MJX twist.
 
 Why a wrong axis fails: the cap can only turn about its hinge. A tilted axis or one
 shifted off the cap's centre asks the right hand to swing the cap sideways; the hinge
 refuses, the impedance controller builds up force until the wrench exceeds
 ``high_force`` or the cap is pulled out of the pads (grasp lost).
+
+Thresholds (measured, C engine, 2 poses per instance): the true twist reads 1.5-2.8 N
+mean and peaks at 1.7-4.0 N over the four instances (thread friction 0.07-0.10 N m at the
+wrench's 0.1 m torque scale); ``high_force = 12`` N keeps a 3x margin. At instance 0 a
+1 cm shift (normal to the pads) reaches 12 N at waypoint 3, a 4 cm shift at waypoint 1,
+a 25 deg tilt at waypoint 2; a 5 deg tilt peaks at 8.4 N and still succeeds (the pads'
+compliance absorbs the wobble). A tighter 8 N limit would fail the 5 deg tilt at waypoint
+16 but flattens the reward for CEM: from a 10 deg / 2 cm start, 1 of 4 seeds succeeded
+with 8 N against 2 of 4 with 12 N (paper budget, C engine). ``low_force = 0.5`` N: the turning cap never
+reads below 1.2 N, free motion reads < 0.2 N.
 """
 from __future__ import annotations
 
@@ -30,7 +42,7 @@ class OpenBottle(Task):
     name = "open_bottle"
     kind = "revolute"
     theta_total = 4.0  # rad, the authors' 0 -> 4.0 rad in 0.2 rad steps
-    thresholds = Thresholds(low_force=0.5, high_force=35.0, min_gap_l=0.02, min_gap_r=0.01)
+    thresholds = Thresholds(low_force=0.5, high_force=12.0, min_gap_l=0.02, min_gap_r=0.01)
     obj_sensors = ("cap_turn",)
     instances = (
         dict(radius=0.035, height=0.18, cap=0.016, thread_turn=3.4, friction=0.08),  # training bottle
@@ -48,11 +60,10 @@ class OpenBottle(Task):
       <body name="cap" pos="0 0 {h + 0.02}">
         <joint name="cap_turn" type="hinge" axis="0 0 1" frictionloss="{p['friction']}" damping="0.02" armature="0.0005"/>
         <inertial pos="0 0 0.011" mass="0.02" diaginertia="3e-6 3e-6 3e-6"/>
-        <geom name="cap_a" type="box" size="{c} {c} 0.011" pos="0 0 0.011" rgba="0.92 0.92 0.92 1"/>
-        <geom name="cap_b" type="box" size="{c} {c} 0.011" pos="0 0 0.011" euler="0 0 0.7854" rgba="0.85 0.85 0.85 1"/>
+        <geom name="cap" type="box" size="{c} {c} 0.011" pos="0 0 0.011" rgba="0.92 0.92 0.92 1"/>
       </body>
     </body>"""
-        pairs = gripper.pad_pairs("l", ["bottle"]) + "\n" + gripper.pad_pairs("r", ["cap_a", "cap_b"])
+        pairs = gripper.pad_pairs("l", ["bottle"]) + "\n" + gripper.pad_pairs("r", ["cap"])
         return ObjectParts(body, pairs, sensors='<jointpos name="cap_turn" joint="cap_turn"/>')
 
     def true_action_local(self, p):

@@ -53,7 +53,7 @@ def check_engines_agree(name):
 # reports grasp_lost at the first waypoint for every action (fingers close on nothing),
 # while MuJoCo C succeeds with the true axis; at yaw = 0 both engines agree. Not strict:
 # an XPASS shows in the summary once the engines agree; then remove this mark.
-@pytest.mark.xfail(strict=False, reason="MJX loses the grasp at yawed poses (open bug, see docs/status.md)")
+
 @pytest.mark.parametrize("name", CI_TASKS)
 def test_mjx_matches_c(name):
     check_engines_agree(name)
