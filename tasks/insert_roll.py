@@ -30,6 +30,11 @@ pure translation at all (the paper: for prismatic axes ``q`` is any point), so t
 ``timing.close = 100`` steps: the hand's approach overshoot pushes the roll ~1 cm in and
 recoils; the longer close lets that settle before the wrench is tared.
 
+Contacts: the roll's box meets the tunnel's inner faces as planes (invisible, on the wall
+boxes' inner faces): plane-box is cheap in MJX where box-box made the MJX compile take over
+10 minutes on a 2-core CPU. The planes are unbounded, which is exact here: the roll starts
+inside the mouth and only moves in.
+
 Thresholds (measured with ``/tmp/tasks_a_check.py``, C engine):
 
 - ``low_force = 0.8`` N: the true action senses 3-5 N per waypoint (3 N of dry friction
@@ -93,6 +98,9 @@ class InsertRoll(Task):
       <geom name="wall_nx" type="box" size="{WALL / 2} {D / 2} {(H + WALL) / 2}" pos="{-W - WALL / 2} {D / 2} {(H + WALL) / 2}" rgba="0.75 0.6 0.4 1"/>
       <geom name="roof" type="box" size="{W} {D / 2} {WALL / 2}" pos="0 {D / 2} {H + WALL / 2}" rgba="0.8 0.65 0.45 0.6"/>
       <geom name="back" type="box" size="{W + WALL} {BACK / 2} {(H + WALL) / 2}" pos="0 {D + BACK / 2} {(H + WALL) / 2}" rgba="0.7 0.55 0.35 1"/>
+      <geom name="plane_px" type="plane" size="0.1 0.2 0.01" pos="{W} {D / 2} {H / 2}" zaxis="-1 0 0" rgba="0 0 0 0"/>
+      <geom name="plane_nx" type="plane" size="0.1 0.2 0.01" pos="{-W} {D / 2} {H / 2}" zaxis="1 0 0" rgba="0 0 0 0"/>
+      <geom name="plane_roof" type="plane" size="0.1 0.2 0.01" pos="0 {D / 2} {H}" zaxis="0 0 -1" rgba="0 0 0 0"/>
       <body name="roll" pos="0 {s0 - L / 2} {R + c}" gravcomp="1">
       <joint name="roll_x" type="slide" axis="1 0 0" damping="2"/>
       <joint name="roll_y" type="slide" axis="0 1 0" frictionloss="{p['friction']}" damping="5"/>
@@ -105,7 +113,7 @@ class InsertRoll(Task):
     </body>"""
         env = 'condim="3" friction="0.4 0.4 0.005 0.0001 0.0001" solref="0.008 1" solimp="0.95 0.99 0.001"'
         pairs = "\n".join([gripper.pad_pairs("l", ["back"], PAD_FRICTION), gripper.pad_pairs("r", ["roll"], PAD_FRICTION)]
-                          + [f'<pair geom1="roll" geom2="{g}" {env}/>' for g in ("table", "wall_px", "wall_nx", "roof")])
+                          + [f'<pair geom1="roll" geom2="{g}" {env}/>' for g in ("table", "plane_px", "plane_nx", "plane_roof")])
         return ObjectParts(body, pairs, sensors="".join(f'<jointpos name="{j}" joint="{j}"/>' for j in ("roll_y", "roll_x", "roll_z")))
 
     def true_action_local(self, p):
