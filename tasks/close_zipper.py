@@ -23,8 +23,9 @@ drags it sideways or lifts it out of the jacket at ``sin(error)`` m per m pulled
 cloth springs and the hand's impedance in series turn that growing offset into a growing
 force and torque at the wrist (the wrench rises steadily, faster for a larger error) until
 ``high_force``; pulled upwards, the tab may instead slide out of the pads (grasp lost).
-Pulled 5 deg *downwards* the zipper completes: the approach leaves the right hand pressing
-the tab ~1 cm down (tared away), and a downward error first releases that press.
+Pulled 5 deg *upwards* (out of the jacket) the zipper completes (20 waypoints, success):
+the approach leaves the right hand pressing the tab ~1 cm down (tared away), and an upward
+error first releases that press, then uses the cloth's 12 mm of give.
 A shifted axis (``q``) does not change a pure translation at all, so the 4 cm / 1 cm shift
 tests are not meaningful here: shifted axes behave exactly like the true one.
 
