@@ -22,7 +22,7 @@ refuses all of it; the impedance controller builds the error up into force/torqu
 wrist sensor until it exceeds ``high_force``. The error grows with the angle turned, so a
 slightly wrong axis (5 deg, 1 cm) gets further than a badly wrong one (25 deg, 4 cm).
 
-Contacts: the pads' <pair> friction is given with five numbers (see ``PAD_FRICTION``).
+Contacts: ``gripper.pad_pairs`` (five-number, isotropic pad friction).
 
 Thresholds (measured with ``/tmp/tasks_a_check.py``, C engine, instance 0):
 
@@ -49,19 +49,10 @@ from screwjax.screw import ScrewAction
 from tasks.base import ObjectParts, Task
 from tasks import gripper
 
-# A <pair>'s friction has five numbers (tangent 1, tangent 2, torsion, roll 1, roll 2);
-# gripper.PAD_FRICTION's three would make the second sliding direction 0.02.
-PAD_FRICTION = "1.2 1.2 0.02 0.0001 0.0001"
 # Stiffer pad contacts on the lid (gripper.pad_pairs uses solref 0.008): less creep of the
 # soft friction constraint, so the pinch holds its place on the lid.
 PAD_SOFT = ("0.008 1", "0.95 0.99 0.001")
 
-
-def pad_pairs(p: str, geoms: list[str], solref: str = "0.008 1", solimp: str = "0.95 0.99 0.001") -> str:
-    """``gripper.pad_pairs`` with five-number friction and a settable contact softness."""
-    return "\n".join(
-        f'<pair geom1="{p}_pad_{s}" geom2="{g}" condim="4" friction="{PAD_FRICTION}" solref="{solref}" solimp="{solimp}"/>'
-        for g in geoms for s in ("a", "b"))
 
 # Left hand: approach the base's +y edge along -y, pads close vertically (object frame).
 R_LEFT = np.array([[1, 0, 0], [0, 0, -1], [0, 1, 0]], float)  # columns: hand x, y, z
@@ -126,7 +117,7 @@ class CloseLaptop(Task):
         <geom name="screen" type="box" size="{L / 2 - 0.012} {w - 0.012} 0.0005" pos="{-L / 2} 0 -0.0005" rgba="0.05 0.08 0.12 1"/>
       </body>
     </body>"""
-        pairs = pad_pairs("l", ["lap_base"]) + "\n" + pad_pairs("r", ["lid"], *PAD_SOFT)
+        pairs = gripper.pad_pairs("l", ["lap_base"]) + "\n" + gripper.pad_pairs("r", ["lid"], solref=PAD_SOFT[0], solimp=PAD_SOFT[1])
         return ObjectParts(body, pairs, sensors='<jointpos name="lid_hinge" joint="lid_hinge"/>')
 
     def _lid_pose(self, p):

@@ -54,16 +54,7 @@ from screwjax.screw import ScrewAction
 from tasks.base import ObjectParts, Task
 from tasks import gripper
 
-# A <pair>'s friction has five numbers (tangent 1, tangent 2, torsion, roll 1, roll 2);
-# gripper.PAD_FRICTION's three would make the second sliding direction 0.02.
-PAD_FRICTION = "1.2 1.2 0.02 0.0001 0.0001"
 
-
-def pad_pairs(p: str, geoms: list[str], solref: str = "0.008 1", solimp: str = "0.95 0.99 0.001") -> str:
-    """``gripper.pad_pairs`` with five-number friction and a settable contact softness."""
-    return "\n".join(
-        f'<pair geom1="{p}_pad_{s}" geom2="{g}" condim="4" friction="{PAD_FRICTION}" solref="{solref}" solimp="{solimp}"/>'
-        for g in geoms for s in ("a", "b"))
 
 # Both hands from above, pads closing along object x (columns: hand x, y, z; z = approach).
 R_DOWN = np.array([[0, 1, 0], [1, 0, 0], [0, 0, -1]], float)
@@ -114,7 +105,7 @@ class CloseZipper(Task):
         <geom name="tab" type="box" size="{tb / 2} {TAB_L} {TAB_H / 2}" pos="0 0 {SLIDER[2] + TAB_H / 2}" rgba="0.85 0.85 0.85 1"/>
       </body>
     </body>"""
-        pairs = pad_pairs("l", ["stop"]) + "\n" + pad_pairs("r", ["tab"], *PAD_SOFT)
+        pairs = gripper.pad_pairs("l", ["stop"]) + "\n" + gripper.pad_pairs("r", ["tab"], solref=PAD_SOFT[0], solimp=PAD_SOFT[1])
         sensors = "".join(f'<jointpos name="{j}" joint="{j}"/>' for j in ("slider_y", "slider_x", "slider_z"))
         return ObjectParts(body, pairs, sensors=sensors)
 

@@ -55,9 +55,6 @@ from screwjax.screw import ScrewAction
 from tasks.base import ObjectParts, Task
 from tasks import gripper
 
-# A <pair>'s friction has five numbers (tangent 1, tangent 2, torsion, roll 1, roll 2);
-# gripper.PAD_FRICTION's three would make the second sliding direction 0.02.
-PAD_FRICTION = "1.2 1.2 0.02 0.0001 0.0001"
 
 # Hand orientations in the object frame (columns: hand x, y, z; z = approach).
 R_LEFT = np.array([[-1, 0, 0], [0, 1, 0], [0, 0, -1]], float)  # from above, pads close along y
@@ -112,7 +109,7 @@ class InsertRoll(Task):
       </body>
     </body>"""
         env = 'condim="3" friction="0.4 0.4 0.005 0.0001 0.0001" solref="0.008 1" solimp="0.95 0.99 0.001"'
-        pairs = "\n".join([gripper.pad_pairs("l", ["back"], PAD_FRICTION), gripper.pad_pairs("r", ["roll"], PAD_FRICTION)]
+        pairs = "\n".join([gripper.pad_pairs("l", ["back"]), gripper.pad_pairs("r", ["roll"])]
                           + [f'<pair geom1="roll" geom2="{g}" {env}/>' for g in ("table", "plane_px", "plane_nx", "plane_roof")])
         return ObjectParts(body, pairs, sensors="".join(f'<jointpos name="{j}" joint="{j}"/>' for j in ("roll_y", "roll_x", "roll_z")))
 
