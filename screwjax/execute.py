@@ -77,8 +77,7 @@ def execute(task: Task, actions: ScrewAction, poses: Sequence[Pose], instance: i
             backend: str = "auto", use_grasp: bool = True, validate: bool = True) -> Signals:
     """Roll out ``B = len(poses)`` screw actions (world frame) and return their :class:`Signals`."""
     if validate:
-        validate_action(jax.tree.map(np.asarray, actions) if actions.s_hat.ndim == 1 else
-                        jax.tree.map(lambda x: np.asarray(x), actions))
+        validate_action(jax.tree.map(np.asarray, actions))  # batched fields are checked row-wise
     plans = make_plans(task, actions, poses, instance)
     return score(task, rollout_plans(task, plans, instance, backend), instance, use_grasp)
 
