@@ -118,6 +118,10 @@ def main(argv=None) -> int:
     print(f"{args.folder.name}: kind={res.kind} scores={ {k: round(v, 3) for k, v in res.scores.items()} }")
     print(f"  s_hat={np.round(res.s_hat, 3).tolist()} q={np.round(res.q, 3).tolist()} (base, m)")
     print(f"  axis vs vertical {dg['angle_to_vertical_deg']:.1f} deg; to cloud centroid {dg['axis_to_cloud_centroid_m'] * 100:.1f} cm")
+    nz = res.report.get("noise", {})
+    if nz:
+        print(f"  stated noise: sigma_pos {nz['sigma_pos_m'] * 1000:.1f} mm, sigma_rot {np.degrees(nz['sigma_rot_rad']):.1f} deg "
+              f"(raw tracker, rotations smoothed over +-{nz['smooth_half_window']} frames)")
     print(f"  frames used {len(res.used)}/{len(res.recording)}; wrote {args.out}")
     return 0
 

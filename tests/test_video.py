@@ -184,3 +184,58 @@ def test_real_bottle_recording(tmp_path):
     assert cloud.shape == (2048, 3) and cloud.dtype == np.float32
     assert (tmp_path / "demo.png").is_file()
     assert len(d["frames"]["used"]) >= 3
+
+
+def _rot(axis, deg):
+    a = np.asarray(axis, float) / np.linalg.norm(axis)
+    th = np.radians(deg)
+    Kx = np.array([[0, -a[2], a[1]], [a[2], 0, -a[0]], [-a[1], a[0], 0]])
+    return np.eye(3) + np.sin(th) * Kx + (1 - np.cos(th)) * Kx @ Kx
+
+
+def test_lift_hand_orientation_from_tracker_relative_depth():
+    # Flat depth (the sensor sees no tilt), but the tracker says the index side is nearer
+    # than the pinky side: the palm normal must tilt about the fingers' direction (u).
+    depth = np.full((480, 640), 0.7, np.float32)
+    lm = _hand()
+    rel = (lm[:, 1] - lm[0, 1]) * 0.5  # z grows with v: the hand is tilted 26.6 deg about u
+    lh = L.lift_hand(HandDetection(lm, 0.1, rel_depth_px=rel), depth, K, np.eye(4), "right")
+    n = lh.pose[:3, 2]
+    ang = np.degrees(np.arccos(abs(n[2])))
+    assert ang == pytest.approx(np.degrees(np.arctan(0.5)), abs=0.5)
+    np.testing.assert_allclose(lh.pose[:3, 3], [0, 0, 0.7], atol=1e-6)  # position still from depth
+    flat = L.lift_hand(HandDetection(lm, 0.1), depth, K, np.eye(4), "right")  # no tracker depth
+    assert abs(abs(flat.pose[2, 2]) - 1) < 1e-6
+
+
+def test_mean_rotation_and_smoothing():
+    Rs = np.stack([_rot([0, 0, 1], d) for d in (-10, 0, 10)])
+    np.testing.assert_allclose(L.mean_rotation(Rs), np.eye(3), atol=1e-9)
+    rng = np.random.default_rng(0)
+    poses = []
+    for t in range(12):
+        T = np.eye(4)
+        T[:3, :3] = _rot([0, 0, 1], 5 * t) @ _rot(rng.normal(size=3), 4.0)  # smooth + 4 deg noise
+        T[:3, 3] = [0.01 * t, 0, 0]
+        poses.append(T)
+    tr = L.clean_trajectory(poses, {})
+    sm = L.smooth_rotations(tr, 2)
+    err = lambda P: np.mean([np.degrees(np.arccos(np.clip((np.trace(_rot([0, 0, 1], 5 * t).T @ P[t, :3, :3]) - 1) / 2, -1, 1)))
+                             for t in range(2, 10)])
+    assert err(sm.poses) < err(tr.poses)
+    np.testing.assert_allclose(sm.poses[:, :3, 3], tr.poses[:, :3, 3])  # positions untouched
+    assert L.smooth_rotations(tr, 0) is tr
+
+
+def test_rotation_outliers_flipped_palm():
+    poses = []
+    for t in range(10):
+        T = np.eye(4)
+        T[:3, :3] = _rot([0, 0, 1], 4 * t)  # a steady 4 deg/frame turn is kept
+        T[:3, 3] = [0.01 * t, 0, 0]
+        poses.append(T)
+    poses[5] = poses[5].copy()
+    poses[5][:3, :3] = _rot([1, 0, 0], 150) @ poses[5][:3, :3]  # palm normal flipped
+    tr = L.clean_trajectory(poses, {})
+    assert tr.status[5] == "interpolated" and "orientation" in tr.reasons[5]
+    assert [s for t, s in enumerate(tr.status) if t != 5] == ["measured"] * 9

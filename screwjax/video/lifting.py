@@ -24,6 +24,9 @@ FG_BAND_M = 0.04  # depth band above the nearest surface that still counts as th
 MIN_RANGE_M, MAX_RANGE_M = 0.25, 2.5  # plausible camera range of a hand (Astra S: ~0.4-2 m)
 JUMP_M = 0.10  # a wrist this far from its neighbours' consensus is an outlier
 MAX_GAP = 3  # interior gaps up to this many frames are interpolated, longer ones dropped
+ROT_JUMP_DEG = 30.0  # a palm orientation this far from its neighbours' mean is an outlier
+ORIENT_FROM_TRACKER = True  # palm orientation from the tracker's relative landmark depth when it has one
+SMOOTH_HALF_WINDOW = 2  # rotations averaged over +-this many frames (0: off)
 
 
 def backproject(uv: np.ndarray, z: np.ndarray, K: np.ndarray) -> np.ndarray:
@@ -188,7 +191,17 @@ def lift_hand(det: HandDetection, depth: np.ndarray, K: np.ndarray, T_base_cam: 
         notes.append(f"depth of {', '.join(names)} replaced by the palm's foreground depth")
     zp = z[palm]
     P = backproject(lm[palm], zp, K)
-    R_cam = palm_frame(P[0], P[1], P[2], P[3], hand)
+    rel = getattr(det, "rel_depth_px", None)
+    if ORIENT_FROM_TRACKER and rel is not None and np.all(np.isfinite(np.asarray(rel)[palm])):
+        # Orientation from the tracker's own relative depth (pixels, same scale as u at
+        # the image plane -> metres at depth zf: * zf / fx) around the palm's measured depth;
+        # the sensor depth (misaligned on moving hands) only places the wrist.
+        rp = np.asarray(rel, np.float64)[palm]
+        zo = zf + (rp - rp.mean()) * zf / K[0, 0]
+        Po = backproject(lm[palm], zo, K)
+        R_cam = palm_frame(Po[0], Po[1], Po[2], Po[3], hand)
+    else:
+        R_cam = palm_frame(P[0], P[1], P[2], P[3], hand)
     T_cam_hand = np.eye(4)
     T_cam_hand[:3, :3], T_cam_hand[:3, 3] = R_cam, P[0]
     return LiftedHand(T_base_cam @ T_cam_hand, pts_all, "", notes)
@@ -231,8 +244,43 @@ def _slerp(Ra: np.ndarray, Rb: np.ndarray, w: float) -> np.ndarray:
     return Ra @ (np.eye(3) + np.sin(a) * Kx + (1 - np.cos(a)) * Kx @ Kx)
 
 
+def _geodesic_deg(Ra: np.ndarray, Rb: np.ndarray) -> float:
+    return float(np.degrees(np.arccos(np.clip((np.trace(Ra.T @ Rb) - 1) / 2, -1.0, 1.0))))
+
+
+def rotation_outliers(P: np.ndarray, ok: np.ndarray, rot_jump_deg: float = ROT_JUMP_DEG) -> list[tuple[int, float]]:
+    """Frames whose palm orientation is an outlier, found greedily (worst first).
+
+    A frame is an outlier when its rotation is more than ``rot_jump_deg`` from the chordal
+    mean of its up-to-4 nearest valid neighbours in time and more than 3x their own spread
+    about that mean (a fast but smooth rotation spreads the neighbours, so it is kept). The
+    worst one is removed and the test repeated, so two adjacent flips do not hide each other.
+    Seen on the shared recordings: MediaPipe's landmarks of a hand turning edge-on flip
+    the palm normal for a frame or two (``insert_roll_1`` frames 21-22, 25-26: 40-130 deg).
+    """
+    ok = np.asarray(ok, bool).copy()
+    out: list[tuple[int, float]] = []
+    while True:
+        idx = np.nonzero(ok)[0]
+        worst = None
+        for t in idx:
+            others = idx[idx != t]
+            if len(others) < 2:
+                continue
+            near = others[np.argsort(np.abs(others - t), kind="stable")[:4]]
+            Rm = mean_rotation(P[near, :3, :3])
+            d = _geodesic_deg(P[t, :3, :3], Rm)
+            spread = float(np.median([_geodesic_deg(P[s, :3, :3], Rm) for s in near]))
+            if d > rot_jump_deg and d > 3 * spread and (worst is None or d > worst[1]):
+                worst = (int(t), d)
+        if worst is None:
+            return sorted(out)
+        ok[worst[0]] = False
+        out.append(worst)
+
+
 def clean_trajectory(poses: Sequence[Optional[np.ndarray]], reasons: dict[int, str], jump_m: float = JUMP_M,
-                     max_gap: int = MAX_GAP) -> Trajectory:
+                     max_gap: int = MAX_GAP, rot_jump_deg: float = ROT_JUMP_DEG) -> Trajectory:
     """Drop outliers and fill short gaps of a per-frame pose list; every change is reported.
 
     A measured wrist is an outlier (``"depth jump"``) when it lies more than ``jump_m``
@@ -270,6 +318,9 @@ def clean_trajectory(poses: Sequence[Optional[np.ndarray]], reasons: dict[int, s
     for t, d in out:
         ok[t] = False
         rs[t] = f"depth jump / outlier: wrist {d * 100:.0f} cm from its neighbours' median"
+    for t, d in rotation_outliers(P, ok, rot_jump_deg):
+        ok[t] = False
+        rs[t] = f"orientation jump / outlier: palm {d:.0f} deg from its neighbours' mean"
     status = ["measured" if o else "dropped" for o in ok]
     idx = np.nonzero(ok)[0]
     Q = P.copy()
@@ -287,3 +338,33 @@ def clean_trajectory(poses: Sequence[Optional[np.ndarray]], reasons: dict[int, s
         if status[t] == "dropped" and t in rs and not rs[t].startswith("dropped"):
             rs[t] = f"dropped: {rs[t]}"
     return Trajectory(Q, status, {t: rs[t] for t in range(T) if status[t] != "measured"})
+
+
+def mean_rotation(Rs: np.ndarray, w: Optional[np.ndarray] = None) -> np.ndarray:
+    """Chordal L2 mean of rotations ``(n, 3, 3)`` (optional weights ``(n,)``): the rotation
+    nearest (Frobenius) to their weighted sum, via SVD."""
+    Rs = np.asarray(Rs, np.float64)
+    w = np.ones(len(Rs)) if w is None else np.asarray(w, np.float64)
+    M = np.einsum("n,nij->ij", w, Rs)
+    U, _, Vt = np.linalg.svd(M)
+    D = np.diag([1.0, 1.0, np.sign(np.linalg.det(U @ Vt))])
+    return U @ D @ Vt
+
+
+def smooth_rotations(traj: Trajectory, half_window: int = SMOOTH_HALF_WINDOW) -> Trajectory:
+    """Average each usable frame's rotation with its usable neighbours within ``half_window``
+    frames (chordal mean, triangular weights); positions are left as measured.
+
+    Why: per-frame palm orientation noise (several degrees from landmark jitter) makes
+    a rotation between the hands appear where there is none; a hand's orientation changes
+    little over +-1 frame of these recordings, while its noise is independent per frame.
+    """
+    if half_window <= 0:
+        return traj
+    P = traj.poses.copy()
+    ok = traj.usable
+    for t in np.nonzero(ok)[0]:
+        nb = [s for s in range(t - half_window, t + half_window + 1) if 0 <= s < len(ok) and ok[s]]
+        w = np.array([half_window + 1 - abs(s - t) for s in nb], np.float64)
+        P[t, :3, :3] = mean_rotation(traj.poses[nb, :3, :3], w)
+    return Trajectory(P, list(traj.status), dict(traj.reasons))

@@ -23,6 +23,7 @@ from screwjax.video.tracking import HandAssignment, HandDetection, HandDetector,
 
 N_CLOUD = 2048
 MIN_FRAMES = 3  # frames with both hands needed to fit a screw
+NOISE_FLOOR_M, NOISE_FLOOR_RAD = 2e-3, float(np.radians(1.0))  # same floors as fit_screw's own estimate
 PLANE_SAMPLES = 30000  # RANSAC runs on a random subset of the depth points (speed)
 
 
@@ -104,6 +105,31 @@ def axis_diagnostics(s_hat: np.ndarray, q: np.ndarray, cloud: np.ndarray) -> dic
             "footprint_circle_radius_m": rad}
 
 
+def tracker_noise(left: np.ndarray, right: np.ndarray, half_window: Optional[int] = None) -> dict:
+    """Noise scales of the relative motion, measured on the *unsmoothed* wrist poses
+    ``left, right (N, 4, 4)`` and stated to ``fit_screw`` for the smoothed ones.
+
+    ``screwjax.extract.estimate_noise`` (second differences of ``inv(left) @ right``) on the
+    raw poses gives the per-frame tracker noise, floored at ``NOISE_FLOOR_M`` /
+    ``NOISE_FLOOR_RAD`` (``fit_screw`` would estimate it on the smoothed poses, where it is
+    far too small: smoothing removes exactly the high frequencies that estimate looks at).
+
+    The rotation scale stated is the raw per-frame one, not the smaller ``f * sigma`` of the
+    averaged rotations (``f = sqrt(sum w^2) / sum w`` for the smoothing weights ``w``): the
+    averaged residuals are correlated over about ``1 / f^2`` frames, and an i.i.d.
+    likelihood with ``sigma`` instead of ``f * sigma`` divides the evidence by that
+    correlation length (the effective number of independent frames). ``f`` is reported.
+    """
+    from screwjax.extract import estimate_noise, relative_motion
+
+    hw = L.SMOOTH_HALF_WINDOW if half_window is None else half_window
+    sp, sr = (float(x) for x in estimate_noise(relative_motion(np.asarray(left), np.asarray(right))))
+    sp, sr = max(sp, NOISE_FLOOR_M), max(sr, NOISE_FLOOR_RAD)
+    w = np.array([hw + 1 - abs(k) for k in range(-hw, hw + 1)], np.float64)
+    f = float(np.sqrt((w ** 2).sum()) / w.sum())
+    return {"sigma_pos_m": sp, "sigma_rot_rad": sr, "smoothed_rot_noise_factor": f, "smooth_half_window": int(hw)}
+
+
 def extract_demo(folder: str | Path, detector: Optional[HandDetector] = None, progress: bool = False,
                  fit_fn: Optional[Callable] = None, seed: int = 0) -> DemoResult:
     """Run the whole front end on a recording folder (see :mod:`recording` for the layout).
@@ -157,15 +183,21 @@ def extract_demo(folder: str | Path, detector: Optional[HandDetector] = None, pr
             if lh.pose is None:
                 fails[hand][t] = lh.reason
             notes += [(t, f"{hand}: {n}") for n in lh.notes]
-    trajs = {h: L.clean_trajectory([lh.pose if lh is not None else None for lh in lifted[h]], fails[h])
-             for h in ("left", "right")}
+    raw = {h: L.clean_trajectory([lh.pose if lh is not None else None for lh in lifted[h]], fails[h])
+           for h in ("left", "right")}
+    trajs = {h: L.smooth_rotations(raw[h]) for h in ("left", "right")}
     both = trajs["left"].usable & trajs["right"].usable
     used = [int(t) for t in np.nonzero(both)[0]]
     if len(used) < MIN_FRAMES:
         raise ValueError(f"{rec.folder}: only {len(used)} frames have both hands (need {MIN_FRAMES}); "
                          f"hands detected per frame: {n_det}; left: {trajs['left'].reasons}; right: {trajs['right'].reasons}")
 
-    fit = (fit_fn or _default_fit())(trajs["left"].poses[used], trajs["right"].poses[used])
+    noise = tracker_noise(raw["left"].poses[used], raw["right"].poses[used])
+    if fit_fn is None:
+        fit = _default_fit()(trajs["left"].poses[used], trajs["right"].poses[used],
+                             sigma_pos=noise["sigma_pos_m"], sigma_rot=noise["sigma_rot_rad"])
+    else:
+        fit = fit_fn(trajs["left"].poses[used], trajs["right"].poses[used])
     s_left, q_left = np.asarray(fit.s_hat, float), np.asarray(fit.q, float)
     s_base, q_base = _transform_axis(trajs["left"].poses[used[0]], s_left, q_left)
 
@@ -226,6 +258,7 @@ def extract_demo(folder: str | Path, detector: Optional[HandDetector] = None, pr
                      left=trajs["left"], right=trajs["right"], lifted=lifted, used=used, assignment=asg,
                      plane=(n, d), ref_frame=ref, recording=rec)
     res.report = _report(res, n_det, notes, len(obj), contacts)
+    res.report["noise"] = noise
     return res
 
 

@@ -49,12 +49,18 @@ class HandDetection:
         from the backend's convention to the person's.
       support: how many detector passes agreed on this hand (>= 1).
       sources: names of those passes (for the report).
+      rel_depth_px: ``(21,)`` the backend's own depth of each landmark relative to the
+        wrist, in pixels of the full frame (MediaPipe's normalised ``z`` times the width of
+        the image it ran on; positive = further from the camera), or ``None`` when the
+        backend has none. Used for the palm orientation (see
+        :func:`screwjax.video.lifting.lift_hand`).
     """
 
     landmarks_px: np.ndarray
     p_left: float
     support: int = 1
     sources: list[str] = field(default_factory=list)
+    rel_depth_px: Optional[np.ndarray] = None
 
     @property
     def centre_px(self) -> np.ndarray:
@@ -146,9 +152,11 @@ class MediaPipeHands:
             c = hd.classification[0]
             pts = np.array([[p.x * w, p.y * h] for p in lm.landmark], dtype=np.float64)
             pts = pts * [sx, sy] + [x0, y0]
+            # MediaPipe's z: depth relative to the wrist, same scale as x (normalised by width).
+            zr = np.array([p.z * w * sx for p in lm.landmark], dtype=np.float64)
             who = mediapipe_label_to_person(c.label)
             p_left = float(c.score) if who == "left" else 1.0 - float(c.score)
-            out.append((source, pts, p_left))
+            out.append((source, pts, p_left, zr))
         return out
 
     def detect_sequence(self, images: Sequence[np.ndarray], progress: bool = False) -> list[list[HandDetection]]:
@@ -206,7 +214,8 @@ class MediaPipeHands:
             w = np.array([self._VOTE_W[d[0]] for d in cl])
             p = np.array([d[2] for d in cl])
             out.append(HandDetection(landmarks_px=cl[0][1], p_left=float((w * p).sum() / w.sum()),
-                                     support=len(cl), sources=[d[0] for d in cl]))
+                                     support=len(cl), sources=[d[0] for d in cl],
+                                     rel_depth_px=cl[0][3] if len(cl[0]) > 3 else None))
         return out
 
 
