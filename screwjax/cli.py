@@ -19,6 +19,17 @@ def setup_jax(cache: bool = True) -> None:
         jax.config.update("jax_persistent_cache_min_compile_time_secs", 1.0)
 
 
+def start_distributed(parser) -> None:
+    """:func:`setup_jax`, then ``jax.distributed`` from the environment when it is set;
+    a malformed environment becomes an argument error instead of a traceback."""
+    setup_jax()
+    from screwjax import shard
+    try:
+        shard.maybe_init_distributed()
+    except ValueError as e:
+        parser.error(str(e))
+
+
 def device_info() -> dict:
     import jax
     import platform

@@ -21,7 +21,7 @@ import pathlib
 import sys
 import time
 
-from screwjax.cli import device_info, setup_jax, write_json
+from screwjax.cli import device_info, start_distributed, write_json
 
 
 def parse(argv=None):
@@ -107,12 +107,8 @@ def initial_action(task, pose, a, rng):
 
 def main(argv=None):
     parser, a = parse(argv)
-    setup_jax()
+    start_distributed(parser)
     from screwjax import shard
-    try:
-        shard.maybe_init_distributed()
-    except ValueError as e:
-        parser.error(str(e))
     import jax
     import numpy as np
     from tqdm import tqdm

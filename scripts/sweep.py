@@ -40,7 +40,7 @@ import time
 from types import SimpleNamespace
 from typing import Any, Optional
 
-from screwjax.cli import device_info, setup_jax, write_json
+from screwjax.cli import device_info, start_distributed, write_json
 
 _HERE = pathlib.Path(__file__).resolve().parent
 SUMMARY_FIELDS = ("task", "noise_level", "population", "trials", "successes", "success_rate",
@@ -259,12 +259,8 @@ def plot(rows: list[dict], path: pathlib.Path) -> pathlib.Path:
 
 def main(argv: Optional[list[str]] = None) -> Optional[dict]:
     parser, a = parse(argv)
-    setup_jax()
+    start_distributed(parser)
     from screwjax import shard
-    try:
-        shard.maybe_init_distributed()
-    except ValueError as e:
-        parser.error(str(e))
     import numpy as np
     from tqdm import tqdm
     from screwjax.engines import resolve_backend
