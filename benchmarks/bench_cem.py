@@ -96,8 +96,9 @@ def main():
                 row["mjx_over_c"] = row["mjx_rollouts_per_s"] / row["c_rollouts_per_s"]
             res["rows"].append(row)
             print(json.dumps(row), flush=True)
-    a.out.parent.mkdir(parents=True, exist_ok=True)
-    a.out.write_text(json.dumps(res, indent=2))
+            # Written after every row so that a run stopped at a time limit keeps what it measured.
+            a.out.parent.mkdir(parents=True, exist_ok=True)
+            a.out.write_text(json.dumps(res, indent=2))
     print(f"wrote {a.out}")
 
 
