@@ -239,3 +239,34 @@ def test_rotation_outliers_flipped_palm():
     tr = L.clean_trajectory(poses, {})
     assert tr.status[5] == "interpolated" and "orientation" in tr.reasons[5]
     assert [s for t, s in enumerate(tr.status) if t != 5] == ["measured"] * 9
+
+
+def test_mirrored_skeleton_gets_the_same_palm_frame():
+    # A right hand fitted with a LEFT-hand skeleton (index and pinky knuckles swapped, the
+    # tracker's own handedness says "left"): computing the palm frame with the assigned
+    # hand's chirality flips the normal; with the skeleton's chirality it is the true frame.
+    from screwjax.video.tracking import INDEX_MCP, PINKY_MCP, landmark_chirality
+
+    depth = np.full((480, 640), 0.7, np.float32)
+    lm = _hand()
+    rel = (lm[:, 1] - lm[0, 1]) * 0.5
+    true = L.lift_hand(HandDetection(lm, 0.1, rel_depth_px=rel, model_p_left=0.1), depth, K, np.eye(4), "right")
+    sw = lm.copy()
+    sw[[INDEX_MCP, PINKY_MCP]] = lm[[PINKY_MCP, INDEX_MCP]]
+    rs = rel.copy()
+    rs[[INDEX_MCP, PINKY_MCP]] = rel[[PINKY_MCP, INDEX_MCP]]
+    mirrored = HandDetection(sw, 0.6, rel_depth_px=rs, model_p_left=0.9)
+    assert landmark_chirality(mirrored, "right") == "left"
+    assert landmark_chirality(HandDetection(sw, 0.6), "right") == "right"  # unknown: assigned hand
+    fixed = L.lift_hand(mirrored, depth, K, np.eye(4), "right")
+    np.testing.assert_allclose(fixed.pose, true.pose, atol=1e-9)
+    assert fixed.chirality == "left" and any("left-hand fit" in n for n in fixed.notes)
+    naive = L.lift_hand(HandDetection(sw, 0.6, rel_depth_px=rs), depth, K, np.eye(4), "right")
+    assert naive.pose[:3, 2] @ true.pose[:3, 2] < -0.99  # what happened before: normal flipped
+
+
+def test_chirality_outliers_keep_the_majority():
+    assert L.chirality_outliers(["right"] * 5 + [None, "left", "left", "right"]) == [6, 7]
+    assert L.chirality_outliers(["left"] * 3 + ["right"] * 9) == [0, 1, 2]
+    assert L.chirality_outliers(["left", "right", None]) == []  # tie: nothing dropped
+    assert L.chirality_outliers([None, None]) == []

@@ -13,7 +13,7 @@ from typing import Optional, Sequence
 
 import numpy as np
 
-from screwjax.video.tracking import INDEX_MCP, MIDDLE_MCP, PINKY_MCP, WRIST, HandDetection
+from screwjax.video.tracking import INDEX_MCP, MIDDLE_MCP, PINKY_MCP, WRIST, HandDetection, landmark_chirality
 
 
 # One set of constants for every recording (never tuned per recording).
@@ -141,12 +141,15 @@ class LiftedHand:
       points: ``(21, 3)`` every landmark in the base frame (NaN where depth was missing).
       reason: why lifting failed (``""`` on success).
       notes: non-fatal remarks (hole search used, palm landmark depth replaced).
+      chirality: ``"left"`` / ``"right"``: chirality of the skeleton the landmarks describe
+        (:func:`~screwjax.video.tracking.landmark_chirality`), used for the palm frame.
     """
 
     pose: Optional[np.ndarray]
     points: np.ndarray
     reason: str = ""
     notes: list[str] = field(default_factory=list)
+    chirality: str = ""
 
 
 def lift_hand(det: HandDetection, depth: np.ndarray, K: np.ndarray, T_base_cam: np.ndarray,
@@ -191,6 +194,12 @@ def lift_hand(det: HandDetection, depth: np.ndarray, K: np.ndarray, T_base_cam: 
         notes.append(f"depth of {', '.join(names)} replaced by the palm's foreground depth")
     zp = z[palm]
     P = backproject(lm[palm], zp, K)
+    # The palm frame needs the chirality of the skeleton the landmarks describe, which is
+    # not always the assigned hand's (a right hand tracked as a mirrored left one).
+    chir = landmark_chirality(det, hand)
+    if chir != hand:
+        notes.append(f"landmarks are a {chir}-hand fit (tracker handedness {det.model_p_left:.2f} left); "
+                     f"palm frame computed with {chir}-hand chirality")
     rel = getattr(det, "rel_depth_px", None)
     if ORIENT_FROM_TRACKER and rel is not None and np.all(np.isfinite(np.asarray(rel)[palm])):
         # Orientation from the tracker's own relative depth (pixels, same scale as u at
@@ -199,12 +208,33 @@ def lift_hand(det: HandDetection, depth: np.ndarray, K: np.ndarray, T_base_cam: 
         rp = np.asarray(rel, np.float64)[palm]
         zo = zf + (rp - rp.mean()) * zf / K[0, 0]
         Po = backproject(lm[palm], zo, K)
-        R_cam = palm_frame(Po[0], Po[1], Po[2], Po[3], hand)
+        R_cam = palm_frame(Po[0], Po[1], Po[2], Po[3], chir)
     else:
-        R_cam = palm_frame(P[0], P[1], P[2], P[3], hand)
+        R_cam = palm_frame(P[0], P[1], P[2], P[3], chir)
     T_cam_hand = np.eye(4)
     T_cam_hand[:3, :3], T_cam_hand[:3, 3] = R_cam, P[0]
-    return LiftedHand(T_base_cam @ T_cam_hand, pts_all, "", notes)
+    return LiftedHand(T_base_cam @ T_cam_hand, pts_all, "", notes, chir)
+
+
+def chirality_outliers(chir: Sequence[Optional[str]]) -> list[int]:
+    """Frames whose landmark chirality is the minority one of a hand's track.
+
+    ``chir``: per frame ``"left"`` / ``"right"`` (chirality of the skeleton fitted to the
+    hand, see :func:`~screwjax.video.tracking.landmark_chirality`) or ``None`` (not lifted).
+    A hand fitted with the mirrored skeleton has its landmarks, wrist included, displaced
+    systematically (the wrong hand model is matched to the silhouette), and the palm frame
+    of a mirrored fit is only approximately the true one. A *constant* bias of one hand is
+    harmless to the screw axis (it is absorbed into the initial pose ``T0``), a switch
+    between the two fits in the middle of a track is a step in both position and
+    orientation. So a track keeps its majority chirality and the minority frames are
+    dropped (short interior gaps are interpolated later). Ties keep every frame.
+    """
+    c = [x for x in chir if x]
+    n_l, n_r = c.count("left"), c.count("right")
+    if n_l == n_r:
+        return []
+    major = "left" if n_l > n_r else "right"
+    return [t for t, x in enumerate(chir) if x and x != major]
 
 
 @dataclass

@@ -10,6 +10,7 @@ robot base frame, metres.
 """
 from __future__ import annotations
 
+import dataclasses
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Callable, Optional
@@ -183,6 +184,12 @@ def extract_demo(folder: str | Path, detector: Optional[HandDetector] = None, pr
             if lh.pose is None:
                 fails[hand][t] = lh.reason
             notes += [(t, f"{hand}: {n}") for n in lh.notes]
+    for hand in ("left", "right"):
+        chir = [lh.chirality if lh is not None and lh.pose is not None else None for lh in lifted[hand]]
+        for t in L.chirality_outliers(chir):
+            fails[hand][t] = (f"mirrored skeleton: landmarks fitted as a {chir[t]} hand in this frame, "
+                              f"as the other chirality in most frames of this hand")
+            lifted[hand][t] = dataclasses.replace(lifted[hand][t], pose=None, reason=fails[hand][t])
     raw = {h: L.clean_trajectory([lh.pose if lh is not None else None for lh in lifted[h]], fails[h])
            for h in ("left", "right")}
     trajs = {h: L.smooth_rotations(raw[h]) for h in ("left", "right")}

@@ -54,6 +54,11 @@ class HandDetection:
         the image it ran on; positive = further from the camera), or ``None`` when the
         backend has none. Used for the palm orientation (see
         :func:`screwjax.video.lifting.lift_hand`).
+      model_p_left: probability (0..1, person's convention) that the *landmarks* are those
+        of a left hand: the handedness the pass that produced ``landmarks_px`` gave together
+        with them (``p_left`` is a vote over all passes). ``None``: unknown, the landmarks
+        are taken to have the chirality of the hand they are assigned to. See
+        :func:`landmark_chirality`.
     """
 
     landmarks_px: np.ndarray
@@ -61,11 +66,30 @@ class HandDetection:
     support: int = 1
     sources: list[str] = field(default_factory=list)
     rel_depth_px: Optional[np.ndarray] = None
+    model_p_left: Optional[float] = None
 
     @property
     def centre_px(self) -> np.ndarray:
         """``(2,)`` mean pixel of the palm landmarks (more stable than the wrist alone)."""
         return self.landmarks_px[list(PALM)].mean(0)
+
+
+def landmark_chirality(det: HandDetection, hand: str) -> str:
+    """Chirality (``"left"`` / ``"right"``) of the hand skeleton that ``det``'s landmarks describe.
+
+    Usually that of the hand the detection is assigned to. But a tracker can follow the
+    person's right hand with a *left*-hand skeleton: seen from the back, a right hand's
+    silhouette is a mirrored left hand's, and the landmark model then places the index
+    knuckle where the pinky is (seen on ``close_laptop_1``: MediaPipe's tracking pass fits the
+    right hand holding the laptop base as a left hand in frames 4-16, with its own handedness
+    score saying so, then as a right hand in frames 17-20; the palm frame computed with the
+    assigned hand's chirality flips by ~170 deg between the two). Identity (which arm) comes
+    from :func:`assign_hands`; chirality of the landmark layout comes from the landmark
+    model's own handedness (``model_p_left``), when the backend gives it.
+    """
+    if det.model_p_left is None:
+        return hand
+    return "left" if det.model_p_left >= 0.5 else "right"
 
 
 class HandDetector(Protocol):
@@ -215,7 +239,8 @@ class MediaPipeHands:
             p = np.array([d[2] for d in cl])
             out.append(HandDetection(landmarks_px=cl[0][1], p_left=float((w * p).sum() / w.sum()),
                                      support=len(cl), sources=[d[0] for d in cl],
-                                     rel_depth_px=cl[0][3] if len(cl[0]) > 3 else None))
+                                     rel_depth_px=cl[0][3] if len(cl[0]) > 3 else None,
+                                     model_p_left=float(cl[0][2])))
         return out
 
 
