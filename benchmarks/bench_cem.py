@@ -36,6 +36,9 @@ def main():
     p.add_argument("--c-populations", default=None, help="populations for the C engine (default: same)")
     p.add_argument("--skip-mjx", action="store_true")
     p.add_argument("--quick", action="store_true", help="tiny CPU smoke run")
+    p.add_argument("--compile-only", action="store_true",
+                   help="compile and run each MJX epoch once, time nothing: fills the persistent "
+                        "compilation cache (several of these can run side by side)")
     p.add_argument("--out", type=pathlib.Path, default=pathlib.Path("runs/bench_cem.json"))
     a = p.parse_args()
     if a.quick:
@@ -72,6 +75,9 @@ def main():
                 st1, eps, sig = step(st, ini, consts)
                 jax.block_until_ready(sig)
                 row["mjx_compile_s"] = time.perf_counter() - t0
+                if a.compile_only:
+                    print(json.dumps(row), flush=True)
+                    continue
                 t0 = time.perf_counter()
                 for _ in range(a.epochs):
                     st, eps, sig = step(st, ini, consts)
