@@ -44,14 +44,15 @@ case "${1:-cem_bottle}" in
     export SCREWJAX_CACHE=/tmp/jaxcache
     TASKS="open_bottle close_laptop insert_roll close_zipper stir cut"
     log "A: compiles"
-    for t in $TASKS; do for P in 64 512 4096; do
+    pops() { case $1 in open_bottle|close_laptop) echo 64 512 4096;; *) echo 512 4096;; esac; }
+    for t in $TASKS; do for P in $(pops $t); do
       XLA_PYTHON_CLIENT_PREALLOCATE=false timeout 240 python3 benchmarks/bench_cem.py --tasks $t \
         --populations $P --compile-only --out $R/c.json > $R/compile_${t}_$P.log 2>&1 &
     done; done
     wait; grep -h mjx_compile_s $R/compile_*.log; pack
     log "B: timed"
     for t in $TASKS; do
-      timeout 60 python3 benchmarks/bench_cem.py --tasks $t --populations 64,512,4096 \
+      timeout 90 python3 benchmarks/bench_cem.py --tasks $t --populations $(pops $t | tr ' ' ,) \
         --out $R/bench_cem_$t.json
     done; pack
     ;;

@@ -46,7 +46,7 @@ from screwjax import lie, screw
 __all__ = [
     "FitConfig", "KindFit", "ScrewFit", "fit_screw", "fit_kinds", "fit_prismatic",
     "fit_revolute", "fit_revolute3d", "fit_revolute_paper", "relative_motion",
-    "validate_poses", "n_params", "estimate_noise", "noise_scales",
+    "validate_poses", "n_params", "theta_basis", "estimate_noise", "noise_scales",
 ]
 
 KINDS = screw.KINDS
@@ -65,6 +65,13 @@ class FitConfig(NamedTuple):
     log_prior: log prior probability of (prismatic, revolute, revolute3d).
     radius_scale: scale (m) of the prior on the distance between a rotational axis and the
       right hand, ``-r^2 / (2 radius_scale^2)``; None switches it off.
+    theta_degree: the joint coordinate of every kind (``d_k`` m, ``theta_k`` / ``phi_k``
+      rad) is a polynomial of this degree in normalised time ``t_k = k / (N - 1)`` with
+      ``theta(0) = 0`` (:func:`theta_basis`). 5 holds the minimum-jerk profile of a
+      human point-to-point motion, ``theta_T (10 t^3 - 15 t^4 + 6 t^5)``, and any
+      smooth one-way motion well enough. ``None``: one free value per frame, which lets
+      a model use the frame order not at all -- a small circle then "explains" the 2-D
+      scatter of a noisy straight push by jumping round it (see docs/extraction.md).
     """
 
     sigma_pos: Optional[float] = None
@@ -75,18 +82,34 @@ class FitConfig(NamedTuple):
     n_refine: int = 15
     log_prior: tuple = (math.log(1 / 3),) * 3
     radius_scale: Optional[float] = 0.15
+    theta_degree: Optional[int] = 5
 
 
-def n_params(kind: str, n_frames: int) -> int:
+def theta_basis(n_frames: int, degree: Optional[int], dtype=None) -> Array:
+    """Basis ``B (N, m)`` of the joint coordinate, ``theta = B @ c`` with ``theta_0 = 0``.
+
+    ``degree`` d: columns ``t^1 .. t^d`` of normalised time ``t_k = k / (N - 1)``, so
+    ``m = d``; ``None`` (or ``d >= N - 1``, where the polynomial is no constraint): the
+    last ``N - 1`` columns of the identity, one free value per frame.
+    """
+    dtype = dtype or jnp.zeros(()).dtype
+    if degree is None or degree >= n_frames - 1:
+        return jnp.eye(n_frames, dtype=dtype)[:, 1:]
+    t = jnp.linspace(0.0, 1.0, n_frames, dtype=dtype)
+    return t[:, None] ** jnp.arange(1, degree + 1, dtype=dtype)[None, :]
+
+
+def n_params(kind: str, n_frames: int, degree: Optional[int] = None) -> int:
     """Free parameters of a model on ``n_frames`` frames (BIC complexity).
 
-    prismatic: line (4) + orientation (3) + one displacement per frame (N).
-    revolute: axis line (4) + initial pose T0 (6) + angles theta_1..theta_{N-1}.
-    revolute3d: axis line (4) + plane height (1) + radius and phase (2) + orientation (3)
-      + angles phi_1..phi_{N-1}.
+    ``m`` = columns of :func:`theta_basis` (``N - 1`` per-frame values when ``degree`` is
+    None, else ``degree``), then
+    prismatic: initial position (3) + direction (2) + orientation (3) + m;
+    revolute: axis line (4) + initial pose T0 (6) + m;
+    revolute3d: axis line (4) + plane height (1) + radius and phase (2) + orientation (3) + m.
     """
-    extra = {"prismatic": 7, "revolute": 9, "revolute3d": 9}[kind]
-    return n_frames + extra
+    m = n_frames - 1 if degree is None or degree >= n_frames - 1 else degree
+    return {"prismatic": 8, "revolute": 10, "revolute3d": 10}[kind] + m
 
 
 @struct.dataclass
@@ -263,7 +286,7 @@ def _finish(kind: str, T_rel: Array, s: Array, q: Array, theta: Array, model: Ar
     rot_err = _geodesic_angle(T_rel[:, :3, :3], model[:, :3, :3])
     ll = (_gauss_loglik(jnp.sum(pos_err ** 2), 3 * n, sp)
           + _gauss_loglik(jnp.sum(rot_err ** 2), 3 * n, sr))
-    k = n_params(kind, n)
+    k = n_params(kind, n, cfg.theta_degree)
     log_prior = cfg.log_prior[screw.KIND_CODES[kind]]
     axis_prior = _axis_distance_logprior(kind, model[0, :3, 3], s, q, cfg.radius_scale)
     score = log_prior + axis_prior + ll - 0.5 * k * math.log(6 * n)
@@ -299,8 +322,16 @@ def _axis_distance_logprior(kind: str, p0: Array, s: Array, q: Array, scale: Opt
 # ----------------------------------------------------------------------------- prismatic
 
 
+def _pris_positions(x: Array, B: Array):
+    """Line model ``p_k = p0 + d_k s``, ``d = B c``; ``x = (s_raw 3, p0 3, c)``."""
+    s = _unit(x[0:3])
+    d = B @ x[6:]
+    return s, d, x[3:6] + d[:, None] * s
+
+
 def fit_prismatic(T_rel: Array, cfg: FitConfig = FitConfig(), sp=None, sr=None) -> KindFit:
-    """Prismatic fit of ``T_rel (N, 4, 4)`` (left-hand frame): SVD line + chordal mean.
+    """Prismatic fit of ``T_rel (N, 4, 4)`` (left-hand frame): SVD line + chordal mean,
+    then (``cfg.theta_degree`` set) LM on the line and the displacement polynomial.
 
     ``sp, sr``: noise scales (m, rad) for the score; default :func:`noise_scales`.
     """
@@ -314,6 +345,16 @@ def fit_prismatic(T_rel: Array, cfg: FitConfig = FitConfig(), sp=None, sr=None) 
     sign = jnp.where(d[-1] - d[0] >= 0, 1.0, -1.0).astype(p.dtype)
     s, d = s * sign, d * sign
     pm = c + d[:, None] * s
+    if not (cfg.theta_degree is None or cfg.theta_degree >= p.shape[0] - 1):
+        # Free d_k make the SVD line the exact ML fit; a smooth d(t) needs a joint fit.
+        B = theta_basis(p.shape[0], cfg.theta_degree, p.dtype)
+        x0 = jnp.concatenate([s, pm[0], jnp.linalg.lstsq(B, d - d[0])[0]])
+        res = lambda x: jnp.concatenate([((_pris_positions(x, B)[2] - p) / sp).ravel(),
+                                         (jnp.sum(x[0:3] ** 2) - 1.0)[None]])
+        x, _ = _lm(res, x0, cfg.n_iter)
+        s, d, pm = _pris_positions(x, B)
+        sign = jnp.where(d[-1] >= 0, 1.0, -1.0).astype(p.dtype)
+        s, d = s * sign, d * sign
     R_bar = _project_so3(jnp.sum(T_rel[:, :3, :3], 0))
     model = lie.make_se3(jnp.broadcast_to(R_bar, T_rel[:, :3, :3].shape), pm)
     return _finish("prismatic", T_rel, s, pm[0], d - d[0], model, cfg, sp, sr)
@@ -322,20 +363,20 @@ def fit_prismatic(T_rel: Array, cfg: FitConfig = FitConfig(), sp=None, sr=None) 
 # ------------------------------------------------------------------------------ revolute
 
 
-def _rev_model(x: Array, R0i: Array, p0i: Array):
-    """Revolute model from parameters ``x = (s_raw 3, q 3, dR0 3, dp0 3, theta_1.. N-1)``."""
+def _rev_model(x: Array, R0i: Array, p0i: Array, B: Array):
+    """Revolute model from parameters ``x = (s_raw 3, q 3, dR0 3, dp0 3, c)``, ``theta = B c``."""
     s = _unit(x[0:3])
     q = x[3:6]
     R0 = R0i @ _exp_so3_smooth(x[6:9])
     p0 = p0i + x[9:12]
-    theta = jnp.concatenate([jnp.zeros((1,), x.dtype), x[12:]])
+    theta = B @ x[12:]
     Rk = _rot_about(s, theta)
     Rm = Rk @ R0
     pm = q + jnp.einsum("kij,j->ki", Rk, p0 - q)
     return s, q, theta, Rm, pm
 
 
-def _rev_residuals(x, R0i, p0i, R_obs, p_obs, c_ref, sp, sr):
+def _rev_residuals(x, R0i, p0i, B, R_obs, p_obs, c_ref, sp, sr):
     """Whitened residuals of all frames plus two gauge terms.
 
     Orientation uses the chordal residual ``(R_obs^T R_model - I)/sqrt(2)`` whose squared
@@ -343,7 +384,7 @@ def _rev_residuals(x, R0i, p0i, R_obs, p_obs, c_ref, sp, sr):
     ``sin(a)`` residual would have at ``a = pi``. Gauge terms fix what the data cannot see:
     the length of ``s_raw`` and where ``q`` sits along the axis.
     """
-    s, q, _, Rm, pm = _rev_model(x, R0i, p0i)
+    s, q, _, Rm, pm = _rev_model(x, R0i, p0i, B)
     e_p = (pm - p_obs) / sp
     eye = jnp.eye(3, dtype=x.dtype)
     e_r = (jnp.swapaxes(R_obs, -1, -2) @ Rm - eye) / (math.sqrt(2.0) * sr)
@@ -351,16 +392,17 @@ def _rev_residuals(x, R0i, p0i, R_obs, p_obs, c_ref, sp, sr):
     return jnp.concatenate([e_p.ravel(), e_r.ravel(), gauge])
 
 
-def _rev_init(s: Array, theta: Array, R_obs: Array, p_obs: Array, c_ref: Array):
+def _rev_init(s: Array, theta: Array, R_obs: Array, p_obs: Array, c_ref: Array, B: Array):
     """Initial ``(x0, R0, p0)`` given an axis direction and per-frame angles.
 
     With ``s`` and ``theta`` fixed the model is linear in ``(p0, q)``:
     ``p_k = Rot_k p0 + (I - Rot_k) q`` -> least squares; ``R0`` = chordal mean of
-    ``Rot_k^T R_k``.
+    ``Rot_k^T R_k``. ``theta`` is first projected onto the basis ``B``.
     """
     n = theta.shape[0]
     dt = R_obs.dtype
-    theta = theta - theta[0]
+    coef = jnp.linalg.lstsq(B, theta - theta[0])[0]
+    theta = B @ coef
     Rk = _rot_about(s, theta)
     R0 = _project_so3(jnp.einsum("kji,kjl->il", Rk, R_obs))
     eye = jnp.eye(3, dtype=dt)
@@ -370,7 +412,7 @@ def _rev_init(s: Array, theta: Array, R_obs: Array, p_obs: Array, c_ref: Array):
     b = jnp.concatenate([p_obs.ravel(), jnp.dot(s, c_ref)[None]])
     sol = jnp.linalg.lstsq(A, b)[0]
     p0, q = sol[:3], sol[3:]
-    x0 = jnp.concatenate([s, q, jnp.zeros(6, dt), theta[1:]])
+    x0 = jnp.concatenate([s, q, jnp.zeros(6, dt), coef])
     return x0, R0, p0
 
 
@@ -420,14 +462,15 @@ def fit_revolute(T_rel: Array, cfg: FitConfig = FitConfig(), sp=None, sr=None) -
     R_obs, p_obs = T_rel[:, :3, :3], T_rel[:, :3, 3]
     dt = T_rel.dtype
     c_ref = jnp.mean(p_obs, 0)
+    B = theta_basis(T_rel.shape[0], cfg.theta_degree, dt)
 
     s_a, th_a = _rotation_axis_init(R_obs)
     s_b, _, _, th_b, _ = _circle_fit(p_obs)
-    inits = [_rev_init(s_a, th_a, R_obs, p_obs, c_ref), _rev_init(s_b, th_b, R_obs, p_obs, c_ref)]
+    inits = [_rev_init(s_a, th_a, R_obs, p_obs, c_ref, B), _rev_init(s_b, th_b, R_obs, p_obs, c_ref, B)]
     X0, R0s, p0s = (jnp.stack(z) for z in zip(*inits))
 
     def solve(x0, R0i, p0i, n_iter):
-        res = lambda x: _rev_residuals(x, R0i, p0i, R_obs, p_obs, c_ref, sp, sr)
+        res = lambda x: _rev_residuals(x, R0i, p0i, B, R_obs, p_obs, c_ref, sp, sr)
         return _lm(res, x0, n_iter)
 
     xs, costs = jax.vmap(lambda a, b, c: solve(a, b, c, cfg.n_iter))(X0, R0s, p0s)
@@ -436,7 +479,7 @@ def fit_revolute(T_rel: Array, cfg: FitConfig = FitConfig(), sp=None, sr=None) -
     if cfg.n_refine > 0:
         x, _ = solve(x, R0i, p0i, cfg.n_refine)
 
-    s, q, theta, Rm, pm = _rev_model(x, R0i, p0i)
+    s, q, theta, Rm, pm = _rev_model(x, R0i, p0i, B)
     sign = jnp.where(jnp.sum(theta) >= 0, 1.0, -1.0).astype(dt)
     s, theta = s * sign, theta * sign
     q = screw.closest_point_to(s, q, pm[0])
@@ -446,20 +489,20 @@ def fit_revolute(T_rel: Array, cfg: FitConfig = FitConfig(), sp=None, sr=None) -
 # ---------------------------------------------------------------------------- revolute3d
 
 
-def _rev3d_positions(x: Array):
-    """Circle model ``p_k = c + Rot(s, phi_k) a_perp``; ``x = (s_raw 3, c 3, a 3, phi_1..)``."""
+def _rev3d_positions(x: Array, B: Array):
+    """Circle model ``p_k = c + Rot(s, phi_k) a_perp``; ``x = (s_raw 3, c 3, a 3, coef)``, ``phi = B coef``."""
     s = _unit(x[0:3])
     c = x[3:6]
     a = x[6:9]
     a_perp = a - jnp.dot(a, s) * s
-    phi = jnp.concatenate([jnp.zeros((1,), x.dtype), x[9:]])
+    phi = B @ x[9:]
     pm = c + jnp.einsum("kij,j->ki", _rot_about(s, phi), a_perp)
     return s, c, phi, pm
 
 
-def _rev3d_residuals(x, p_obs, sp):
+def _rev3d_residuals(x, p_obs, sp, B):
     """Position residuals (orientation is a separate, closed-form fit) plus gauge terms."""
-    s, _, _, pm = _rev3d_positions(x)
+    s, _, _, pm = _rev3d_positions(x, B)
     gauge = jnp.stack([jnp.sum(x[0:3] ** 2) - 1.0, jnp.dot(x[6:9], s) / sp])
     return jnp.concatenate([((pm - p_obs) / sp).ravel(), gauge])
 
@@ -472,10 +515,25 @@ def fit_revolute3d(T_rel: Array, cfg: FitConfig = FitConfig(), sp=None, sr=None)
         sp, sr = noise_scales(T_rel, cfg)
     R_obs, p_obs = T_rel[:, :3, :3], T_rel[:, :3, 3]
     dt = T_rel.dtype
+    B = theta_basis(T_rel.shape[0], cfg.theta_degree, dt)
     s0, c0, r0, phi0, e1 = _circle_fit(p_obs)
-    x0 = jnp.concatenate([s0, c0, r0 * e1, phi0[1:]])
-    x, _ = _lm(lambda x: _rev3d_residuals(x, p_obs, sp), x0, cfg.n_iter + cfg.n_refine)
-    s, c, phi, pm = _rev3d_positions(x)
+    res = lambda x: _rev3d_residuals(x, p_obs, sp, B)
+    if B.shape[1] == T_rel.shape[0] - 1:  # free angles: the unwrapped ones are the start
+        x0 = jnp.concatenate([s0, c0, r0 * e1, phi0[1:]])
+        x, _ = _lm(res, x0, cfg.n_iter + cfg.n_refine)
+    else:
+        # Noise comparable to the radius breaks the unwrapping, and a smooth phi(t) cannot
+        # jump by 2 pi to fix it: also start from uniform motions of -2..2 turns.
+        t = jnp.linspace(0.0, 1.0, T_rel.shape[0], dtype=dt)
+        totals = jnp.linspace(-4 * math.pi, 4 * math.pi, 17, dtype=dt)
+        phis = jnp.concatenate([phi0[None], totals[:, None] * t[None]], 0)
+        coefs = jax.vmap(lambda ph: jnp.linalg.lstsq(B, ph)[0])(phis)
+        X0 = jnp.concatenate([jnp.broadcast_to(jnp.concatenate([s0, c0, r0 * e1]), (coefs.shape[0], 9)),
+                              coefs], 1)
+        xs, costs = jax.vmap(lambda x0: _lm(res, x0, cfg.n_iter))(X0)
+        x = xs[jnp.argmin(jnp.where(jnp.isfinite(costs), costs, jnp.inf))]
+        x, _ = _lm(res, x, cfg.n_refine)
+    s, c, phi, pm = _rev3d_positions(x, B)
     sign = jnp.where(jnp.sum(phi) >= 0, 1.0, -1.0).astype(dt)
     s, phi = s * sign, phi * sign
     R_bar = _project_so3(jnp.sum(R_obs, 0))
@@ -642,7 +700,8 @@ def _log_prior(prior: Optional[Mapping[str, float]]) -> tuple:
 def fit_screw(left: ArrayLike, right: ArrayLike, *, prior: Optional[Mapping[str, float]] = None,
               sigma_pos: Optional[float] = None, sigma_rot: Optional[float] = None,
               n_iter: int = 25, min_motion_m: float = 1e-3,
-              min_motion_rad: float = 1e-2) -> ScrewFit:
+              min_motion_rad: float = 1e-2,
+              theta_degree: Optional[int] = FitConfig._field_defaults["theta_degree"]) -> ScrewFit:
     """Extract the screw axis of a demonstration by MAP over the three kinds.
 
     Args:
@@ -655,6 +714,8 @@ def fit_screw(left: ArrayLike, right: ArrayLike, *, prior: Optional[Mapping[str,
       n_iter: LM iterations per stage.
       min_motion_m, min_motion_rad: a demonstration whose relative motion stays within
         these from frame 0 is rejected as "no motion".
+      theta_degree: degree of the joint coordinate's polynomial in time (``FitConfig``);
+        None fits one free value per frame.
 
     Returns:
       :class:`ScrewFit`; its axis is in the left hand's frame at the first frame.
@@ -681,9 +742,12 @@ def fit_screw(left: ArrayLike, right: ArrayLike, *, prior: Optional[Mapping[str,
             raise ValueError(f"{nm} must be a positive finite number or None, got {v!r}")
     if int(n_iter) < 1:
         raise ValueError(f"n_iter must be >= 1, got {n_iter}")
+    if theta_degree is not None and (int(theta_degree) != theta_degree or theta_degree < 1):
+        raise ValueError(f"theta_degree must be a positive integer or None, got {theta_degree!r}")
     cfg = FitConfig(sigma_pos=None if sigma_pos is None else float(sigma_pos),
                     sigma_rot=None if sigma_rot is None else float(sigma_rot),
-                    n_iter=int(n_iter), log_prior=_log_prior(prior))
+                    n_iter=int(n_iter), log_prior=_log_prior(prior),
+                    theta_degree=None if theta_degree is None else int(theta_degree))
     dtype = jnp.zeros(()).dtype  # float64 when jax_enable_x64 is on
     fits, scores = fit_kinds_jit(jnp.asarray(T_rel, dtype), cfg)
     fits = {k: jax.tree.map(np.asarray, f) for k, f in fits.items()}
