@@ -270,3 +270,59 @@ def test_chirality_outliers_keep_the_majority():
     assert L.chirality_outliers(["left"] * 3 + ["right"] * 9) == [0, 1, 2]
     assert L.chirality_outliers(["left", "right", None]) == []  # tie: nothing dropped
     assert L.chirality_outliers([None, None]) == []
+
+
+def _pose(R, p):
+    T = np.eye(4)
+    T[:3, :3], T[:3, 3] = R, p
+    return T
+
+
+def test_axis_to_base_and_reference_hand():
+    from screwjax.video.pipeline import axis_to_base, hand_motion, reference_hand
+
+    # A hand turning 60 deg about the vertical line through (0.5, 0, *): an axis fixed in
+    # its frame maps to that same base-frame line from every frame.
+    a, c = np.array([0.0, 0.0, 1.0]), np.array([0.5, 0.0, 0.9])
+    P0 = _pose(_rot([1, 1, 0], 30), [0.6, 0.05, 0.95])
+    turn = np.stack([_pose(_rot(a, 6 * k), c - _rot(a, 6 * k) @ c) @ P0 for k in range(11)])
+    s_h = P0[:3, :3].T @ a
+    q_h = P0[:3, :3].T @ (c - P0[:3, 3])
+    s, q = axis_to_base(turn, s_h, q_h)
+    np.testing.assert_allclose(s, a, atol=1e-9)
+    np.testing.assert_allclose(np.cross(q - c, a), 0, atol=1e-9)  # q on the line
+    # With per-frame orientation noise the mean over frames beats the first frame alone.
+    rng = np.random.default_rng(0)
+    e_mean, e_first = [], []
+    for _ in range(50):
+        noisy = turn.copy()
+        for k in range(len(noisy)):
+            noisy[k, :3, :3] = _rot(rng.normal(size=3), 5.0) @ noisy[k, :3, :3]
+        sm, _ = axis_to_base(noisy, s_h, q_h)
+        e_mean.append(np.degrees(np.arccos(min(sm @ a, 1))))
+        e_first.append(np.degrees(np.arccos(min((noisy[0, :3, :3] @ s_h) @ a, 1))))
+    assert np.mean(e_mean) < 0.5 * np.mean(e_first)
+    still = np.stack([_pose(_rot([0, 0, 1], 0.5 * k), [0.5, -0.1, 0.8]) for k in range(11)])
+    assert hand_motion(still) < hand_motion(turn)
+    assert reference_hand(turn, still) == "right" and reference_hand(still, turn) == "left"
+
+
+def test_screw_seen_from_the_other_hand_flips_its_sign():
+    # extract_demo fits the motion in the stiller hand's frame; when that is the right hand
+    # it flips s_hat to keep the paper's convention (right relative to left). Check the flip.
+    pytest.importorskip("jax")
+    from screwjax.extract import fit_screw
+    from screwjax.video.pipeline import axis_to_base
+
+    a, c = np.array([0.0, 0.0, 1.0]), np.array([0.5, 0.0, 0.9])
+    P0 = _pose(_rot([1, 1, 0], 30), [0.6, 0.05, 0.95])
+    left = np.stack([_pose(_rot(a, 6 * k), c - _rot(a, 6 * k) @ c) @ P0 for k in range(11)])
+    right = np.stack([_pose(_rot([0, 1, 0], 20), [0.45, -0.2, 0.8])] * 11)
+    f_lr = fit_screw(left, right)
+    f_rl = fit_screw(right, left)
+    assert f_lr.kind == f_rl.kind == "revolute"
+    s_lr, q_lr = axis_to_base(left, f_lr.s_hat, f_lr.q)
+    s_rl, q_rl = axis_to_base(right, f_rl.s_hat, f_rl.q)
+    np.testing.assert_allclose(-s_rl, s_lr, atol=1e-4)
+    assert abs(abs(s_lr @ a) - 1) < 1e-4
+    np.testing.assert_allclose(np.cross(q_rl - c, a), 0, atol=1e-4)

@@ -26,6 +26,46 @@ N_CLOUD = 2048
 MIN_FRAMES = 3  # frames with both hands needed to fit a screw
 NOISE_FLOOR_M, NOISE_FLOOR_RAD = 2e-3, float(np.radians(1.0))  # same floors as fit_screw's own estimate
 PLANE_SAMPLES = 30000  # RANSAC runs on a random subset of the depth points (speed)
+# Which hand's frame the relative motion is fitted in: "still" = the hand that moves least
+# in the base frame (reference_hand), "left" = always the left one (the paper's convention).
+REFERENCE = "still"
+# How the fitted axis goes to the base frame: "mean" = through every used frame of the
+# reference hand (axis_to_base), "first" = through its first used frame only.
+AXIS_TO_BASE = "mean"
+HAND_SCALE_M = 0.10  # size of a hand: turns a rotation spread into a point displacement
+
+
+def hand_motion(P: np.ndarray) -> float:
+    """How much a hand moves in the base frame over poses ``P (N, 4, 4)``: rms distance of
+    its wrist from the mean position plus ``HAND_SCALE_M`` times the rms angle (rad) of its
+    orientation from the chordal mean (a point on the hand ``HAND_SCALE_M`` from the wrist)."""
+    p = P[:, :3, 3]
+    dp = float(np.sqrt(np.mean(np.sum((p - p.mean(0)) ** 2, 1))))
+    Rm = L.mean_rotation(P[:, :3, :3])
+    ang = [np.arccos(np.clip((np.trace(Rm.T @ R) - 1) / 2, -1.0, 1.0)) for R in P[:, :3, :3]]
+    return dp + HAND_SCALE_M * float(np.sqrt(np.mean(np.square(ang))))
+
+
+def reference_hand(left: np.ndarray, right: np.ndarray) -> str:
+    """The hand that moves least in the base frame (ties: ``"left"``, the paper's choice)."""
+    return "right" if hand_motion(right) < hand_motion(left) else "left"
+
+
+def axis_to_base(P: np.ndarray, s: np.ndarray, q: np.ndarray):
+    """Axis ``(s, q)`` fixed in a hand's frame -> base frame, using every pose ``P (N, 4, 4)``.
+
+    The joint's axis is fixed relative to both hands, so each frame ``k`` maps it to the same
+    base-frame line ``(R_k s, R_k q + p_k)`` up to that frame's pose error. The direction is
+    the normalised mean of the ``R_k s``; the point is the least-squares point nearest to all
+    ``N`` lines (its position along the axis fixed at the mean of the ``R_k q + p_k``).
+    """
+    S = np.einsum("kij,j->ki", P[:, :3, :3], s)
+    Q = np.einsum("kij,j->ki", P[:, :3, :3], q) + P[:, :3, 3]
+    sm = S.mean(0)
+    sm /= np.linalg.norm(sm)
+    A = sum(np.eye(3) - np.outer(a, a) for a in S) + np.outer(sm, sm)
+    b = sum((np.eye(3) - np.outer(a, a)) @ c for a, c in zip(S, Q)) + sm * np.dot(sm, Q.mean(0))
+    return sm, np.linalg.solve(A, b)
 
 
 @dataclass
@@ -199,14 +239,26 @@ def extract_demo(folder: str | Path, detector: Optional[HandDetector] = None, pr
         raise ValueError(f"{rec.folder}: only {len(used)} frames have both hands (need {MIN_FRAMES}); "
                          f"hands detected per frame: {n_det}; left: {trajs['left'].reasons}; right: {trajs['right'].reasons}")
 
-    noise = tracker_noise(raw["left"].poses[used], raw["right"].poses[used])
+    ref = reference_hand(trajs["left"].poses[used], trajs["right"].poses[used]) if REFERENCE == "still" else "left"
+    act = "right" if ref == "left" else "left"
+    noise = tracker_noise(raw[ref].poses[used], raw[act].poses[used])
+    noise["reference_hand"] = ref
     if fit_fn is None:
-        fit = _default_fit()(trajs["left"].poses[used], trajs["right"].poses[used],
+        fit = _default_fit()(trajs[ref].poses[used], trajs[act].poses[used],
                              sigma_pos=noise["sigma_pos_m"], sigma_rot=noise["sigma_rot_rad"])
     else:
-        fit = fit_fn(trajs["left"].poses[used], trajs["right"].poses[used])
-    s_left, q_left = np.asarray(fit.s_hat, float), np.asarray(fit.q, float)
-    s_base, q_base = _transform_axis(trajs["left"].poses[used[0]], s_left, q_left)
+        fit = fit_fn(trajs[ref].poses[used], trajs[act].poses[used])
+    s_ref, q_ref = np.asarray(fit.s_hat, float), np.asarray(fit.q, float)
+    if AXIS_TO_BASE == "mean":
+        s_base, q_base = axis_to_base(trajs[ref].poses[used], s_ref, q_ref)
+    else:
+        s_base, q_base = _transform_axis(trajs[ref].poses[used[0]], s_ref, q_ref)
+    if ref == "right":
+        # The same joint seen from the other hand turns the other way: keep the paper's
+        # sign convention (right hand relative to left).
+        s_base = -s_base
+    Tl0 = np.linalg.inv(trajs["left"].poses[used[0]])
+    s_left, q_left = Tl0[:3, :3] @ s_base, Tl0[:3, :3] @ q_base + Tl0[:3, 3]
 
     # --- object cloud: the scene before the hands arrive if such a frame exists ---
     empty = [t for t in range(T) if n_det[t] == 0]
