@@ -21,6 +21,10 @@ Three joint models (screw kinds) are fitted to ``T_rel`` and compared by MAP:
   then a geometric (ML) refinement of the circle by Levenberg-Marquardt; orientation =
   chordal mean.
 
+In all three the joint coordinate (``d_k``, ``theta_k``, ``phi_k``) is a degree-5
+polynomial in normalised time by default (``FitConfig.theta_degree``; ``None`` restores one
+free value per frame, for which the prismatic SVD fit above is exact ML).
+
 The type is chosen by maximum a posteriori: ``log p(m) + log L_m - k_m/2 log n``
 (a Bayesian-information-criterion approximation of the marginal likelihood, so that a
 model with more free parameters must earn them). See ``docs/extraction.md``.
