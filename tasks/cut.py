@@ -116,10 +116,7 @@ class Cut(Task):
         <geom name="uncut" type="box" size="{L / 2} {s * 0.8:.5f} 0.004" pos="0 0 -0.004" mass="0.02" rgba="0.6 0.35 0.25 1"/>
       </body>
       <body name="knife" pos="0 0 {z_edge + BLADE_HH}">
-        <joint name="knife_x" type="slide" axis="1 0 0" damping="0" armature="0"/>
-        <joint name="knife_y" type="slide" axis="0 1 0" damping="0" armature="0"/>
-        <joint name="knife_z" type="slide" axis="0 0 1" damping="0" armature="0"/>
-        <joint name="knife_rot" type="ball" damping="0" armature="0"/>
+        {gripper.free_body_joints("knife")}
         <geom name="blade" type="box" size="{blade_len} {BLADE_HT} {BLADE_HH}" mass="0.06" rgba="0.8 0.8 0.85 1"/>
         <geom name="handle" type="box" size="{HANDLE[0]} {HANDLE[1]} {HANDLE[2]}" pos="0 0 {BLADE_HH + HANDLE[2]}" mass="0.04" rgba="0.2 0.2 0.2 1"/>
       </body>

@@ -37,6 +37,28 @@ PAD_FRICTION = "1.2 1.2 0.02 0.0001 0.0001"
 HANDS = ("l", "r")
 
 
+def _finger(p: str, f: str, sign: str, rgba: str) -> str:
+    """MJCF of finger ``f`` (``"a"`` opens along +y, ``"b"`` along -y: ``sign`` "" or "-")."""
+    r, hl = PAD_RADIUS, PAD_HALF_LENGTH
+    return f"""        <body name="{p}_f{f}" pos="0 {sign}{r} 0" gravcomp="1">
+          <joint name="{p}_f{f}" type="slide" axis="0 {sign}1 0" range="0 {FINGER_RANGE}" damping="20" armature="0.01"/>
+          <inertial pos="0 0 0" mass="0.05" diaginertia="1e-5 1e-5 1e-5"/>
+          <geom name="{p}_pad_{f}" type="capsule" fromto="0 0 -{hl} 0 0 {hl}" size="{r}" contype="0" conaffinity="0" rgba="0.15 0.15 0.15 1"/>
+          <geom name="{p}_link_{f}" type="box" size="0.006 0.004 0.012" pos="0 {sign}0.008 -{hl + 0.012}" contype="0" conaffinity="0" rgba="{rgba}"/>
+          <site name="{p}_touch_{f}" type="capsule" fromto="0 0 -{hl} 0 0 {hl}" size="{r + 0.002}" rgba="0 0 0 0"/>
+        </body>"""
+
+
+def free_body_joints(name: str) -> str:
+    """Three slides and a ball joint (frictionless, undamped) for body ``name``: a free
+    rigid body nested inside a task's object (a ``<freejoint>`` must be a top-level body,
+    and its world-frame ``qpos0`` would not follow the sampled object pose)."""
+    return "\n".join(
+        [f'<joint name="{name}_{a}" type="slide" axis="{v}" damping="0" armature="0"/>'
+         for a, v in (("x", "1 0 0"), ("y", "0 1 0"), ("z", "0 0 1"))]
+        + [f'<joint name="{name}_rot" type="ball" damping="0" armature="0"/>'])
+
+
 def hand_body(p: str, pos: str = "0 0 0.5", quat: str = "1 0 0 0", rgba: str = "0.3 0.3 0.35 1") -> str:
     """MJCF of one hand (prefix ``p`` in ``{"l", "r"}``) as a world child with a free joint."""
     r, hl = PAD_RADIUS, PAD_HALF_LENGTH
@@ -50,20 +72,8 @@ def hand_body(p: str, pos: str = "0 0 0.5", quat: str = "1 0 0 0", rgba: str = "
         <site name="{p}_ft" pos="0 0 -{FT_OFFSET}" size="0.012" rgba="0.9 0.5 0.1 1"/>
         <geom name="{p}_palm" type="box" size="0.02 0.06 0.012" pos="0 0 -{hl + 0.03}" contype="0" conaffinity="0" rgba="{rgba}"/>
         <geom name="{p}_wristgeom" type="cylinder" size="0.025 0.03" pos="0 0 -{FT_OFFSET + 0.02}" contype="0" conaffinity="0" rgba="{rgba}"/>
-        <body name="{p}_fa" pos="0 {r} 0" gravcomp="1">
-          <joint name="{p}_fa" type="slide" axis="0 1 0" range="0 {FINGER_RANGE}" damping="20" armature="0.01"/>
-          <inertial pos="0 0 0" mass="0.05" diaginertia="1e-5 1e-5 1e-5"/>
-          <geom name="{p}_pad_a" type="capsule" fromto="0 0 -{hl} 0 0 {hl}" size="{r}" contype="0" conaffinity="0" rgba="0.15 0.15 0.15 1"/>
-          <geom name="{p}_link_a" type="box" size="0.006 0.004 0.012" pos="0 0.008 -{hl + 0.012}" contype="0" conaffinity="0" rgba="{rgba}"/>
-          <site name="{p}_touch_a" type="capsule" fromto="0 0 -{hl} 0 0 {hl}" size="{r + 0.002}" rgba="0 0 0 0"/>
-        </body>
-        <body name="{p}_fb" pos="0 -{r} 0" gravcomp="1">
-          <joint name="{p}_fb" type="slide" axis="0 -1 0" range="0 {FINGER_RANGE}" damping="20" armature="0.01"/>
-          <inertial pos="0 0 0" mass="0.05" diaginertia="1e-5 1e-5 1e-5"/>
-          <geom name="{p}_pad_b" type="capsule" fromto="0 0 -{hl} 0 0 {hl}" size="{r}" contype="0" conaffinity="0" rgba="0.15 0.15 0.15 1"/>
-          <geom name="{p}_link_b" type="box" size="0.006 0.004 0.012" pos="0 -0.008 -{hl + 0.012}" contype="0" conaffinity="0" rgba="{rgba}"/>
-          <site name="{p}_touch_b" type="capsule" fromto="0 0 -{hl} 0 0 {hl}" size="{r + 0.002}" rgba="0 0 0 0"/>
-        </body>
+{_finger(p, "a", "", rgba)}
+{_finger(p, "b", "-", rgba)}
       </body>
     </body>"""
 

@@ -145,10 +145,7 @@ class Stir(Task):
         <geom name="paddle" type="box" size="{(r_out - r_in) / 2:.5f} {pad_t} {PADDLE_H / 2}" pos="{-(r_in + r_out) / 2:.5f} {y_p:.5f} {PADDLE_H / 2}" rgba="0.6 0.35 0.2 1"/>
       </body>
       <body name="ladle" pos="{g['x_g']:.6f} 0 {g['z_g']:.6f}">
-        <joint name="ladle_x" type="slide" axis="1 0 0" damping="0" armature="0"/>
-        <joint name="ladle_y" type="slide" axis="0 1 0" damping="0" armature="0"/>
-        <joint name="ladle_z" type="slide" axis="0 0 1" damping="0" armature="0"/>
-        <joint name="ladle_rot" type="ball" damping="0" armature="0"/>
+        {gripper.free_body_joints("ladle")}
         <geom name="shaft" type="capsule" fromto="0 0 {-L_low:.5f} 0 0 {L_up:.5f}" size="{SHAFT_R}" mass="0.02" rgba="0.85 0.75 0.55 1"/>
         <geom name="grip" type="box" size="{GRIP_HT} {GRIP_HW} 0.03" pos="0 0 0" mass="0.01" rgba="0.35 0.2 0.1 1"/>
         <geom name="bowl" type="sphere" size="{TIP_R}" pos="0 0 {-L_low:.5f}" mass="0.03" rgba="0.85 0.75 0.55 1"/>

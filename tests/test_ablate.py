@@ -161,18 +161,11 @@ def test_noise_matching(name, rot_from):
 
 # ----------------------------------------------------------------------------- rewards
 
-from synthetic import LAY, TH, TM  # noqa: E402  (shared synthetic layout)
+from synthetic import LAY, TH, TM, trace  # noqa: E402  (shared synthetic layout)
 
 
 def _trace(force_z):
-    R = TM.nrecord
-    sd = np.zeros((R, 19), np.float32)
-    sd[:, 6] = 1.0
-    sd[:, 10:14] = 0.02
-    sd[:, 14:18] = 5.0
-    sd[:, 2] = np.asarray(force_z) * (np.arange(R) >= 4)
-    sd[:, 18] = np.linspace(0, 1, R)
-    return sd
+    return trace(force_z, start=4)
 
 
 @functools.lru_cache(maxsize=None)

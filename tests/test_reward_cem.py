@@ -10,19 +10,7 @@ from screwjax import cem
 from screwjax.episode import FAIL_GRASP, FAIL_HIGH, FAIL_LOW, FAIL_NAN, FAIL_NONE, Timing
 from screwjax.reward import SensorLayout, Thresholds, episode_signals, rank_key
 
-from synthetic import LAY, TH, TM  # noqa: E402  (shared synthetic layout)
-
-
-def trace(force_z):
-    """A held grasp with a given world-frame force_z per record (identity sensor frame)."""
-    R = TM.nrecord
-    sd = np.zeros((R, 19), np.float32)
-    sd[:, 6] = 1.0
-    sd[:, 10:14] = 0.02
-    sd[:, 14:18] = 5.0
-    sd[:, 2] = force_z
-    sd[:, 18] = np.linspace(0, 1, R)
-    return sd
+from synthetic import LAY, TH, TM, trace  # noqa: E402  (shared synthetic layout)
 
 
 def score(sd, finite=None, use_grasp=True):
