@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
 # The GPU benchmarks, as run through the device tool (see ../shared/docs/DEVICE.md).
 # Usage on the device machine, from the repository root, with .whl carried:
-#   bash benchmarks/device_session.sh PHASE      (PHASE: cem_bottle | tasks | sweep)
+#   bash benchmarks/device_session.sh PHASE      (PHASE: cem_bottle | tasks | final | sweep)
 # Results go to $OUT (or runs/device when OUT is unset). Each step has its own time limit
 # so that a slow compile costs one step, not the whole call; bench_cem writes its JSON after
 # every row.
@@ -33,29 +33,6 @@ case "${1:-cem_bottle}" in
         --out "$OUT/bench_cem_$t.json"
     done
     ;;
-  all)
-    # One call for what remains: (A) every MJX epoch compiled side by side into the
-    # persistent cache (compiles are CPU-bound and mostly serial, the host has 16 cores);
-    # (B) the timed benchmark, one process at a time, loading those compiles; (C) the long
-    # jobs (sweep, batched Table I on MJX, M1 at paper size) side by side -- their wall
-    # times are not benchmarks. Everything ends up in $OUT/results.tgz (8 files come back).
-    R=${RES:-/tmp/res}; mkdir -p $R
-    pack() { tar czf "$OUT/results.tgz" -C "$R" . ; }
-    export SCREWJAX_CACHE=/tmp/jaxcache
-    TASKS="open_bottle close_laptop insert_roll close_zipper stir cut"
-    log "A: compiles"
-    pops() { case $1 in open_bottle|close_laptop) echo 64 512 4096;; *) echo 512 4096;; esac; }
-    for t in $TASKS; do for P in $(pops $t); do
-      XLA_PYTHON_CLIENT_PREALLOCATE=false timeout 240 python3 benchmarks/bench_cem.py --tasks $t \
-        --populations $P --compile-only --out $R/c.json > $R/compile_${t}_$P.log 2>&1 &
-    done; done
-    wait; grep -h mjx_compile_s $R/compile_*.log; pack
-    log "B: timed"
-    for t in $TASKS; do
-      timeout 90 python3 benchmarks/bench_cem.py --tasks $t --populations $(pops $t | tr ' ' ,) \
-        --out $R/bench_cem_$t.json
-    done; pack
-    ;;
   final)
     # (A) compiles side by side + M1 training (untimed); (B) timed CEM rows one at a time;
     # (C) the one-GPU sweep. One tarball back.
@@ -83,24 +60,6 @@ case "${1:-cem_bottle}" in
     timeout 110 python3 scripts/sweep.py --tasks open_bottle --noise-levels 1 3 5 --seeds 0 1 2 \
       --populations 512 --epochs 5 --backend mjx --no-progress --out $R/sweep > $R/sweep.log 2>&1
     tail -15 $R/sweep.log; pack
-    ;;
-  long)
-    R=${RES:-/tmp/res}; mkdir -p $R
-    pack() { tar czf "$OUT/results_long.tgz" -C "$R" --exclude='m1/regression' --exclude='m1/segmentation' . ; }
-    export SCREWJAX_CACHE=/tmp/jaxcache
-    TASKS="open_bottle close_laptop insert_roll close_zipper stir cut"
-    log "C: long jobs"
-    export XLA_PYTHON_CLIENT_PREALLOCATE=false
-    timeout 200 python3 scripts/sweep.py --tasks open_bottle --noise-levels 1 3 5 --seeds 0 1 2 \
-      --populations 512 --epochs 5 --backend mjx --no-progress --out $R/sweep > $R/sweep.log 2>&1 &
-    for t in $TASKS; do
-      timeout 200 python3 scripts/finetune.py --task $t --trials 3 --population 256 --epochs 5 \
-        --init demo --demo-noise-level 3 --backend mjx --no-plot --out $R/ft_$t > $R/ft_$t.log 2>&1 &
-    done
-    (timeout 230 python3 scripts/train.py --task open_bottle --steps 2000 --seed 0 --no-progress \
-       --out $R/m1 > $R/train.log 2>&1 && timeout 60 python3 scripts/evaluate.py \
-       --checkpoint $R/m1 --task open_bottle --poses 10 --seed 1 --out $R/m1/eval.json > $R/eval.log 2>&1) &
-    wait; pack
     ;;
   sweep)
     log sweep open_bottle on one GPU
