@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
 # The GPU benchmarks, as run through the device tool (see ../shared/docs/DEVICE.md).
 # Usage on the device machine, from the repository root, with .whl carried:
-#   bash benchmarks/device_session.sh PHASE      (PHASE: cem_bottle | tasks | final | sweep)
+#   bash benchmarks/device_session.sh PHASE      (PHASE: cem_bottle | tasks | final | sweep | s3a | s3b)
 # Results go to $OUT (or runs/device when OUT is unset). Each step has its own time limit
 # so that a slow compile costs one step, not the whole call; bench_cem writes its JSON after
 # every row.
@@ -60,6 +60,60 @@ case "${1:-cem_bottle}" in
     timeout 110 python3 scripts/sweep.py --tasks open_bottle --noise-levels 1 3 5 --seeds 0 1 2 \
       --populations 512 --epochs 5 --backend mjx --no-progress --out $R/sweep > $R/sweep.log 2>&1
     tail -15 $R/sweep.log; pack
+    ;;
+  s3a)
+    # Session 3, call 1: the one-GPU sweep (all tasks x levels 1-5 x seeds 0-2, P=512), one
+    # process per task side by side (untimed: cells report results, not speed), and beside
+    # them the paper-size pretraining comparison (scratch vs pretrained encoder, 2 seeds).
+    # Everything lives under runs/dev (kept while the machine stays warm), so s3b can resume.
+    R=runs/dev; mkdir -p $R
+    pack() { tar czf "$OUT/results.tgz" -C "$R" --exclude='regression' --exclude='segmentation' \
+      --exclude='classification' . ; }
+    export SCREWJAX_CACHE=$PWD/runs/jaxcache XLA_PYTHON_CLIENT_PREALLOCATE=false
+    SW="--noise-levels 1 2 3 4 5 --seeds 0 1 2 --populations 512 --epochs 5 --backend mjx --no-progress"
+    log "sweeps + pretraining, side by side"
+    for t in open_bottle close_laptop insert_roll close_zipper stir cut; do
+      timeout 430 python3 scripts/sweep.py --tasks $t $SW --no-plot --out $R/sweep > $R/sweep_$t.log 2>&1 &
+    done
+    (T="timeout 100 python3 scripts/train.py --task open_bottle --steps 2000 --no-progress"
+     E="timeout 60 python3 scripts/evaluate.py --task open_bottle --poses 10 --seed 1"
+     timeout 120 python3 scripts/train.py --pretrain --steps 4000 --no-progress --out $R/pre > $R/pre.log 2>&1
+     for s in 0 1; do
+       $T --seed $s --out $R/scratch_$s > $R/scratch_$s.log 2>&1
+       $E --checkpoint $R/scratch_$s --label scratch_$s --out $R/scratch_$s/eval.json >> $R/scratch_$s.log 2>&1
+       $T --seed $s --pretrained $R/pre/classification --out $R/pre_$s > $R/pre_$s.log 2>&1
+       $E --checkpoint $R/pre_$s --label pre_$s --out $R/pre_$s/eval.json >> $R/pre_$s.log 2>&1
+     done) &
+    wait; tail -n 4 $R/*.log; pack
+    timeout 60 python3 scripts/sweep.py --tasks all $SW --out $R/sweep > $R/sweep_all.log 2>&1
+    tail -n 45 $R/sweep_all.log; pack
+    ;;
+  s3b)
+    # Session 3, call 2: (A) compile-only runs side by side + Table II (self_improve) at the
+    # paper's network size for both tasks (untimed); (B) timed CEM rows one at a time
+    # (nothing else on the GPU): cut and the populations 256/1024 not measured before, and
+    # open_bottle 4096 again next to them.
+    R=runs/dev; mkdir -p $R
+    pack() { tar czf "$OUT/results.tgz" -C "$R" --exclude='regression' --exclude='segmentation' \
+      --exclude='classification' --exclude='m*_ckpt' . ; }
+    export SCREWJAX_CACHE=$PWD/runs/jaxcache
+    log "A: compiles + self_improve"
+    for tp in "cut 64" "cut 512" "cut 4096" "open_bottle 256" "open_bottle 1024" "open_bottle 4096"; do
+      set -- $tp
+      XLA_PYTHON_CLIENT_PREALLOCATE=false timeout 200 python3 benchmarks/bench_cem.py --tasks $1 \
+        --populations $2 --compile-only --out $R/c_$1_$2.json > $R/compile_$1_$2.log 2>&1 &
+    done
+    for t in open_bottle insert_roll; do
+      XLA_PYTHON_CLIENT_PREALLOCATE=false timeout 280 python3 scripts/self_improve.py --task $t --seed 0 \
+        --steps 2000 --width-scale 1 --points 2048 --backend c --out $R/self_improve_$t > $R/self_improve_$t.log 2>&1 &
+    done
+    wait; grep -h mjx_compile_s $R/compile_*.log; tail -n 14 $R/self_improve_*.log; pack
+    log "B: timed"
+    timeout 100 python3 benchmarks/bench_cem.py --tasks cut --populations 64,512,4096 --out $R/bench_cem_cut.json
+    pack
+    timeout 100 python3 benchmarks/bench_cem.py --tasks open_bottle --populations 256,1024,4096 \
+      --out $R/bench_cem_bottle_mid.json
+    pack
     ;;
   sweep)
     log sweep open_bottle on one GPU

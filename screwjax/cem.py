@@ -114,10 +114,23 @@ class Init:
     g_r: Array  # (3,) m
 
 
-def init_state(cfg: CEMConfig, key: Array) -> CEMState:
+def init_state(cfg: CEMConfig, key: Array, sigma: Optional[Array] = None) -> CEMState:
+    """Empty archive, ``mu = 0`` and ``sigma = cfg.sigma0()`` or the given ``sigma (D,)``.
+
+    A per-trial ``sigma`` (e.g. :func:`screwjax.finetune.sigma_from_uncertainty`) lives in
+    the state, not in the static config, so it changes nothing that is compiled.
+    """
     n = cfg.epochs * cfg.population
+    if sigma is None:
+        sigma = cfg.sigma0()
+    else:
+        sigma = jnp.asarray(sigma, jnp.float32)
+        if sigma.shape != (cfg.dim,):
+            raise ValueError(f"sigma must have shape ({cfg.dim},) for this config, got {sigma.shape}")
+        if not bool(jnp.all(jnp.isfinite(sigma) & (sigma >= 0))):
+            raise ValueError(f"sigma must be finite and >= 0, got {sigma.tolist()}")
     return CEMState(key=key, epoch=jnp.zeros((), jnp.int32), mu=jnp.zeros(cfg.dim, jnp.float32),
-                    sigma=cfg.sigma0(), archive_eps=jnp.zeros((n, cfg.dim), jnp.float32),
+                    sigma=sigma, archive_eps=jnp.zeros((n, cfg.dim), jnp.float32),
                     archive_cost=jnp.full((n,), jnp.inf, jnp.float32))
 
 

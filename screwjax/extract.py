@@ -35,6 +35,7 @@ model with more free parameters must earn them). See ``docs/extraction.md``.
 from __future__ import annotations
 
 import dataclasses
+import functools
 import math
 from typing import Mapping, NamedTuple, Optional
 
@@ -51,6 +52,7 @@ __all__ = [
     "FitConfig", "KindFit", "ScrewFit", "fit_screw", "fit_kinds", "fit_prismatic",
     "fit_revolute", "fit_revolute3d", "fit_revolute_paper", "relative_motion",
     "validate_poses", "n_params", "theta_basis", "estimate_noise", "noise_scales",
+    "AxisUncertainty", "axis_uncertainty",
 ]
 
 KINDS = screw.KINDS
@@ -639,7 +641,8 @@ class ScrewFit:
     the first frame. scores: kind -> log posterior (up to a shared constant);
     posterior: kind -> normalised posterior probability. fits: kind -> :class:`KindFit`
     (numpy arrays) with every kind's parameters and residuals. T_rel (N, 4, 4): the
-    relative motion that was fitted; T_left0 (4, 4): world pose of the left hand at frame 0.
+    relative motion that was fitted; T_left0 (4, 4): world pose of the left hand at frame 0;
+    config: the :class:`FitConfig` it was fitted with.
     """
 
     kind: str
@@ -650,6 +653,7 @@ class ScrewFit:
     fits: dict
     T_rel: np.ndarray
     T_left0: np.ndarray
+    config: FitConfig = FitConfig()
 
     @property
     def theta(self) -> np.ndarray:
@@ -764,7 +768,72 @@ def fit_screw(left: ArrayLike, right: ArrayLike, *, prior: Optional[Mapping[str,
     return ScrewFit(kind=kind, s_hat=fits[kind].s_hat, q=fits[kind].q,
                     scores={k: float(v) for k, v in zip(KINDS, scores)},
                     posterior={k: float(v) for k, v in zip(KINDS, post)},
-                    fits=fits, T_rel=T_rel, T_left0=L[0])
+                    fits=fits, T_rel=T_rel, T_left0=L[0], config=cfg)
+
+
+class AxisUncertainty(NamedTuple):
+    """Spread of a fitted axis under repeated demonstrations (:func:`axis_uncertainty`).
+
+    direction_rad: rms angle (rad) between the refitted and the fitted direction (sign
+    ignored); position_m: rms distance (m) from the fitted axis point ``q`` to the refitted
+    lines, 0 for prismatic (a push has no line position). Both are frame-invariant, so they
+    hold in the world frame too. n_samples: refits they were measured on.
+    """
+
+    direction_rad: float
+    position_m: float
+    n_samples: int
+
+
+_FITTERS = {"prismatic": lambda: fit_prismatic, "revolute": lambda: fit_revolute,
+            "revolute3d": lambda: fit_revolute3d}
+
+
+@functools.partial(jax.jit, static_argnames=("kind", "cfg"))
+def _refit_spread(key: Array, model: Array, sp: Array, sr: Array, kind: str, cfg: FitConfig):
+    """Refit ``kind`` to noisy copies of ``model (N, 4, 4)`` for every key in ``key (K, 2)``."""
+    from screwjax.noise import perturb_poses
+    fit = _FITTERS[kind]()
+    fits = jax.vmap(lambda k: fit(perturb_poses(k, model, sp, sr), cfg, sp, sr))(key)
+    return fits.s_hat, fits.q
+
+
+def axis_uncertainty(fit: ScrewFit, kind: Optional[str] = None, n_samples: int = 32,
+                     seed: int = 0) -> AxisUncertainty:
+    """How well the demonstration determines its axis: a parametric bootstrap.
+
+    The fitted model trajectory of ``kind`` (default: the MAP kind) gets fresh noise at the
+    fit's own noise scales (``KindFit.sigma_pos`` m / ``sigma_rot`` rad per component, the
+    scales its likelihood used) ``n_samples`` times, the same kind is refitted to every
+    copy (one vmapped, jitted call), and the spread of the refitted axes about the fitted
+    one is returned. A short push under centimetre noise (``cut``) gets a wide spread, a
+    cap turned by a quarter turn a narrow one; CEM can start its search that wide
+    (:func:`screwjax.finetune.sigma_from_uncertainty`).
+    """
+    kind = kind or fit.kind
+    if kind not in KINDS:
+        raise ValueError(f"kind must be one of {', '.join(KINDS)}, got {kind!r}")
+    if int(n_samples) < 2:
+        raise ValueError(f"n_samples must be >= 2, got {n_samples}")
+    kf = fit.fits[kind]
+    dt = jnp.zeros(()).dtype
+    keys = jax.random.split(jax.random.PRNGKey(seed), int(n_samples))
+    S, Q = _refit_spread(keys, jnp.asarray(kf.model, dt), jnp.asarray(kf.sigma_pos, dt),
+                         jnp.asarray(kf.sigma_rot, dt), kind, fit.config)
+    S, Q = np.asarray(S, np.float64), np.asarray(Q, np.float64)
+    s0, q0 = np.asarray(kf.s_hat, np.float64), np.asarray(kf.q, np.float64)
+    ok = np.isfinite(S).all(1) & np.isfinite(Q).all(1)
+    if ok.sum() < 2:
+        raise ValueError("axis_uncertainty: fewer than 2 refits were finite (degenerate fit?)")
+    S, Q = S[ok], Q[ok]
+    S /= np.linalg.norm(S, axis=1, keepdims=True)
+    ang = np.arccos(np.clip(np.abs(S @ s0), 0.0, 1.0))
+    pos = 0.0
+    if kind != "prismatic":
+        off = np.cross(q0 - Q, S)  # distance of the fitted point q from each refitted line
+        pos = float(np.sqrt(np.mean(np.sum(off ** 2, 1))))
+    return AxisUncertainty(direction_rad=float(np.sqrt(np.mean(ang ** 2))), position_m=pos,
+                           n_samples=int(ok.sum()))
 
 
 def _relative_np(L: np.ndarray, R: np.ndarray) -> np.ndarray:

@@ -39,6 +39,22 @@ def axis_errors(task: Task, s, q, pose: Pose, instance: int = 0) -> tuple[float,
     return ang, 100.0 * float(line_distance(jnp.asarray(s), jnp.asarray(q), t.s_hat, t.q))
 
 
+def sigma_from_uncertainty(cfg: cem.CEMConfig, unc, scale: float = 1.0) -> np.ndarray:
+    """Initial CEM spreads ``(D,)`` widened to what the demonstration leaves open.
+
+    ``unc``: an :class:`screwjax.extract.AxisUncertainty` (rms angle in rad, rms line offset
+    in m). Both are spreads in the two directions normal to the axis, so each of the
+    three perturbed components gets ``rms / sqrt(2)``; the config's own sigmas stay the
+    floor (a well-determined axis keeps the paper's settings). Pitch and grasp sigmas are
+    the config's.
+    """
+    base = np.asarray(cfg.sigma0(), np.float64)
+    wide = base.copy()
+    wide[0:3] = max(cfg.sigma_s, scale * unc.direction_rad / np.sqrt(2.0))
+    wide[3:6] = max(cfg.sigma_q, scale * unc.position_m / np.sqrt(2.0))
+    return wide.astype(np.float32)
+
+
 @functools.lru_cache(maxsize=None)
 def _epoch_fns(task: Task, instance: int, cfg: cem.CEMConfig, kind: str, backend: str, use_grasp: bool,
                mesh: Optional[Mesh] = None):
@@ -83,7 +99,7 @@ def _epoch_fns(task: Task, instance: int, cfg: cem.CEMConfig, kind: str, backend
 def run_trial(task: Task, init: ScrewAction, pose: Pose, cfg: cem.CEMConfig, key: jax.Array,
               backend: str = "auto", instance: int = 0, use_grasp: bool = True,
               on_epoch: Optional[Callable[[dict], None]] = None,
-              mesh: Optional[Mesh | int] = None) -> dict:
+              mesh: Optional[Mesh | int] = None, sigma0: Optional[np.ndarray] = None) -> dict:
     """Fine-tune ``init`` (world frame) with CEM until the first success or ``cfg.epochs``.
 
     Returns a JSON-friendly dict: success, epochs (refits before the success, the paper's
@@ -94,6 +110,8 @@ def run_trial(task: Task, init: ScrewAction, pose: Pose, cfg: cem.CEMConfig, key
     ``mesh``: a :class:`jax.sharding.Mesh` (or a device count for
     :func:`screwjax.shard.make_mesh`) to shard the population over (MJX backend only;
     ignored by the C engine). ``None`` or a single device keeps the unsharded path.
+    ``sigma0``: initial spreads ``(D,)`` (default ``cfg.sigma0()``), e.g.
+    :func:`sigma_from_uncertainty`; not compiled in, so trials share one compile.
     """
     cfg.validate()
     backend = resolve_backend(backend)
@@ -108,7 +126,7 @@ def run_trial(task: Task, init: ScrewAction, pose: Pose, cfg: cem.CEMConfig, key
     ini = cem.Init(s_hat=jnp.asarray(init.s_hat, jnp.float32), q=jnp.asarray(init.q, jnp.float32),
                    h=jnp.asarray(init.h, jnp.float32), g_l=jnp.asarray(init.g_l, jnp.float32),
                    g_r=jnp.asarray(init.g_r, jnp.float32))
-    st = cem.init_state(cfg, key)
+    st = cem.init_state(cfg, key, sigma0)
     if mesh is not None:
         st, ini, consts = shard.replicate((st, ini, consts), mesh)
     history, success, first_ep, final = [], False, None, None

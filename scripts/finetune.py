@@ -46,6 +46,12 @@ def parse(argv=None):
     p.add_argument("--init-noise-deg", type=float, default=10.0)
     p.add_argument("--init-noise-cm", type=float, default=2.0)
     p.add_argument("--demo-noise-level", type=int, default=3, choices=[0, 1, 2, 3, 4, 5])
+    p.add_argument("--demo-sigma", choices=["fit", "fixed"], default="fit",
+                   help="--init demo: fit (default) widens the first CEM spreads to the demo's own "
+                        "axis uncertainty (a bootstrap of its fit, screwjax.extract.axis_uncertainty), "
+                        "never below --sigma-s/--sigma-q; fixed: always --sigma-s/--sigma-q")
+    p.add_argument("--demo-sigma-scale", type=float, default=2.0,
+                   help="--demo-sigma fit: spreads = this many bootstrap standard deviations (default 2: about the 95 %% region)")
     p.add_argument("--checkpoint", type=pathlib.Path, help="predictor checkpoint dir for --init model")
     p.add_argument("--backend", choices=["auto", "mjx", "c"], default="auto",
                    help="auto: MJX on a GPU/TPU, MuJoCo C on a CPU")
@@ -77,32 +83,45 @@ def parse(argv=None):
             p.error(f"--{k.replace('_', '-')} must be >= 0, got {getattr(a, k)}")
     if a.devices is not None and a.devices < 1:
         p.error(f"--devices must be >= 1, got {a.devices}")
+    if not a.demo_sigma_scale > 0:
+        p.error(f"--demo-sigma-scale must be > 0, got {a.demo_sigma_scale}")
     if a.init == "model" and a.checkpoint is None:
         p.error("--init model needs --checkpoint DIR (from scripts/train.py)")
     return p, a
 
 
 def initial_action(task, pose, a, rng):
-    """The trial's starting screw action (world frame) from the chosen source."""
+    """The trial's starting screw action (world frame) from the chosen source, and for
+    ``--init demo`` the fit's :class:`~screwjax.extract.AxisUncertainty` (else None)."""
     import jax.numpy as jnp
     import numpy as np
     from screwjax.screw import ScrewAction, perturb_axis, transform_axis
     true = task.true_action(pose, a.instance)
+    unc = None
     if a.init == "gt":
         s, q = perturb_axis(true.s_hat, true.q, a.init_noise_deg, a.init_noise_cm, rng)
         kind = task.kind
     elif a.init == "demo":
-        from screwjax.extract import fit_screw
+        from screwjax.extract import axis_uncertainty, fit_screw
         from tasks.demo import simulated_demo
         L, R = simulated_demo(task, pose, a.demo_noise_level, rng, instance=a.instance)
         fit = fit_screw(L, R)
         s, q = (np.asarray(x, np.float64) for x in transform_axis(L[0], fit.s_hat, fit.q))
         kind = fit.kind
+        unc = axis_uncertainty(fit)
     else:
         from screwjax.predict import predict_action  # wired by the PointNet work
-        return predict_action(a.checkpoint, task, pose, a.instance)
+        return predict_action(a.checkpoint, task, pose, a.instance), None
     return ScrewAction(g_l=true.g_l, g_r=true.g_r, s_hat=jnp.asarray(s, jnp.float32),
-                       q=jnp.asarray(q, jnp.float32), kind=kind)
+                       q=jnp.asarray(q, jnp.float32), kind=kind), unc
+
+
+def initial_sigma(cfg, unc, a):
+    """The trial's first CEM spreads: the config's, or widened to the demo fit's uncertainty."""
+    from screwjax.finetune import sigma_from_uncertainty
+    if unc is None or a.demo_sigma == "fixed":
+        return None
+    return sigma_from_uncertainty(cfg, unc, a.demo_sigma_scale)
 
 
 def main(argv=None):
@@ -148,7 +167,8 @@ def main(argv=None):
     for task in tasks:
         for trial in range(a.trials):
             pose = task.sample_pose(rng)
-            init = initial_action(task, pose, a, rng)
+            init, unc = initial_action(task, pose, a, rng)
+            sigma0 = initial_sigma(cfg, unc, a)
             ang0, cm0 = axis_errors(task, init.s_hat, init.q, pose, a.instance)
             key, k = jax.random.split(key)
             bar = tqdm(total=a.epochs, desc=f"{task.name} trial {trial + 1}/{a.trials}", unit="epoch",
@@ -158,9 +178,11 @@ def main(argv=None):
                 bar.set_postfix(wp=rec["best_waypoints"], err=f"{rec['best_axis_error_deg']:.1f}deg",
                                 succ=rec["successes"])
             r = run_trial(task, init, pose, cfg, k, backend=a.backend, instance=a.instance, on_epoch=on_epoch,
-                          mesh=mesh)
+                          mesh=mesh, sigma0=sigma0)
             bar.close()
-            r.update(trial=trial + 1, init_axis_error_deg=ang0, init_axis_error_cm=cm0, init_kind=init.kind)
+            r.update(trial=trial + 1, init_axis_error_deg=ang0, init_axis_error_cm=cm0, init_kind=init.kind,
+                     init_sigma=(cfg.sigma0() if sigma0 is None else sigma0).tolist(),
+                     demo_uncertainty=None if unc is None else unc._asdict())
             trials.append(r)
             if main_proc:
                 print(f"{task.name:13s} trial {trial + 1}: {'success' if r['success'] else 'FAIL   '} "

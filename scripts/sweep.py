@@ -47,7 +47,8 @@ SUMMARY_FIELDS = ("task", "noise_level", "population", "trials", "successes", "s
                   "episodes_to_success_mean", "episodes_to_success_std", "epochs_to_success_mean",
                   "init_axis_error_deg_mean", "final_axis_error_deg_mean", "final_axis_error_cm_mean")
 # Settings a stored cell must share with this run to be reused.
-SETTINGS = ("epochs", "elites", "backend", "instance", "sigma_s", "sigma_q", "elite_pool", "param")
+SETTINGS = ("epochs", "elites", "backend", "instance", "sigma_s", "sigma_q", "elite_pool", "param",
+            "demo_sigma", "demo_sigma_scale")
 
 
 def _list(values: list[str], typ, name: str) -> list:
@@ -79,6 +80,11 @@ def parse(argv: Optional[list[str]] = None) -> tuple[argparse.ArgumentParser, ar
                    help="elite set size (default: min(P, max(3, round(P / 10))), i.e. 3 of 5, 26 of 256)")
     p.add_argument("--sigma-s", type=float, default=0.08, help="initial spread of s_hat components")
     p.add_argument("--sigma-q", type=float, default=0.015, help="initial spread of q, m")
+    p.add_argument("--demo-sigma", choices=["fit", "fixed"], default="fit",
+                   help="first CEM spreads: widened to the demo fit's axis uncertainty (fit, default) "
+                        "or --sigma-s/--sigma-q (fixed); see scripts/finetune.py")
+    p.add_argument("--demo-sigma-scale", type=float, default=2.0,
+                   help="--demo-sigma fit: spreads = this many bootstrap standard deviations")
     p.add_argument("--elite-pool", choices=["all", "epoch"], default="all")
     p.add_argument("--param", choices=["q", "plucker"], default="q")
     p.add_argument("--backend", choices=["auto", "mjx", "c"], default="auto",
@@ -118,6 +124,8 @@ def parse(argv: Optional[list[str]] = None) -> tuple[argparse.ArgumentParser, ar
         p.error(f"--elites must be between 1 and the smallest population ({min(a.populations)}), got {a.elites}")
     if a.devices is not None and a.devices < 1:
         p.error(f"--devices must be >= 1, got {a.devices}")
+    if not a.demo_sigma_scale > 0:
+        p.error(f"--demo-sigma-scale must be > 0, got {a.demo_sigma_scale}")
     for k in ("sigma_s", "sigma_q"):
         if getattr(a, k) < 0:
             p.error(f"--{k.replace('_', '-')} must be >= 0, got {getattr(a, k)}")
@@ -159,14 +167,18 @@ def run_cell(task_name: str, level: int, seed: int, population: int, a: argparse
     task = get_task(task_name)
     ti = TASKS.index(task_name)
     pose = task.sample_pose(np.random.default_rng([seed, ti]))
-    init_args = SimpleNamespace(init="demo", demo_noise_level=level, instance=a.instance)
-    init = _finetune_script().initial_action(task, pose, init_args, np.random.default_rng([seed, ti, level]))
+    init_args = SimpleNamespace(init="demo", demo_noise_level=level, instance=a.instance,
+                                demo_sigma=a.demo_sigma, demo_sigma_scale=a.demo_sigma_scale)
+    ft = _finetune_script()
+    init, unc = ft.initial_action(task, pose, init_args, np.random.default_rng([seed, ti, level]))
     ang0, cm0 = axis_errors(task, init.s_hat, init.q, pose, a.instance)
     cfg = cem.CEMConfig(population=population, elites=elites_for(population, a.elites), epochs=a.epochs,
                         sigma_s=a.sigma_s, sigma_q=a.sigma_q, elite_pool=a.elite_pool, param=a.param).validate()
     key = jax.random.fold_in(jax.random.PRNGKey(seed), 16 * ti + level)
+    sigma0 = ft.initial_sigma(cfg, unc, init_args)
     t0 = time.perf_counter()
-    r = run_trial(task, init, pose, cfg, key, backend=a.backend, instance=a.instance, mesh=mesh)
+    r = run_trial(task, init, pose, cfg, key, backend=a.backend, instance=a.instance, mesh=mesh,
+                  sigma0=sigma0)
     wall = time.perf_counter() - t0
     return {"task": task_name, "noise_level": level, "seed": seed, "population": population,
             "elites": cfg.elites, "epochs_budget": cfg.epochs, "success": bool(r["success"]),

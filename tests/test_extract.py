@@ -280,3 +280,47 @@ def test_short_noisy_push_is_prismatic_only_with_time_model():
     assert extract.n_params("revolute3d", N, 5) == 15 and extract.n_params("revolute3d", N, None) == N + 9
     with pytest.raises(ValueError, match="theta_degree"):
         extract.fit_screw(left, T_n, theta_degree=0)
+
+
+def _push(length, seed):
+    """A straight push of ``length`` m under level-3 noise (the simulated cut demo's scale)."""
+    s = _unit([0.2, -0.1, -1.0])
+    T0 = np.asarray(lie.make_se3(np.eye(3), np.array([0.05, 0.0, 0.1])), np.float64)
+    theta = np.linspace(0.0, length, N)
+    T_rel = np.asarray(screw.screw_waypoints(screw.kind_code("prismatic"), s, np.zeros(3), T0, theta))
+    lv = noise.PAPER_LEVELS[2]
+    T_n = np.asarray(noise.perturb_poses(jax.random.PRNGKey(seed), T_rel, lv.sigma_pos, lv.sigma_rot))
+    return np.broadcast_to(np.eye(4), (N, 4, 4)), T_n, s
+
+
+def test_axis_uncertainty_tracks_the_real_spread():
+    """The bootstrap spread of a fitted push is wide for a short push and narrow for a long
+    one, and within a factor 2 of how far fits of repeated demos actually scatter."""
+    errs, boots = {}, {}
+    for length in (0.07, 0.30):
+        e, b = [], []
+        for seed in range(10):
+            left, T_n, s = _push(length, 200 + seed)
+            fit = extract.fit_screw(left, T_n)
+            u = extract.axis_uncertainty(fit, kind="prismatic", n_samples=32)
+            assert u.position_m == 0.0 and u.n_samples == 32
+            e.append(math.acos(min(1.0, abs(float(np.dot(fit.fits["prismatic"].s_hat, s))))))
+            b.append(u.direction_rad)
+        errs[length], boots[length] = math.sqrt(np.mean(np.square(e))), float(np.mean(b))
+    assert boots[0.07] > 2.5 * boots[0.30]
+    for length in errs:
+        assert 0.5 < boots[length] / errs[length] < 2.0, (length, boots[length], errs[length])
+
+
+def test_axis_uncertainty_revolute_position_and_errors():
+    left, right, _, _ = _demo("revolute")
+    T_rel = extract.relative_motion(left, right)
+    T_n = np.asarray(noise.perturb_poses(jax.random.PRNGKey(3), T_rel, 0.01, math.radians(2.5)))
+    fit = extract.fit_screw(left, left @ T_n)
+    u = extract.axis_uncertainty(fit, kind="revolute", n_samples=16, seed=1)
+    assert 0.0 < u.direction_rad < math.radians(10) and 0.0 < u.position_m < 0.02
+    assert extract.axis_uncertainty(fit, kind="revolute", n_samples=16, seed=1) == u  # seeded
+    with pytest.raises(ValueError, match="kind"):
+        extract.axis_uncertainty(fit, kind="helical")
+    with pytest.raises(ValueError, match="n_samples"):
+        extract.axis_uncertainty(fit, n_samples=1)

@@ -114,6 +114,24 @@ def test_cem_invalid_config(kw, msg):
         cem.CEMConfig(**kw).validate()
 
 
+def test_initial_sigma_override_and_demo_widening():
+    from screwjax.extract import AxisUncertainty
+    from screwjax.finetune import sigma_from_uncertainty
+    cfg = cem.CEMConfig(population=2000, elites=3, epochs=1)
+    wide = sigma_from_uncertainty(cfg, AxisUncertainty(direction_rad=0.3, position_m=0.05, n_samples=32))
+    np.testing.assert_allclose(wide, [0.3 / 2 ** 0.5] * 3 + [0.05 / 2 ** 0.5] * 3, rtol=1e-6)
+    # A well-determined axis keeps the config's spreads (the floor).
+    tight = sigma_from_uncertainty(cfg, AxisUncertainty(direction_rad=0.01, position_m=0.001, n_samples=32))
+    np.testing.assert_allclose(tight, cfg.sigma0())
+    _, eps = cem.ask(cfg, cem.init_state(cfg, jax.random.PRNGKey(0), wide))
+    assert np.abs(eps[:, :3]).max() > cfg.sigma_s  # samples reach past the fixed spread
+    assert np.all(np.abs(eps) <= wide + 1e-6)  # first epoch: uniform within +-sigma
+    with pytest.raises(ValueError, match="shape"):
+        cem.init_state(cfg, jax.random.PRNGKey(0), np.ones(5))
+    with pytest.raises(ValueError, match="finite"):
+        cem.init_state(cfg, jax.random.PRNGKey(0), np.full(6, np.nan))
+
+
 def test_candidates_plucker_matches_q():
     init = cem.Init(s_hat=jnp.array([0.0, 0.0, 1.0]), q=jnp.array([0.4, 0.1, 0.0]), h=jnp.zeros(()),
                     g_l=jnp.zeros(3), g_r=jnp.zeros(3))

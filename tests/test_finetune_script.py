@@ -1,0 +1,70 @@
+"""scripts/finetune.py end to end on the MuJoCo C engine (tiny budget): the JSON layout the
+issue asks for, the demo-driven initial spreads, and clear errors before any compilation."""
+from __future__ import annotations
+
+import importlib.util
+import json
+import pathlib
+
+import numpy as np
+import pytest
+
+ROOT = pathlib.Path(__file__).resolve().parents[1]
+
+
+@pytest.fixture(scope="module")
+def script():
+    spec = importlib.util.spec_from_file_location("finetune_script", ROOT / "scripts" / "finetune.py")
+    mod = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(mod)
+    return mod
+
+
+@pytest.fixture(scope="module")
+def runs(script, tmp_path_factory):
+    out = {}
+    for mode in ("fit", "fixed"):
+        d = tmp_path_factory.mktemp(f"ft_{mode}")
+        script.main(["--task", "cut", "--trials", "1", "--population", "3", "--epochs", "1", "--elites", "2",
+                     "--init", "demo", "--demo-noise-level", "3", "--demo-sigma", mode, "--backend", "c",
+                     "--seed", "2", "--out", str(d), "--no-plot"])
+        out[mode] = json.loads((d / "finetune.json").read_text())
+    return out
+
+
+def test_json_layout(runs):
+    js = runs["fit"]
+    assert js["config"]["task"] == "cut" and js["config"]["demo_sigma"] == "fit"
+    (t,) = js["trials"]
+    for k in ("task", "trial", "success", "epochs", "episodes", "axis_error_deg", "axis_error_cm",
+              "final_axis", "history", "init_sigma", "demo_uncertainty"):
+        assert k in t, k
+    assert t["task"] == "cut" and t["trial"] == 1 and 1 <= t["episodes"] <= 3
+    assert len(t["history"]) == 1  # one epoch of budget
+    assert set(t["final_axis"]) >= {"kind", "s_hat", "q"}
+
+
+def test_demo_spreads_widen_only_with_fit(runs):
+    """Same seed, same pose and demo: 'fixed' keeps the paper's spreads, 'fit' widens the
+    direction spread to 2 bootstrap standard deviations of the (short, noisy) cut push."""
+    fit, fixed = runs["fit"]["trials"][0], runs["fixed"]["trials"][0]
+    assert fit["init_axis_error_deg"] == fixed["init_axis_error_deg"]  # same pose and demo
+    np.testing.assert_allclose(fixed["init_sigma"], [0.08] * 3 + [0.015] * 3, rtol=1e-6)
+    u = fit["demo_uncertainty"]["direction_rad"]
+    assert u > 0.08 * 2 ** 0.5  # a 7 cm push under 2 cm noise is poorly determined
+    np.testing.assert_allclose(fit["init_sigma"][:3], [2 * u / 2 ** 0.5] * 3, rtol=1e-5)
+
+
+@pytest.mark.parametrize("argv, msg", [
+    (["--population", "3", "--elites", "4"], "--elites"),
+    (["--population", "0"], "--population"),
+    (["--sigma-s", "-1"], "--sigma-s"),
+    (["--task", "juggle"], "unknown task"),
+    (["--demo-sigma-scale", "0"], "--demo-sigma-scale"),
+    (["--init", "model"], "--checkpoint"),
+])
+def test_bad_arguments_fail_before_compiling(script, argv, msg, capsys):
+    with pytest.raises(SystemExit) as e:
+        script.parse(argv)
+    assert e.value.code == 2
+    assert msg in capsys.readouterr().err
