@@ -122,7 +122,8 @@ def main(argv=None) -> int:
     if nz:
         print(f"  stated noise: sigma_pos {nz['sigma_pos_m'] * 1000:.1f} mm, sigma_rot {np.degrees(nz['sigma_rot_rad']):.1f} deg "
               f"(raw tracker, rotations smoothed over +-{nz['smooth_half_window']} frames); "
-              f"fitted in the {nz.get('reference_hand', 'left')} hand's frame")
+              f"fitted in the {nz.get('reference_hand', 'left')} hand's frame"
+              + (" (held fixed at its mean pose)" if nz.get("reference_pose") == "fixed" else ""))
     print(f"  frames used {len(res.used)}/{len(res.recording)}; wrote {args.out}")
     return 0
 

@@ -326,3 +326,43 @@ def test_screw_seen_from_the_other_hand_flips_its_sign():
     np.testing.assert_allclose(-s_rl, s_lr, atol=1e-4)
     assert abs(abs(s_lr @ a) - 1) < 1e-4
     np.testing.assert_allclose(np.cross(q_rl - c, a), 0, atol=1e-4)
+
+
+def test_fixed_reference_is_the_mean_pose_and_removes_reference_rotation_noise():
+    pytest.importorskip("jax")
+    from screwjax.extract import fit_screw
+    from screwjax.video.pipeline import axis_to_base, fixed_reference
+
+    # A still pose repeated stays itself; noisy copies average to near it.
+    P0 = _pose(_rot([0, 1, 0], 20), [0.45, -0.25, 0.8])
+    np.testing.assert_allclose(fixed_reference(np.stack([P0] * 5)), np.stack([P0] * 5), atol=1e-9)
+    rng = np.random.default_rng(1)
+    noisy = np.stack([_pose(_rot(rng.normal(size=3), 4.0) @ P0[:3, :3], P0[:3, 3] + rng.normal(0, 2e-3, 3))
+                      for _ in range(40)])
+    F = fixed_reference(noisy)
+    assert F.shape == noisy.shape and np.all(F == F[0])
+    assert np.degrees(np.arccos((np.trace(F[0, :3, :3].T @ P0[:3, :3]) - 1) / 2)) < 1.5
+    assert np.linalg.norm(F[0, :3, 3] - P0[:3, 3]) < 1.5e-3
+    # A cap turned 70 deg about the vertical line through c (wrist 7 cm from it) while the
+    # other hand, 30 cm away, holds still but is tracked with 4 deg orientation noise: the
+    # relative motion in the tracked frame carries 4 deg x 30 cm of position error, the
+    # fixed reference does not, so its axis lands nearer the true line (acting hand: 2 mm,
+    # 2 deg noise).
+    a, c = np.array([0.0, 0.0, 1.0]), np.array([0.70, 0.05, 0.85])
+    A0 = _pose(_rot([1, 0, 0], 90), c + [0.07, 0.0, 0.05])
+    n = 12
+    act = np.stack([_pose(_rot(a, 70 * k / (n - 1)), c - _rot(a, 70 * k / (n - 1)) @ c) @ A0 for k in range(n)])
+    err = {"tracked": [], "fixed": []}
+    for seed in range(4):
+        rng = np.random.default_rng(seed)
+        ref = np.stack([_pose(_rot(rng.normal(size=3), 4.0) @ P0[:3, :3], P0[:3, 3] + rng.normal(0, 1e-3, 3))
+                        for _ in range(n)])
+        act_n = np.stack([_pose(_rot(rng.normal(size=3), 2.0) @ T[:3, :3], T[:3, 3] + rng.normal(0, 2e-3, 3))
+                          for T in act])
+        for mode, R in (("tracked", ref), ("fixed", fixed_reference(ref))):
+            f = fit_screw(R, act_n)
+            assert f.kind == "revolute"
+            s, q = axis_to_base(R, f.s_hat, f.q)
+            d = c - q
+            err[mode].append(np.linalg.norm(d - (d @ s) * s))
+    assert np.mean(err["fixed"]) < 0.5 * np.mean(err["tracked"]), err

@@ -33,6 +33,10 @@ REFERENCE = "still"
 # reference hand (axis_to_base), "first" = through its first used frame only.
 AXIS_TO_BASE = "mean"
 HAND_SCALE_M = 0.10  # size of a hand: turns a rotation spread into a point displacement
+# How the reference hand's pose enters the relative motion: "fixed" = it holds the object
+# still in the base frame, so its mean pose over the used frames stands for every frame
+# (fixed_reference); "tracked" = its per-frame pose (the paper's inv(T_left_k) @ T_right_k).
+REFERENCE_POSE = "fixed"
 
 
 def hand_motion(P: np.ndarray) -> float:
@@ -49,6 +53,28 @@ def hand_motion(P: np.ndarray) -> float:
 def reference_hand(left: np.ndarray, right: np.ndarray) -> str:
     """The hand that moves least in the base frame (ties: ``"left"``, the paper's choice)."""
     return "right" if hand_motion(right) < hand_motion(left) else "left"
+
+
+def fixed_reference(P: np.ndarray) -> np.ndarray:
+    """The reference hand modelled as still in the base frame: its mean pose over the
+    frames ``P (N, 4, 4)`` (chordal mean rotation, mean position), repeated ``N`` times.
+
+    Why: the relative motion ``inv(T_ref_k) @ T_act_k`` puts the acting wrist's position in
+    the reference hand's frame, so every per-frame orientation error of the reference hand
+    (3-4 deg on the shared recordings) moves it by that angle times the distance between the
+    hands (20-35 cm). Measured by ``tracker_noise`` on the raw poses of the shared recordings:
+    10.6 / 15.7 / 5.3 / 9.1 mm position noise of the relative motion (bottle / laptop / roll /
+    stir) against 2.1 / 2.6 / 2.4 / 4.7 mm for the acting wrist alone in the base frame.
+    Modelling the reference hand's motion as a line or parabola in time instead of a constant
+    was worse on all four recordings (docs/video.md), so what it measures is mostly error.
+    Assumption: the hand that moves least holds the object's static part still (true of the
+    shared table-top tasks); a demonstration where it really moves needs ``"tracked"``.
+    """
+    P = np.asarray(P, np.float64)
+    M = np.eye(4)
+    M[:3, :3] = L.mean_rotation(P[:, :3, :3])
+    M[:3, 3] = P[:, :3, 3].mean(0)
+    return np.broadcast_to(M, P.shape).copy()
 
 
 def axis_to_base(P: np.ndarray, s: np.ndarray, q: np.ndarray):
@@ -241,18 +267,24 @@ def extract_demo(folder: str | Path, detector: Optional[HandDetector] = None, pr
 
     ref = reference_hand(trajs["left"].poses[used], trajs["right"].poses[used]) if REFERENCE == "still" else "left"
     act = "right" if ref == "left" else "left"
-    noise = tracker_noise(raw[ref].poses[used], raw[act].poses[used])
+    P_ref, P_ref_raw = trajs[ref].poses[used], raw[ref].poses[used]
+    if REFERENCE_POSE == "fixed":
+        P_ref, P_ref_raw = fixed_reference(P_ref), fixed_reference(P_ref_raw)
+    noise = tracker_noise(P_ref_raw, raw[act].poses[used])
     noise["reference_hand"] = ref
+    noise["reference_pose"] = REFERENCE_POSE
+    noise["reference_hand_motion_m"] = hand_motion(trajs[ref].poses[used])
+    noise["acting_hand_motion_m"] = hand_motion(trajs[act].poses[used])
     if fit_fn is None:
-        fit = _default_fit()(trajs[ref].poses[used], trajs[act].poses[used],
+        fit = _default_fit()(P_ref, trajs[act].poses[used],
                              sigma_pos=noise["sigma_pos_m"], sigma_rot=noise["sigma_rot_rad"])
     else:
-        fit = fit_fn(trajs[ref].poses[used], trajs[act].poses[used])
+        fit = fit_fn(P_ref, trajs[act].poses[used])
     s_ref, q_ref = np.asarray(fit.s_hat, float), np.asarray(fit.q, float)
     if AXIS_TO_BASE == "mean":
-        s_base, q_base = axis_to_base(trajs[ref].poses[used], s_ref, q_ref)
+        s_base, q_base = axis_to_base(P_ref, s_ref, q_ref)
     else:
-        s_base, q_base = _transform_axis(trajs[ref].poses[used[0]], s_ref, q_ref)
+        s_base, q_base = _transform_axis(P_ref[0], s_ref, q_ref)
     if ref == "right":
         # The same joint seen from the other hand turns the other way: keep the paper's
         # sign convention (right hand relative to left).
