@@ -64,7 +64,8 @@ case "${1:-cem_bottle}" in
   s3a)
     # Session 3, call 1: the one-GPU sweep (all tasks x levels 1-5 x seeds 0-2, P=512), one
     # process per task side by side (untimed: cells report results, not speed), and beside
-    # them the paper-size pretraining comparison (scratch vs pretrained encoder, 2 seeds).
+    # them the paper-size pretraining comparison (scratch vs pretrained encoder, 2 seeds) and
+    # Table II (self_improve) on open_bottle at the paper's network size.
     # Everything lives under runs/dev (kept while the machine stays warm), so s3b can resume.
     R=runs/dev; mkdir -p $R
     pack() { tar czf "$OUT/results.tgz" -C "$R" --exclude='regression' --exclude='segmentation' \
@@ -83,14 +84,19 @@ case "${1:-cem_bottle}" in
        $E --checkpoint $R/scratch_$s --label scratch_$s --out $R/scratch_$s/eval.json >> $R/scratch_$s.log 2>&1
        $T --seed $s --pretrained $R/pre/classification --out $R/pre_$s > $R/pre_$s.log 2>&1
        $E --checkpoint $R/pre_$s --label pre_$s --out $R/pre_$s/eval.json >> $R/pre_$s.log 2>&1
-     done) &
+     done
+     $T --seed 0 --loss geometric --out $R/geo_0 > $R/geo_0.log 2>&1
+     $E --checkpoint $R/geo_0 --label geo_0 --out $R/geo_0/eval.json >> $R/geo_0.log 2>&1) &
+    timeout 420 python3 scripts/self_improve.py --task open_bottle --seed 0 --steps 2000 --lr-halve-every 500 \
+      --steps-per-call 200 --width-scale 1 --points 2048 --backend c --out $R/self_improve_open_bottle \
+      > $R/self_improve_open_bottle.log 2>&1 &
     wait; tail -n 4 $R/*.log; pack
     timeout 60 python3 scripts/sweep.py --tasks all $SW --out $R/sweep > $R/sweep_all.log 2>&1
     tail -n 45 $R/sweep_all.log; pack
     ;;
   s3b)
     # Session 3, call 2: (A) compile-only runs side by side + Table II (self_improve) at the
-    # paper's network size for both tasks (untimed); (B) timed CEM rows one at a time
+    # paper's network size for insert_roll (untimed); (B) timed CEM rows one at a time
     # (nothing else on the GPU): cut and the populations 256/1024 not measured before, and
     # open_bottle 4096 again next to them.
     R=runs/dev; mkdir -p $R
@@ -103,9 +109,9 @@ case "${1:-cem_bottle}" in
       XLA_PYTHON_CLIENT_PREALLOCATE=false timeout 200 python3 benchmarks/bench_cem.py --tasks $1 \
         --populations $2 --compile-only --out $R/c_$1_$2.json > $R/compile_$1_$2.log 2>&1 &
     done
-    for t in open_bottle insert_roll; do
+    for t in insert_roll; do
       XLA_PYTHON_CLIENT_PREALLOCATE=false timeout 280 python3 scripts/self_improve.py --task $t --seed 0 \
-        --steps 2000 --width-scale 1 --points 2048 --backend c --out $R/self_improve_$t > $R/self_improve_$t.log 2>&1 &
+        --steps 2000 --lr-halve-every 500 --steps-per-call 200 --width-scale 1 --points 2048 --backend c --out $R/self_improve_$t > $R/self_improve_$t.log 2>&1 &
     done
     wait; grep -h mjx_compile_s $R/compile_*.log; tail -n 14 $R/self_improve_*.log; pack
     log "B: timed"
