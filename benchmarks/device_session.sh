@@ -62,37 +62,37 @@ case "${1:-cem_bottle}" in
     tail -15 $R/sweep.log; pack
     ;;
   s3a)
-    # Session 3, call 1: the one-GPU sweep (all tasks x levels 1-5 x seeds 0-2, P=512), one
-    # process per task side by side (untimed: cells report results, not speed), and beside
-    # them the paper-size pretraining comparison (scratch vs pretrained encoder, 2 seeds) and
-    # Table II (self_improve) on open_bottle at the paper's network size.
-    # Everything lives under runs/dev (kept while the machine stays warm), so s3b can resume.
+    # Session 3, call 1 (about 6 min): the one-GPU sweep (all tasks x levels 1-5 x seeds 0-2,
+    # P=512), one process per task side by side (untimed: cells report results, not speed);
+    # beside them the paper-size pretraining comparison (scratch vs pretrained encoder, 2
+    # seeds, plus the geometric loss) in two chains, and Table II (self_improve) on
+    # open_bottle at the paper's network size. Cells left unfinished resume in a later call;
+    # the sweep table is made from the cells that came back (sweep.py --summarize-only).
     R=runs/dev; mkdir -p $R
     pack() { tar czf "$OUT/results.tgz" -C "$R" --exclude='regression' --exclude='segmentation' \
       --exclude='classification' . ; }
     export SCREWJAX_CACHE=$PWD/runs/jaxcache XLA_PYTHON_CLIENT_PREALLOCATE=false
     SW="--noise-levels 1 2 3 4 5 --seeds 0 1 2 --populations 512 --epochs 5 --backend mjx --no-progress"
-    log "sweeps + pretraining, side by side"
+    T="timeout 110 python3 scripts/train.py --task open_bottle --steps 2000 --no-progress"
+    E="timeout 70 python3 scripts/evaluate.py --task open_bottle --poses 10 --seed 1"
+    log "sweeps + pretraining + self_improve, side by side"
     for t in open_bottle close_laptop insert_roll close_zipper stir cut; do
-      timeout 430 python3 scripts/sweep.py --tasks $t $SW --no-plot --out $R/sweep > $R/sweep_$t.log 2>&1 &
+      timeout 330 python3 scripts/sweep.py --tasks $t $SW --no-plot --out $R/sweep > $R/sweep_$t.log 2>&1 &
     done
-    (T="timeout 100 python3 scripts/train.py --task open_bottle --steps 2000 --no-progress"
-     E="timeout 60 python3 scripts/evaluate.py --task open_bottle --poses 10 --seed 1"
-     timeout 120 python3 scripts/train.py --pretrain --steps 4000 --no-progress --out $R/pre > $R/pre.log 2>&1
+    (timeout 100 python3 scripts/train.py --pretrain --steps 4000 --no-progress --out $R/pre > $R/pre.log 2>&1
      for s in 0 1; do
-       $T --seed $s --out $R/scratch_$s > $R/scratch_$s.log 2>&1
-       $E --checkpoint $R/scratch_$s --label scratch_$s --out $R/scratch_$s/eval.json >> $R/scratch_$s.log 2>&1
        $T --seed $s --pretrained $R/pre/classification --out $R/pre_$s > $R/pre_$s.log 2>&1
        $E --checkpoint $R/pre_$s --label pre_$s --out $R/pre_$s/eval.json >> $R/pre_$s.log 2>&1
-     done
-     $T --seed 0 --loss geometric --out $R/geo_0 > $R/geo_0.log 2>&1
-     $E --checkpoint $R/geo_0 --label geo_0 --out $R/geo_0/eval.json >> $R/geo_0.log 2>&1) &
-    timeout 420 python3 scripts/self_improve.py --task open_bottle --seed 0 --steps 2000 --lr-halve-every 500 \
+     done) &
+    (for v in "scratch_0 --seed 0" "scratch_1 --seed 1" "geo_0 --seed 0 --loss geometric"; do
+       set -- $v; n=$1; shift
+       $T "$@" --out $R/$n > $R/$n.log 2>&1
+       $E --checkpoint $R/$n --label $n --out $R/$n/eval.json >> $R/$n.log 2>&1
+     done) &
+    timeout 340 python3 scripts/self_improve.py --task open_bottle --seed 0 --steps 2000 --lr-halve-every 500 \
       --steps-per-call 200 --width-scale 1 --points 2048 --backend c --out $R/self_improve_open_bottle \
       > $R/self_improve_open_bottle.log 2>&1 &
-    wait; tail -n 4 $R/*.log; pack
-    timeout 60 python3 scripts/sweep.py --tasks all $SW --out $R/sweep > $R/sweep_all.log 2>&1
-    tail -n 45 $R/sweep_all.log; pack
+    wait; tail -n 3 $R/*.log; ls $R/sweep/cells | wc -l; pack
     ;;
   s3b)
     # Session 3, call 2: (A) compile-only runs side by side + Table II (self_improve) at the

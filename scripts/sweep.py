@@ -94,6 +94,9 @@ def parse(argv: Optional[list[str]] = None) -> tuple[argparse.ArgumentParser, ar
     p.add_argument("--instance", type=int, default=0, help="object instance (0 = training object)")
     p.add_argument("--out", type=pathlib.Path, default=pathlib.Path("runs/sweep"))
     p.add_argument("--force", action="store_true", help="recompute cells that are already written")
+    p.add_argument("--summarize-only", action="store_true",
+                   help="run nothing: summarise the grid's cells already in OUT/cells (missing cells are "
+                        "listed and left out), e.g. cells copied back from a GPU machine")
     p.add_argument("--no-plot", action="store_true")
     p.add_argument("--no-progress", action="store_true", help="no tqdm bar")
     a = p.parse_args(argv)
@@ -313,6 +316,16 @@ def main(argv: Optional[list[str]] = None) -> Optional[dict]:
                 done[i] = 1
     done = shard.broadcast_from_main(done)
     todo = [c for c, d in zip(grid, done) if not d]
+    if a.summarize_only:
+        if a.force:
+            parser.error("--summarize-only and --force exclude each other")
+        if main_proc and todo:
+            print(f"--summarize-only: {len(todo)} of {len(grid)} cells are not in {cell_dir} and are left out: "
+                  + ", ".join(cell_name(*c) for c in todo[:8]) + (" ..." if len(todo) > 8 else ""), flush=True)
+        grid = [c for c, d in zip(grid, done) if d]
+        if not grid:
+            parser.error(f"--summarize-only: none of the grid's cells are in {cell_dir}")
+        todo = []
     if main_proc:
         print(f"sweep: {len(grid)} cells ({len(a.tasks)} tasks x {len(a.noise_levels)} levels x "
               f"{len(a.populations)} populations x {len(a.seeds)} seeds), {len(grid) - len(todo)} already in "

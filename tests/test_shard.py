@@ -351,6 +351,11 @@ def test_sweep_grid_resume_table_plot(tmp_path, monkeypatch):
     assert sorted(calls) == sorted((t, 2, s, 5) for t in ("open_bottle", "stir") for s in (0, 1))
     with pytest.raises(SystemExit):  # same folder, other settings: refused
         sweep.main([x if x != "2" else "4" for x in args])
+    calls.clear()  # summarise what is there: a missing level is listed and left out, nothing runs
+    only = sweep.main(args[:6] + ["2", "4"] + args[6:] + ["--summarize-only", "--no-plot"])
+    assert calls == [] and len(only["cells"]) == 16 and {r["noise_level"] for r in only["summary"]} == {1, 2, 3, 5}
+    with pytest.raises(SystemExit):
+        sweep.main(["--tasks", "cut"] + args[2:] + ["--summarize-only"])  # none of its cells exist
     for bad in (["--noise-levels", "7"], ["--populations", "0"], ["--tasks", "nope"], ["--devices", "0"],
                 ["--seeds", "x"]):
         with pytest.raises(SystemExit):
