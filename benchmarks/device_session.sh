@@ -106,18 +106,21 @@ case "${1:-cem_bottle}" in
     log "A: compiles + self_improve"
     for tp in "cut 64" "cut 512" "cut 4096" "open_bottle 256" "open_bottle 1024" "open_bottle 4096"; do
       set -- $tp
-      XLA_PYTHON_CLIENT_PREALLOCATE=false timeout 200 python3 benchmarks/bench_cem.py --tasks $1 \
+      XLA_PYTHON_CLIENT_PREALLOCATE=false timeout 170 python3 benchmarks/bench_cem.py --tasks $1 \
         --populations $2 --compile-only --out $R/c_$1_$2.json > $R/compile_$1_$2.log 2>&1 &
     done
+    XLA_PYTHON_CLIENT_PREALLOCATE=false timeout 200 python3 scripts/sweep.py --tasks close_laptop \
+      --noise-levels 1 2 3 4 5 --seeds 0 1 2 --populations 512 --epochs 5 --backend mjx --no-progress \
+      --no-plot --out $R/sweep > $R/sweep_close_laptop.log 2>&1 &
     for t in insert_roll; do
-      XLA_PYTHON_CLIENT_PREALLOCATE=false timeout 280 python3 scripts/self_improve.py --task $t --seed 0 \
+      XLA_PYTHON_CLIENT_PREALLOCATE=false timeout 220 python3 scripts/self_improve.py --task $t --seed 0 \
         --steps 2000 --lr-halve-every 500 --steps-per-call 200 --width-scale 1 --points 2048 --backend c --out $R/self_improve_$t > $R/self_improve_$t.log 2>&1 &
     done
     wait; grep -h mjx_compile_s $R/compile_*.log; tail -n 14 $R/self_improve_*.log; pack
     log "B: timed"
-    timeout 100 python3 benchmarks/bench_cem.py --tasks cut --populations 64,512,4096 --out $R/bench_cem_cut.json
+    timeout 90 python3 benchmarks/bench_cem.py --tasks cut --populations 64,512,4096 --out $R/bench_cem_cut.json
     pack
-    timeout 100 python3 benchmarks/bench_cem.py --tasks open_bottle --populations 256,1024,4096 \
+    timeout 90 python3 benchmarks/bench_cem.py --tasks open_bottle --populations 256,1024,4096 \
       --out $R/bench_cem_bottle_mid.json
     pack
     ;;

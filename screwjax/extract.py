@@ -757,7 +757,9 @@ def fit_screw(left: ArrayLike, right: ArrayLike, *, prior: Optional[Mapping[str,
                     n_iter=int(n_iter), log_prior=_log_prior(prior),
                     theta_degree=None if theta_degree is None else int(theta_degree))
     dtype = jnp.zeros(()).dtype  # float64 when jax_enable_x64 is on
-    fits, scores = fit_kinds_jit(jnp.asarray(T_rel, dtype), cfg)
+    # Full float32 matmuls: a GPU's default (TF32) costs a least-squares fit ~3 digits.
+    with jax.default_matmul_precision("highest"):
+        fits, scores = fit_kinds_jit(jnp.asarray(T_rel, dtype), cfg)
     fits = {k: jax.tree.map(np.asarray, f) for k, f in fits.items()}
     scores = np.asarray(scores, np.float64)
     if not np.isfinite(scores).any():
@@ -818,8 +820,9 @@ def axis_uncertainty(fit: ScrewFit, kind: Optional[str] = None, n_samples: int =
     kf = fit.fits[kind]
     dt = jnp.zeros(()).dtype
     keys = jax.random.split(jax.random.PRNGKey(seed), int(n_samples))
-    S, Q = _refit_spread(keys, jnp.asarray(kf.model, dt), jnp.asarray(kf.sigma_pos, dt),
-                         jnp.asarray(kf.sigma_rot, dt), kind, fit.config)
+    with jax.default_matmul_precision("highest"):  # as in fit_screw
+        S, Q = _refit_spread(keys, jnp.asarray(kf.model, dt), jnp.asarray(kf.sigma_pos, dt),
+                             jnp.asarray(kf.sigma_rot, dt), kind, fit.config)
     S, Q = np.asarray(S, np.float64), np.asarray(Q, np.float64)
     s0, q0 = np.asarray(kf.s_hat, np.float64), np.asarray(kf.q, np.float64)
     ok = np.isfinite(S).all(1) & np.isfinite(Q).all(1)

@@ -11,8 +11,9 @@ This is what :func:`screwjax.extract.fit_screw` parses when a run starts "from a
 """
 from __future__ import annotations
 
-import numpy as np
+import jax
 import jax.numpy as jnp
+import numpy as np
 
 from screwjax.noise import PAPER_LEVELS
 from screwjax.screw import KIND_CODES, screw_waypoints
@@ -56,8 +57,11 @@ def simulated_demo(task: Task, pose: Pose, noise_level: int, rng: np.random.Gene
     s_l = TLi[:3, :3] @ np.asarray(a.s_hat, float)
     q_l = TLi[:3, :3] @ np.asarray(a.q, float) + TLi[:3, 3]
     theta = np.linspace(0.0, task.theta_total, frames)
-    rel = np.asarray(screw_waypoints(KIND_CODES[task.kind], jnp.asarray(s_l), jnp.asarray(q_l),
-                                     jnp.asarray(TLi @ TR), jnp.asarray(theta)), np.float64)
+    # Full-precision matmuls: on NVIDIA GPUs jax's default float32 matmul is TF32, which
+    # leaves rotations ~1e-3 from orthonormal (seen on an H100), past fit_screw's rigidity check.
+    with jax.default_matmul_precision("highest"):
+        rel = np.asarray(screw_waypoints(KIND_CODES[task.kind], jnp.asarray(s_l), jnp.asarray(q_l),
+                                         jnp.asarray(TLi @ TR), jnp.asarray(theta)), np.float64)
     if noise_level > 0:
         sp, sr = PAPER_LEVELS[noise_level - 1]
         for k in range(frames):
