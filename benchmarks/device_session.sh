@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
 # The GPU benchmarks, as run through the device tool (see ../shared/docs/DEVICE.md).
 # Usage on the device machine, from the repository root, with .whl carried:
-#   bash benchmarks/device_session.sh PHASE      (PHASE: cem_bottle | tasks | final | sweep | s3a | s3b)
+#   bash benchmarks/device_session.sh PHASE      (PHASE: cem_bottle | tasks | final | sweep | s3a | s3b | s3c)
 # Results go to $OUT (or runs/device when OUT is unset). Each step has its own time limit
 # so that a slow compile costs one step, not the whole call; bench_cem writes its JSON after
 # every row.
@@ -122,6 +122,30 @@ case "${1:-cem_bottle}" in
     pack
     timeout 90 python3 benchmarks/bench_cem.py --tasks open_bottle --populations 256,1024,4096 \
       --out $R/bench_cem_bottle_mid.json
+    pack
+    ;;
+  s3c)
+    # Session 3, the short call that was left (~5 min): the close_laptop sweep cells the
+    # first call lost to the TF32 bug, Table II at paper size on insert_roll, compiles for
+    # cut; then the cut CEM rows timed alone (MJX vs mujoco.rollout on this machine's cores).
+    R=runs/dev; mkdir -p $R
+    pack() { tar czf "$OUT/results.tgz" -C "$R" --exclude='regression' --exclude='segmentation' \
+      --exclude='classification' . ; }
+    export SCREWJAX_CACHE=$PWD/runs/jaxcache
+    log "A: laptop cells + insert_roll Table II + cut compiles"
+    XLA_PYTHON_CLIENT_PREALLOCATE=false timeout 170 python3 scripts/sweep.py --tasks close_laptop \
+      --noise-levels 1 2 3 4 5 --seeds 0 1 2 --populations 512 --epochs 5 --backend mjx --no-progress \
+      --no-plot --out $R/sweep > $R/sweep_close_laptop.log 2>&1 &
+    XLA_PYTHON_CLIENT_PREALLOCATE=false timeout 170 python3 scripts/self_improve.py --task insert_roll --seed 0 \
+      --steps 2000 --lr-halve-every 500 --steps-per-call 200 --width-scale 1 --points 2048 --backend c \
+      --out $R/self_improve_insert_roll > $R/self_improve_insert_roll.log 2>&1 &
+    for P in 512 4096; do
+      XLA_PYTHON_CLIENT_PREALLOCATE=false timeout 150 python3 benchmarks/bench_cem.py --tasks cut \
+        --populations $P --compile-only --out $R/c_cut_$P.json > $R/compile_cut_$P.log 2>&1 &
+    done
+    wait; tail -n 6 $R/sweep_close_laptop.log $R/self_improve_insert_roll.log; pack
+    log "B: cut timed"
+    timeout 80 python3 benchmarks/bench_cem.py --tasks cut --populations 512,4096 --out $R/bench_cem_cut.json
     pack
     ;;
   sweep)
