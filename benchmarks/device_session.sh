@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
 # The GPU benchmarks, as run through the device tool (see ../shared/docs/DEVICE.md).
 # Usage on the device machine, from the repository root, with .whl carried:
-#   bash benchmarks/device_session.sh PHASE      (PHASE: cem_bottle | tasks | final | sweep | s3a | s3b | s3c)
+#   bash benchmarks/device_session.sh PHASE      (PHASE: cem_bottle | tasks | final | sweep | s3a | s3b | s3c | s3d)
 # Results go to $OUT (or runs/device when OUT is unset). Each step has its own time limit
 # so that a slow compile costs one step, not the whole call; bench_cem writes its JSON after
 # every row.
@@ -147,6 +147,14 @@ case "${1:-cem_bottle}" in
     log "B: cut timed"
     timeout 80 python3 benchmarks/bench_cem.py --tasks cut --populations 512,4096 --out $R/bench_cem_cut.json
     pack
+    ;;
+  s3d)
+    # Session 3, last minutes: only the close_laptop sweep cells (after the TF32 fix).
+    R=runs/dev; mkdir -p $R
+    export SCREWJAX_CACHE=$PWD/runs/jaxcache
+    timeout 140 python3 scripts/sweep.py --tasks close_laptop --noise-levels 1 2 3 4 5 --seeds 0 1 2 \
+      --populations 512 --epochs 5 --backend mjx --no-progress --no-plot --out $R/sweep > $R/sweep_close_laptop.log 2>&1
+    tail -n 20 $R/sweep_close_laptop.log; tar czf "$OUT/results.tgz" -C "$R" .
     ;;
   sweep)
     log sweep open_bottle on one GPU
