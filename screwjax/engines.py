@@ -10,7 +10,8 @@ from __future__ import annotations
 
 import functools
 import os
-from typing import NamedTuple
+import threading
+from typing import NamedTuple, Optional
 
 import jax
 import jax.numpy as jnp
@@ -87,8 +88,54 @@ class MJXEngine:
         return Trace(sd, ok)
 
 
+_WARNINGS = {"count": 0, "first": None}
+_WARN_LOCK = threading.Lock()
+
+
+def _count_warning(msg: str) -> None:
+    with _WARN_LOCK:
+        _WARNINGS["count"] += 1
+        if _WARNINGS["first"] is None:
+            _WARNINGS["first"] = str(msg).strip()
+
+
+def install_warning_counter() -> bool:
+    """Count MuJoCo C warnings (:func:`physics_warnings`) instead of printing them, unless
+    a handler is already installed. Returns whether this call installed it."""
+    import mujoco
+    if mujoco.get_mju_user_warning() is not None:
+        return False
+    mujoco.set_mju_user_warning(_count_warning)
+    return True
+
+
+def valid_until_diverged(time: np.ndarray, state: np.ndarray) -> np.ndarray:
+    """``(B, T)`` bool: True while a C rollout is finite and its time still advances.
+
+    ``time (B, T)`` s and ``state (B, T, S)`` from ``mujoco.rollout``. MuJoCo C resets a
+    diverged simulation to ``qpos0`` (its time jumps back to 0) instead of producing NaN,
+    so a non-increasing time marks the divergence; everything after it is invalid too.
+    """
+    advancing = np.concatenate([np.ones((time.shape[0], 1), bool), np.diff(time, axis=1) > 0], 1)
+    ok = advancing & np.all(np.isfinite(state), -1)
+    return np.minimum.accumulate(ok, axis=1)
+
+
+def physics_warnings() -> tuple[int, Optional[str]]:
+    """``(count, first message)`` of MuJoCo C warnings since start-up (see :class:`CEngine`)."""
+    with _WARN_LOCK:
+        return _WARNINGS["count"], _WARNINGS["first"]
+
+
 class CEngine:
-    """Batched rollouts in MuJoCo C via ``mujoco.rollout.Rollout`` (threads over the batch)."""
+    """Batched rollouts in MuJoCo C via ``mujoco.rollout.Rollout`` (threads over the batch).
+
+    A diverging rollout makes MuJoCo print "Nan, Inf or huge value in QACC" (and append to
+    ``MUJOCO_LOG.TXT`` in the working directory) and reset that simulation; the trace below
+    marks such rollouts failed (``nan``) anyway, so unless a handler is already installed
+    the engine counts these warnings instead (:func:`physics_warnings`) and callers report
+    the count once.
+    """
 
     name = "c"
 
@@ -104,6 +151,7 @@ class CEngine:
         self.chunk = chunk
         self._datas = [mujoco.MjData(m) for _ in range(self.nthread)]
         self._pool = mjrollout.Rollout(nthread=self.nthread)
+        install_warning_counter()
         self.spec = int(mujoco.mjtState.mjSTATE_CTRL | mujoco.mjtState.mjSTATE_MOCAP_POS
                         | mujoco.mjtState.mjSTATE_MOCAP_QUAT)
         self._controls = jax.jit(jax.vmap(self._controls_one))
@@ -133,12 +181,7 @@ class CEngine:
         for s in range(0, B, self.chunk):
             e = min(B, s + self.chunk)
             state, sd = self._pool.rollout(m, self._datas, state0[s:e], ctrl[s:e], control_spec=self.spec)
-            time = state[:, :, 0]
-            # MuJoCo C resets a diverged simulation to qpos0 (time jumps back): mark it failed.
-            diverged = np.minimum.accumulate(np.r_[np.ones((1, e - s), bool),
-                                                   (np.diff(time, axis=1) > 0).T].T, axis=1)
-            finite = np.all(np.isfinite(state), -1) & diverged
-            finite = np.minimum.accumulate(finite, axis=1)
+            finite = valid_until_diverged(state[:, :, 0], state)
             sd_out[s:e] = sd[:, rec]
             ok_out[s:e] = finite[:, rec]
         return Trace(jnp.asarray(sd_out, jnp.float32), jnp.asarray(ok_out))

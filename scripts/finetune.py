@@ -191,6 +191,11 @@ def main(argv=None):
     wall = time.time() - t0
     if not main_proc:  # multi-host: every process computed the same trials; process 0 writes
         return
+    from screwjax.engines import physics_warnings
+    n_warn, first_warn = physics_warnings()
+    if n_warn:
+        print(f"note: MuJoCo C warned {n_warn} time(s) ({first_warn!r}): those rollouts diverged and "
+              f"end failed there ('nan', unless a sensed failure came first)", flush=True)
     config = {k: (str(v) if isinstance(v, pathlib.Path) else v) for k, v in vars(a).items()}
     config.update(backend_resolved=resolve_backend(a.backend), wall_s=wall, device=device_info(),
                   sharding=shard.describe(mesh, a.population))

@@ -63,3 +63,38 @@ def test_mjx_matches_c(name):
 @pytest.mark.parametrize("name", [t for t in TASKS if t not in CI_TASKS])
 def test_mjx_matches_c_all(name):
     check_engines_agree(name)
+
+
+def test_c_divergence_is_cut_and_its_warning_counted():
+    """MuJoCo C resets a diverging simulation (time back to 0) and warns: the engine's mask
+    ends the rollout there, and the warning is counted, not printed."""
+    import mujoco
+    from mujoco import rollout as mjrollout
+    from screwjax import engines
+    # A hinge with a huge spring and a large step: explicit integration blows up in a few steps.
+    m = mujoco.MjModel.from_xml_string("""
+    <mujoco><option timestep="0.05" integrator="Euler"/>
+      <worldbody><body><joint type="hinge" stiffness="1e9" damping="0"/>
+        <geom type="capsule" size="0.02 0.2" fromto="0 0 0 0.4 0 0" mass="0.1"/></body></worldbody>
+    </mujoco>""")
+    d = mujoco.MjData(m)
+    d.qpos[0] = 0.5
+    n = mujoco.mj_stateSize(m, mujoco.mjtState.mjSTATE_FULLPHYSICS)
+    s0 = np.zeros((1, n))
+    mujoco.mj_getState(m, d, s0[0], mujoco.mjtState.mjSTATE_FULLPHYSICS)
+    engines.install_warning_counter()
+    before, _ = engines.physics_warnings()
+    state, _ = mjrollout.Rollout(nthread=1).rollout(m, [mujoco.MjData(m)], s0, np.zeros((1, 40, 0)))
+    ok = engines.valid_until_diverged(state[:, :, 0], state)
+    after, msg = engines.physics_warnings()
+    if mujoco.get_mju_user_warning() is engines._count_warning:  # not someone else's handler
+        assert after > before and msg
+    assert ok[0, 0] and not ok[0, -1]  # valid at first, cut for good once it diverged
+    k = int(np.argmin(ok[0]))
+    assert np.all(ok[0, :k]) and not np.any(ok[0, k:])
+    assert state[0, k, 0] <= state[0, k - 1, 0]  # the time did jump back there
+    # Synthetic: a NaN ends the valid part too, and a clean rollout stays valid.
+    t = np.tile(np.arange(1.0, 6.0), (2, 1))
+    x = np.zeros((2, 5, 2))
+    x[1, 2, 0] = np.nan
+    np.testing.assert_array_equal(engines.valid_until_diverged(t, x), [[1, 1, 1, 1, 1], [1, 1, 0, 0, 0]])
