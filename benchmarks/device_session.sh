@@ -15,6 +15,10 @@ nvidia-smi --query-gpu=name,memory.total,driver_version --format=csv
 nproc
 python3 -c "import jax, mujoco; print(jax.__version__, mujoco.__version__, jax.devices())"
 log() { echo "== $(date +%T) $*"; }
+# One tarball of the phase's result folder $R back (the device tool returns at most 8 files);
+# checkpoints stay behind.
+pack() { tar czf "$OUT/results.tgz" -C "${R:?}" --exclude=regression --exclude=segmentation \
+  --exclude=classification . ; }
 case "${1:-cem_bottle}" in
   cem_bottle)
     log bench_cem open_bottle
@@ -37,7 +41,6 @@ case "${1:-cem_bottle}" in
     # (A) compiles side by side + M1 training (untimed); (B) timed CEM rows one at a time;
     # (C) the one-GPU sweep. One tarball back.
     R=${RES:-/tmp/res}; mkdir -p $R
-    pack() { tar czf "$OUT/results.tgz" -C "$R" --exclude='m1/regression' --exclude='m1/segmentation' . ; }
     export SCREWJAX_CACHE=/tmp/jaxcache
     TASKS="open_bottle close_laptop insert_roll close_zipper stir cut"
     pops() { case $1 in open_bottle|close_laptop) echo 64 512 4096;; *) echo 512 4096;; esac; }
@@ -69,8 +72,6 @@ case "${1:-cem_bottle}" in
     # open_bottle at the paper's network size. Cells left unfinished resume in a later call;
     # the sweep table is made from the cells that came back (sweep.py --summarize-only).
     R=runs/dev; mkdir -p $R
-    pack() { tar czf "$OUT/results.tgz" -C "$R" --exclude='regression' --exclude='segmentation' \
-      --exclude='classification' . ; }
     export SCREWJAX_CACHE=$PWD/runs/jaxcache XLA_PYTHON_CLIENT_PREALLOCATE=false
     SW="--noise-levels 1 2 3 4 5 --seeds 0 1 2 --populations 512 --epochs 5 --backend mjx --no-progress"
     T="timeout 110 python3 scripts/train.py --task open_bottle --steps 2000 --no-progress"
@@ -100,8 +101,6 @@ case "${1:-cem_bottle}" in
     # (nothing else on the GPU): cut and the populations 256/1024 not measured before, and
     # open_bottle 4096 again next to them.
     R=runs/dev; mkdir -p $R
-    pack() { tar czf "$OUT/results.tgz" -C "$R" --exclude='regression' --exclude='segmentation' \
-      --exclude='classification' --exclude='m*_ckpt' . ; }
     export SCREWJAX_CACHE=$PWD/runs/jaxcache
     log "A: compiles + self_improve"
     for tp in "cut 64" "cut 512" "cut 4096" "open_bottle 256" "open_bottle 1024" "open_bottle 4096"; do
@@ -129,8 +128,6 @@ case "${1:-cem_bottle}" in
     # first call lost to the TF32 bug, Table II at paper size on insert_roll, compiles for
     # cut; then the cut CEM rows timed alone (MJX vs mujoco.rollout on this machine's cores).
     R=runs/dev; mkdir -p $R
-    pack() { tar czf "$OUT/results.tgz" -C "$R" --exclude='regression' --exclude='segmentation' \
-      --exclude='classification' . ; }
     export SCREWJAX_CACHE=$PWD/runs/jaxcache
     log "A: laptop cells + insert_roll Table II + cut compiles"
     XLA_PYTHON_CLIENT_PREALLOCATE=false timeout 170 python3 scripts/sweep.py --tasks close_laptop \
@@ -154,7 +151,7 @@ case "${1:-cem_bottle}" in
     export SCREWJAX_CACHE=$PWD/runs/jaxcache
     timeout 140 python3 scripts/sweep.py --tasks close_laptop --noise-levels 1 2 3 4 5 --seeds 0 1 2 \
       --populations 512 --epochs 5 --backend mjx --no-progress --no-plot --out $R/sweep > $R/sweep_close_laptop.log 2>&1
-    tail -n 20 $R/sweep_close_laptop.log; tar czf "$OUT/results.tgz" -C "$R" .
+    tail -n 20 $R/sweep_close_laptop.log; pack
     ;;
   sweep)
     log sweep open_bottle on one GPU

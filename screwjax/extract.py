@@ -787,15 +787,14 @@ class AxisUncertainty(NamedTuple):
     n_samples: int
 
 
-_FITTERS = {"prismatic": lambda: fit_prismatic, "revolute": lambda: fit_revolute,
-            "revolute3d": lambda: fit_revolute3d}
+_FITTERS = {"prismatic": fit_prismatic, "revolute": fit_revolute, "revolute3d": fit_revolute3d}
 
 
 @functools.partial(jax.jit, static_argnames=("kind", "cfg"))
 def _refit_spread(key: Array, model: Array, sp: Array, sr: Array, kind: str, cfg: FitConfig):
     """Refit ``kind`` to noisy copies of ``model (N, 4, 4)`` for every key in ``key (K, 2)``."""
     from screwjax.noise import perturb_poses
-    fit = _FITTERS[kind]()
+    fit = _FITTERS[kind]
     fits = jax.vmap(lambda k: fit(perturb_poses(k, model, sp, sr), cfg, sp, sr))(key)
     return fits.s_hat, fits.q
 

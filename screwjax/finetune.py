@@ -48,8 +48,7 @@ def sigma_from_uncertainty(cfg: cem.CEMConfig, unc, scale: float = 1.0) -> np.nd
     floor (a well-determined axis keeps the paper's settings). Pitch and grasp sigmas are
     the config's.
     """
-    base = np.asarray(cfg.sigma0(), np.float64)
-    wide = base.copy()
+    wide = np.array(cfg.sigma0(), np.float64)
     wide[0:3] = max(cfg.sigma_s, scale * unc.direction_rad / np.sqrt(2.0))
     wide[3:6] = max(cfg.sigma_q, scale * unc.position_m / np.sqrt(2.0))
     return wide.astype(np.float32)

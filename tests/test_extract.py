@@ -258,20 +258,26 @@ def test_estimate_noise_unbiased():
     assert abs(float(sr.mean()) - math.radians(7.5)) < math.radians(0.8)
 
 
+def _push(length, seed, R0=np.eye(3)):
+    """A straight push of ``length`` m under level-3 noise (the simulated cut demo's scale):
+    ``(left, right, s_hat)``, the left hand still at the origin."""
+    s = _unit([0.2, -0.1, -1.0])
+    T0 = np.asarray(lie.make_se3(np.asarray(R0), np.array([0.05, 0.0, 0.1])), np.float64)
+    theta = np.linspace(0.0, length, N)
+    T_rel = np.asarray(screw.screw_waypoints(screw.kind_code("prismatic"), s, np.zeros(3), T0, theta))
+    lv = noise.PAPER_LEVELS[2]
+    T_n = np.asarray(noise.perturb_poses(jax.random.PRNGKey(seed), T_rel, lv.sigma_pos, lv.sigma_rot))
+    return np.broadcast_to(np.eye(4), (N, 4, 4)), T_n, s
+
+
 def test_short_noisy_push_is_prismatic_only_with_time_model():
     """A 7 cm push under 2 cm / 7.5 deg noise (the simulated cut demo at level 3): with one
     free angle per frame a small circle fits the scatter better and revolute3d wins; the
     joint coordinate as a smooth polynomial in time keeps it a line."""
-    s = _unit([0.2, -0.1, -1.0])
-    T0 = np.asarray(lie.make_se3(np.asarray(lie.rot_axis_angle(np.array([0.0, 1.0, 0.0]), 1.0)),
-                                 np.array([0.05, 0.0, 0.1])), np.float64)
-    theta = np.linspace(0.0, 0.072, N)
-    T_rel = np.asarray(screw.screw_waypoints(screw.kind_code("prismatic"), s, np.zeros(3), T0, theta))
-    lv = noise.PAPER_LEVELS[2]
-    left = np.broadcast_to(np.eye(4), (N, 4, 4))
+    R0 = lie.rot_axis_angle(np.array([0.0, 1.0, 0.0]), 1.0)
     smooth, free = 0, 0
     for seed in range(8):
-        T_n = np.asarray(noise.perturb_poses(jax.random.PRNGKey(100 + seed), T_rel, lv.sigma_pos, lv.sigma_rot))
+        left, T_n, _ = _push(0.072, 100 + seed, R0)
         smooth += extract.fit_screw(left, T_n).kind == "prismatic"
         free += extract.fit_screw(left, T_n, theta_degree=None).kind == "prismatic"
     # Measured 6/8 vs 2/8: a circle smaller than the noise still wins sometimes (docs/extraction.md).
@@ -280,17 +286,6 @@ def test_short_noisy_push_is_prismatic_only_with_time_model():
     assert extract.n_params("revolute3d", N, 5) == 15 and extract.n_params("revolute3d", N, None) == N + 9
     with pytest.raises(ValueError, match="theta_degree"):
         extract.fit_screw(left, T_n, theta_degree=0)
-
-
-def _push(length, seed):
-    """A straight push of ``length`` m under level-3 noise (the simulated cut demo's scale)."""
-    s = _unit([0.2, -0.1, -1.0])
-    T0 = np.asarray(lie.make_se3(np.eye(3), np.array([0.05, 0.0, 0.1])), np.float64)
-    theta = np.linspace(0.0, length, N)
-    T_rel = np.asarray(screw.screw_waypoints(screw.kind_code("prismatic"), s, np.zeros(3), T0, theta))
-    lv = noise.PAPER_LEVELS[2]
-    T_n = np.asarray(noise.perturb_poses(jax.random.PRNGKey(seed), T_rel, lv.sigma_pos, lv.sigma_rot))
-    return np.broadcast_to(np.eye(4), (N, 4, 4)), T_n, s
 
 
 def test_axis_uncertainty_tracks_the_real_spread():

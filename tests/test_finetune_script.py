@@ -2,22 +2,17 @@
 issue asks for, the demo-driven initial spreads, and clear errors before any compilation."""
 from __future__ import annotations
 
-import importlib.util
 import json
-import pathlib
 
 import numpy as np
 import pytest
 
-ROOT = pathlib.Path(__file__).resolve().parents[1]
+from scripts_util import load_script
 
 
 @pytest.fixture(scope="module")
 def script():
-    spec = importlib.util.spec_from_file_location("finetune_script", ROOT / "scripts" / "finetune.py")
-    mod = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(mod)
-    return mod
+    return load_script("finetune")
 
 
 @pytest.fixture(scope="module")

@@ -2,26 +2,17 @@
 input (exit code 2, no traceback), and rendering (skipped when no GL backend works)."""
 from __future__ import annotations
 
-import importlib.util
 import json
-import pathlib
 
 import numpy as np
 import pytest
 
-ROOT = pathlib.Path(__file__).resolve().parents[1]
-
-
-def _load_script():
-    spec = importlib.util.spec_from_file_location("rollout_script", ROOT / "scripts" / "rollout.py")
-    mod = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(mod)
-    return mod
+from scripts_util import load_script
 
 
 @pytest.fixture(scope="module")
 def script():
-    return _load_script()
+    return load_script("rollout")
 
 
 @pytest.fixture(scope="module")

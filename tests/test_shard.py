@@ -10,7 +10,6 @@ stub to check the grid, the resume logic, the table and the plot in about a seco
 """
 from __future__ import annotations
 
-import importlib.util
 import json
 import os
 import pathlib
@@ -309,10 +308,8 @@ def test_mjx_sharded_tiny():
 
 
 def _load_sweep():
-    spec = importlib.util.spec_from_file_location("sweep_script", _ROOT / "scripts" / "sweep.py")
-    mod = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(mod)
-    return mod
+    from scripts_util import load_script
+    return load_script("sweep")
 
 
 def test_sweep_grid_resume_table_plot(tmp_path, monkeypatch):

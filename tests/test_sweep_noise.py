@@ -1,21 +1,16 @@
 """Smoke test of scripts/sweep_noise.py on a tiny size: files, JSON shape, sane numbers."""
 from __future__ import annotations
 
-import importlib.util
 import json
-import pathlib
 
 import pytest
 
-_PATH = pathlib.Path(__file__).resolve().parents[1] / "scripts" / "sweep_noise.py"
+from scripts_util import load_script
 
 
 @pytest.fixture(scope="module")
 def sweep():
-    spec = importlib.util.spec_from_file_location("sweep_noise", _PATH)
-    mod = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(mod)
-    return mod
+    return load_script("sweep_noise")
 
 
 def test_sweep_tiny(sweep, tmp_path, capsys):
