@@ -140,7 +140,7 @@ case "${1:-cem_bottle}" in
       XLA_PYTHON_CLIENT_PREALLOCATE=false timeout 150 python3 benchmarks/bench_cem.py --tasks cut \
         --populations $P --compile-only --out $R/c_cut_$P.json > $R/compile_cut_$P.log 2>&1 &
     done
-    wait; tail -n 6 $R/sweep_close_laptop.log $R/self_improve_insert_roll.log; pack
+    wait; tail -n 4 $R/sweep_*.log; tail -n 6 $R/self_improve_insert_roll.log; pack
     log "B: cut timed"
     timeout 80 python3 benchmarks/bench_cem.py --tasks cut --populations 512,4096 --out $R/bench_cem_cut.json
     pack
@@ -155,7 +155,7 @@ case "${1:-cem_bottle}" in
     ;;
   s4a)
     # Session 4, one call (~9 min): (A) side by side, untimed: the close_laptop sweep cells
-    # (after the TF32 fix), Table II at paper size on insert_roll, four more seeds each of
+    # (after the TF32 fix), cut and stir again (monotone revolute3d coordinate), Table II at paper size on insert_roll, four more seeds each of
     # scratch vs pretrained PointNet at paper size, and compiles for the timed rows;
     # (B) timed CEM rows one at a time, in order of need: cut (never measured), open_bottle
     # at 8192 / 16384 next to 4096 (does MJX's lead over 16-core C keep growing?), then the
@@ -166,8 +166,10 @@ case "${1:-cem_bottle}" in
     E="timeout 70 python3 scripts/evaluate.py --task open_bottle --poses 10 --seed 1"
     log "A: laptop cells + insert_roll Table II + pretraining seeds + compiles"
     (export XLA_PYTHON_CLIENT_PREALLOCATE=false
-     timeout 200 python3 scripts/sweep.py --tasks close_laptop --noise-levels 1 2 3 4 5 --seeds 0 1 2 \
-       --populations 512 --epochs 5 --backend mjx --no-progress --no-plot --out $R/sweep > $R/sweep_close_laptop.log 2>&1 &
+     for t in close_laptop cut stir; do
+       timeout 200 python3 scripts/sweep.py --tasks $t --noise-levels 1 2 3 4 5 --seeds 0 1 2 \
+         --populations 512 --epochs 5 --backend mjx --no-progress --no-plot --out $R/sweep > $R/sweep_$t.log 2>&1 &
+     done
      timeout 230 python3 scripts/self_improve.py --task insert_roll --seed 0 --steps 2000 --lr-halve-every 500 \
        --steps-per-call 200 --width-scale 1 --points 2048 --backend c --out $R/self_improve_insert_roll \
        > $R/self_improve_insert_roll.log 2>&1 &
@@ -191,7 +193,7 @@ case "${1:-cem_bottle}" in
         done) &
      done
      wait)
-    grep -h mjx_compile_s $R/compile_*.log; tail -n 6 $R/sweep_close_laptop.log $R/self_improve_insert_roll.log
+    grep -h mjx_compile_s $R/compile_*.log; tail -n 4 $R/sweep_*.log; tail -n 6 $R/self_improve_insert_roll.log
     tail -n 5 $R/scratch_*.log $R/pre_*.log; ls $R/sweep/cells | wc -l; pack
     log "B: timed"
     timeout 80 python3 benchmarks/bench_cem.py --tasks cut --populations 64,512,4096 --out $R/bench_cem_cut.json

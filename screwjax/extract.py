@@ -78,6 +78,11 @@ class FitConfig(NamedTuple):
       smooth one-way motion well enough. ``None``: one free value per frame, which lets
       a model use the frame order not at all -- a small circle then "explains" the 2-D
       scatter of a noisy straight push by jumping round it (see docs/extraction.md).
+    monotone_tol: rad. A person works a 1-DoF joint one way, so the revolute3d circle's
+      ``phi`` may step back between frames only by about this much (each back-step is an
+      LM residual of ``step / monotone_tol``, a prior that adds no parameter). Revolute
+      needs none (its ``theta`` must follow the observed rotations), nor prismatic (a
+      wiggling ``d_k`` cannot change the line). ``None`` switches it off.
     """
 
     sigma_pos: Optional[float] = None
@@ -89,6 +94,7 @@ class FitConfig(NamedTuple):
     log_prior: tuple = (math.log(1 / 3),) * 3
     radius_scale: Optional[float] = 0.15
     theta_degree: Optional[int] = 5
+    monotone_tol: Optional[float] = 0.05
 
 
 def theta_basis(n_frames: int, degree: Optional[int], dtype=None) -> Array:
@@ -506,11 +512,17 @@ def _rev3d_positions(x: Array, B: Array):
     return s, c, phi, pm
 
 
-def _rev3d_residuals(x, p_obs, sp, B):
-    """Position residuals (orientation is a separate, closed-form fit) plus gauge terms."""
-    s, _, _, pm = _rev3d_positions(x, B)
+def _rev3d_residuals(x, p_obs, sp, B, monotone_tol=None):
+    """Position residuals (orientation is a separate, closed-form fit) plus gauge terms,
+    plus (``monotone_tol`` rad) a penalty on each frame-to-frame step of ``phi`` against
+    the motion's overall direction, in units of ``monotone_tol``."""
+    s, _, phi, pm = _rev3d_positions(x, B)
     gauge = jnp.stack([jnp.sum(x[0:3] ** 2) - 1.0, jnp.dot(x[6:9], s) / sp])
-    return jnp.concatenate([((pm - p_obs) / sp).ravel(), gauge])
+    parts = [((pm - p_obs) / sp).ravel(), gauge]
+    if monotone_tol is not None:
+        way = jax.lax.stop_gradient(jnp.where(phi[-1] >= phi[0], 1.0, -1.0))
+        parts.append(jax.nn.relu(-way * jnp.diff(phi)) / monotone_tol)
+    return jnp.concatenate(parts)
 
 
 def fit_revolute3d(T_rel: Array, cfg: FitConfig = FitConfig(), sp=None, sr=None) -> KindFit:
@@ -523,7 +535,7 @@ def fit_revolute3d(T_rel: Array, cfg: FitConfig = FitConfig(), sp=None, sr=None)
     dt = T_rel.dtype
     B = theta_basis(T_rel.shape[0], cfg.theta_degree, dt)
     s0, c0, r0, phi0, e1 = _circle_fit(p_obs)
-    res = lambda x: _rev3d_residuals(x, p_obs, sp, B)
+    res = lambda x: _rev3d_residuals(x, p_obs, sp, B, cfg.monotone_tol)
     if B.shape[1] == T_rel.shape[0] - 1:  # free angles: the unwrapped ones are the start
         x0 = jnp.concatenate([s0, c0, r0 * e1, phi0[1:]])
         x, _ = _lm(res, x0, cfg.n_iter + cfg.n_refine)
@@ -709,7 +721,8 @@ def fit_screw(left: ArrayLike, right: ArrayLike, *, prior: Optional[Mapping[str,
               sigma_pos: Optional[float] = None, sigma_rot: Optional[float] = None,
               n_iter: int = 25, min_motion_m: float = 1e-3,
               min_motion_rad: float = 1e-2,
-              theta_degree: Optional[int] = FitConfig._field_defaults["theta_degree"]) -> ScrewFit:
+              theta_degree: Optional[int] = FitConfig._field_defaults["theta_degree"],
+              monotone_tol: Optional[float] = FitConfig._field_defaults["monotone_tol"]) -> ScrewFit:
     """Extract the screw axis of a demonstration by MAP over the three kinds.
 
     Args:
@@ -724,6 +737,8 @@ def fit_screw(left: ArrayLike, right: ArrayLike, *, prior: Optional[Mapping[str,
         these from frame 0 is rejected as "no motion".
       theta_degree: degree of the joint coordinate's polynomial in time (``FitConfig``);
         None fits one free value per frame.
+      monotone_tol: rad, how far the revolute3d joint coordinate may step back between
+        frames (``FitConfig``); None lets it run back and forth.
 
     Returns:
       :class:`ScrewFit`; its axis is in the left hand's frame at the first frame.
@@ -752,10 +767,13 @@ def fit_screw(left: ArrayLike, right: ArrayLike, *, prior: Optional[Mapping[str,
         raise ValueError(f"n_iter must be >= 1, got {n_iter}")
     if theta_degree is not None and (int(theta_degree) != theta_degree or theta_degree < 1):
         raise ValueError(f"theta_degree must be a positive integer or None, got {theta_degree!r}")
+    if monotone_tol is not None and not (np.isfinite(monotone_tol) and monotone_tol > 0):
+        raise ValueError(f"monotone_tol must be a positive finite number (rad) or None, got {monotone_tol!r}")
     cfg = FitConfig(sigma_pos=None if sigma_pos is None else float(sigma_pos),
                     sigma_rot=None if sigma_rot is None else float(sigma_rot),
                     n_iter=int(n_iter), log_prior=_log_prior(prior),
-                    theta_degree=None if theta_degree is None else int(theta_degree))
+                    theta_degree=None if theta_degree is None else int(theta_degree),
+                    monotone_tol=None if monotone_tol is None else float(monotone_tol))
     dtype = jnp.zeros(()).dtype  # float64 when jax_enable_x64 is on
     # Full float32 matmuls: a GPU's default (TF32) costs a least-squares fit ~3 digits.
     with jax.default_matmul_precision("highest"):
