@@ -270,22 +270,32 @@ def _push(length, seed, R0=np.eye(3)):
     return np.broadcast_to(np.eye(4), (N, 4, 4)), T_n, s
 
 
-def test_short_noisy_push_is_prismatic_only_with_time_model():
+def test_short_noisy_push_is_prismatic_with_time_model_or_one_way_circle():
     """A 7 cm push under 2 cm / 7.5 deg noise (the simulated cut demo at level 3): with one
-    free angle per frame a small circle fits the scatter better and revolute3d wins; the
-    joint coordinate as a smooth polynomial in time keeps it a line."""
+    free angle per frame and no constraint a small circle fits the scatter better by
+    running round it back and forth, and revolute3d wins. Either prior keeps it a line:
+    the joint coordinate as a smooth polynomial in time, or a circle that may only go one
+    way (``monotone_tol``, the default); both together do best."""
     R0 = lie.rot_axis_angle(np.array([0.0, 1.0, 0.0]), 1.0)
-    smooth, free = 0, 0
+    variants = {"both": {}, "smooth": dict(monotone_tol=None), "one_way": dict(theta_degree=None),
+                "neither": dict(theta_degree=None, monotone_tol=None)}
+    right = dict.fromkeys(variants, 0)
     for seed in range(8):
         left, T_n, _ = _push(0.072, 100 + seed, R0)
-        smooth += extract.fit_screw(left, T_n).kind == "prismatic"
-        free += extract.fit_screw(left, T_n, theta_degree=None).kind == "prismatic"
-    # Measured 6/8 vs 2/8: a circle smaller than the noise still wins sometimes (docs/extraction.md).
-    assert smooth >= 6
-    assert free <= 3  # the failure the time model exists for
+        for name, kw in variants.items():
+            fit = extract.fit_screw(left, T_n, **kw)
+            right[name] += fit.kind == "prismatic"
+            if name == "both":
+                phi = fit.fits["revolute3d"].theta  # the losing circle still goes one way
+                assert np.all(np.diff(phi) > -3 * 0.05), phi
+    # Measured (float64): both 7/8, smooth 6/8, one-way 7/8, neither 2/8 (docs/extraction.md).
+    assert right["both"] >= 7 and right["smooth"] >= 6 and right["one_way"] >= 6, right
+    assert right["neither"] <= 3, right  # the failure both priors exist for
     assert extract.n_params("revolute3d", N, 5) == 15 and extract.n_params("revolute3d", N, None) == N + 9
     with pytest.raises(ValueError, match="theta_degree"):
         extract.fit_screw(left, T_n, theta_degree=0)
+    with pytest.raises(ValueError, match="monotone_tol"):
+        extract.fit_screw(left, T_n, monotone_tol=-1.0)
 
 
 def test_axis_uncertainty_tracks_the_real_spread():
