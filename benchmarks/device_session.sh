@@ -155,11 +155,10 @@ case "${1:-cem_bottle}" in
     ;;
   s4a)
     # Session 4, one call (~9 min): (A) side by side, untimed: the close_laptop sweep cells
-    # (after the TF32 fix), cut and stir again (monotone revolute3d coordinate), Table II at paper size on insert_roll, four more seeds each of
+    # (after the TF32 fix), cut and stir again (monotone revolute3d coordinate), Table II at paper size on insert_roll, two more seeds each of
     # scratch vs pretrained PointNet at paper size, and compiles for the timed rows;
     # (B) timed CEM rows one at a time, in order of need: cut (never measured), open_bottle
-    # at 8192 / 16384 next to 4096 (does MJX's lead over 16-core C keep growing?), then the
-    # populations 256 / 1024.
+    # at 8192 / 16384 next to 4096 (does MJX's lead over 16-core C keep growing?).
     R=runs/dev; mkdir -p $R
     export SCREWJAX_CACHE=$PWD/runs/jaxcache
     T="timeout 110 python3 scripts/train.py --task open_bottle --steps 2000 --no-progress"
@@ -167,26 +166,25 @@ case "${1:-cem_bottle}" in
     log "A: laptop cells + insert_roll Table II + pretraining seeds + compiles"
     (export XLA_PYTHON_CLIENT_PREALLOCATE=false
      for t in close_laptop cut stir; do
-       timeout 200 python3 scripts/sweep.py --tasks $t --noise-levels 1 2 3 4 5 --seeds 0 1 2 \
+       timeout 240 python3 scripts/sweep.py --tasks $t --noise-levels 1 2 3 4 5 --seeds 0 1 2 \
          --populations 512 --epochs 5 --backend mjx --no-progress --no-plot --out $R/sweep > $R/sweep_$t.log 2>&1 &
      done
-     timeout 230 python3 scripts/self_improve.py --task insert_roll --seed 0 --steps 2000 --lr-halve-every 500 \
+     timeout 240 python3 scripts/self_improve.py --task insert_roll --seed 0 --steps 2000 --lr-halve-every 500 \
        --steps-per-call 200 --width-scale 1 --points 2048 --backend c --out $R/self_improve_insert_roll \
        > $R/self_improve_insert_roll.log 2>&1 &
-     for tp in "cut 64" "cut 512" "cut 4096" "open_bottle 256" "open_bottle 1024" "open_bottle 4096" \
-               "open_bottle 8192" "open_bottle 16384"; do
+     for tp in "cut 64" "cut 512" "cut 4096" "open_bottle 4096" "open_bottle 8192" "open_bottle 16384"; do
        set -- $tp
        timeout 220 python3 benchmarks/bench_cem.py --tasks $1 --populations $2 --compile-only \
          --out $R/c_$1_$2.json > $R/compile_$1_$2.log 2>&1 &
      done
-     for ss in "2 3" "4 5"; do
+     for ss in 2 3; do
        (for s in $ss; do
           $T --seed $s --out $R/scratch_$s > $R/scratch_$s.log 2>&1
           $E --checkpoint $R/scratch_$s --label scratch_$s --out $R/scratch_$s/eval.json >> $R/scratch_$s.log 2>&1
         done) &
      done
      timeout 100 python3 scripts/train.py --pretrain --steps 4000 --no-progress --out $R/pre > $R/pre.log 2>&1
-     for ss in "2 3" "4 5"; do
+     for ss in 2 3; do
        (for s in $ss; do
           $T --seed $s --pretrained $R/pre/classification --out $R/pre_$s > $R/pre_$s.log 2>&1
           $E --checkpoint $R/pre_$s --label pre_$s --out $R/pre_$s/eval.json >> $R/pre_$s.log 2>&1
@@ -200,9 +198,6 @@ case "${1:-cem_bottle}" in
     pack
     timeout 110 python3 benchmarks/bench_cem.py --tasks open_bottle --populations 4096,8192,16384 \
       --c-populations 4096,8192 --out $R/bench_cem_bottle_big.json
-    pack
-    timeout 60 python3 benchmarks/bench_cem.py --tasks open_bottle --populations 256,1024 \
-      --out $R/bench_cem_bottle_mid.json
     pack
     ;;
   sweep)

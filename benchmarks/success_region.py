@@ -1,0 +1,131 @@
+#!/usr/bin/env python
+"""How wrong may a screw axis be and still succeed? Success rate against axis error per task.
+
+For each task, at one novel pose: the true axis is rotated by exactly ``a`` degrees about a
+random direction normal to it and (rotational kinds) shifted by exactly ``d`` cm normal to
+it, ``--directions`` random directions per grid cell; every such action is rolled out
+(grasps at the true grasp points) and scored as CEM would score it. Prints per cell the
+success count and the failure modes, writes JSON and a PNG heat map (success fraction over
+angle x offset per task). This is the width of the target the paper's 25-episode CEM budget
+has to hit; ``--high-force-scale`` shows how much of it the force threshold decides.
+
+  python benchmarks/success_region.py --tasks all --out runs/success_region
+"""
+from __future__ import annotations
+
+import argparse
+import dataclasses
+import json
+import pathlib
+import time
+
+import numpy as np
+
+
+def parse_floats(p, name, text):
+    try:
+        v = [float(x) for x in text.split(",")]
+    except ValueError:
+        p.error(f"{name}: expected comma-separated numbers, got {text!r}")
+    if not v or any(not np.isfinite(x) or x < 0 for x in v):
+        p.error(f"{name}: values must be finite and >= 0, got {text!r}")
+    return v
+
+
+def main(argv=None):
+    from tasks import TASKS
+    p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    p.add_argument("--tasks", default="all", help=f"comma list or 'all' ({', '.join(TASKS)})")
+    p.add_argument("--angles-deg", default="0,2,4,6,9,12", help="axis tilts (deg)")
+    p.add_argument("--offsets-cm", default="0,1,2", help="axis shifts (cm; prismatic tasks use 0 only)")
+    p.add_argument("--directions", type=int, default=12, help="random directions per cell (>= 1)")
+    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--high-force-scale", type=float, default=1.0,
+                   help="multiply each task's high_force threshold (a what-if; 1 = the task's own)")
+    p.add_argument("--backend", default="c", choices=["c", "mjx", "auto"])
+    p.add_argument("--out", type=pathlib.Path, default=pathlib.Path("runs/success_region"))
+    a = p.parse_args(argv)
+    names = list(TASKS) if a.tasks == "all" else a.tasks.split(",")
+    for n in names:
+        if n not in TASKS:
+            p.error(f"--tasks: unknown task {n!r}; accepted: {', '.join(TASKS)}, all")
+    angles = parse_floats(p, "--angles-deg", a.angles_deg)
+    offsets = parse_floats(p, "--offsets-cm", a.offsets_cm)
+    if a.directions < 1:
+        p.error(f"--directions must be >= 1, got {a.directions}")
+    if not a.high_force_scale > 0:
+        p.error(f"--high-force-scale must be > 0, got {a.high_force_scale}")
+
+    from screwjax.cli import device_info, setup_jax, write_json
+    setup_jax()
+    import jax
+    import jax.numpy as jnp
+    from screwjax.episode import FAILURES
+    from screwjax.execute import execute
+    from screwjax.screw import ScrewAction, perturb_axis
+    from tasks import get_task
+
+    rng = np.random.default_rng(a.seed)
+    res = {"config": {**vars(a), "out": str(a.out)}, "device": device_info(), "tasks": {}}
+    t_start = time.perf_counter()
+    for name in names:
+        task = get_task(name)
+        if a.high_force_scale != 1.0:
+            # A per-run copy of the task, so the cached scorer of the original is not reused.
+            task = type(task)()
+            task.thresholds = dataclasses.replace(
+                task.thresholds, high_force=task.thresholds.high_force * a.high_force_scale)
+        pose = task.sample_pose(rng)
+        true = task.true_action(pose)
+        offs = [0.0] if task.kind == "prismatic" else offsets
+        cells = []
+        for ang in angles:
+            for off in offs:
+                sq = [perturb_axis(true.s_hat, true.q, ang, off, rng) for _ in range(a.directions)]
+                act = ScrewAction(kind=task.kind, s_hat=jnp.asarray(np.stack([x[0] for x in sq]), jnp.float32),
+                                  q=jnp.asarray(np.stack([x[1] for x in sq]), jnp.float32),
+                                  g_l=true.g_l, g_r=true.g_r)
+                sig = jax.tree.map(np.asarray, execute(task, act, [pose] * a.directions, backend=a.backend))
+                fails = {FAILURES[k]: int((sig.failure == k).sum()) for k in np.unique(sig.failure)}
+                cell = {"angle_deg": ang, "offset_cm": off, "successes": int(sig.success.sum()),
+                        "n": a.directions, "mean_waypoints": float(sig.waypoints.mean()), "failures": fails}
+                cells.append(cell)
+                print(f"{name:13s} {ang:5.1f} deg {off:4.1f} cm  success {cell['successes']:2d}/{a.directions}"
+                      f"  waypoints {cell['mean_waypoints']:4.1f}  {fails}", flush=True)
+        res["tasks"][name] = {"kind": task.kind, "pose": dataclasses.asdict(pose),
+                              "high_force": task.thresholds.high_force, "cells": cells}
+    res["wall_s"] = round(time.perf_counter() - t_start, 1)
+    a.out.mkdir(parents=True, exist_ok=True)
+    write_json(a.out / "success_region.json", res)
+    plot(res, angles, offsets, a.out / "success_region.png")
+    print(f"wrote {a.out / 'success_region.json'} and success_region.png ({res['wall_s']} s)")
+
+
+def plot(res, angles, offsets, path):
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    names = list(res["tasks"])
+    fig, axes = plt.subplots(1, len(names), figsize=(2.6 * len(names), 3.0), squeeze=False)
+    for ax, name in zip(axes[0], names):
+        t = res["tasks"][name]
+        offs = sorted({c["offset_cm"] for c in t["cells"]})
+        M = np.full((len(offs), len(angles)), np.nan)
+        for c in t["cells"]:
+            M[offs.index(c["offset_cm"]), angles.index(c["angle_deg"])] = c["successes"] / c["n"]
+        ax.imshow(M, vmin=0, vmax=1, cmap="viridis", origin="lower", aspect="auto")
+        ax.set_xticks(range(len(angles)), [f"{x:g}" for x in angles])
+        ax.set_yticks(range(len(offs)), [f"{x:g}" for x in offs])
+        for (i, j), v in np.ndenumerate(M):
+            ax.text(j, i, f"{v:.0%}", ha="center", va="center", fontsize=7, color="w" if v < 0.6 else "k")
+        ax.set_title(f"{name} ({t['kind']})", fontsize=9)
+        ax.set_xlabel("axis tilt (deg)")
+    axes[0][0].set_ylabel("axis shift (cm)")
+    fig.suptitle(f"success fraction vs axis error (high_force x {res['config']['high_force_scale']:g})", fontsize=10)
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+
+
+if __name__ == "__main__":
+    main()
