@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
 # The GPU benchmarks, as run through the device tool (see ../shared/docs/DEVICE.md).
 # Usage on the device machine, from the repository root, with .whl carried:
-#   bash benchmarks/device_session.sh PHASE      (PHASE: cem_bottle | tasks | final | sweep | s3a | s3b | s3c | s3d | s4a)
+#   bash benchmarks/device_session.sh PHASE      (PHASE: cem_bottle | tasks | final | sweep | s3a | s3b | s3c | s3d | s4a | s4b)
 # Results go to $OUT (or runs/device when OUT is unset). Each step has its own time limit
 # so that a slow compile costs one step, not the whole call; bench_cem writes its JSON after
 # every row.
@@ -198,6 +198,34 @@ case "${1:-cem_bottle}" in
     pack
     timeout 110 python3 benchmarks/bench_cem.py --tasks open_bottle --populations 4096,8192,16384 \
       --c-populations 4096,8192 --out $R/bench_cem_bottle_big.json
+    pack
+    ;;
+  s4b)
+    # Session 4, the short call the device time left allows (~5 min): (A) side by side the
+    # close_laptop sweep cells (after the TF32 fix), one more seed each of scratch vs
+    # pretrained PointNet at paper size, compiles for cut; (B) cut's CEM rows timed alone.
+    R=runs/dev; mkdir -p $R
+    export SCREWJAX_CACHE=$PWD/runs/jaxcache
+    T="timeout 100 python3 scripts/train.py --task open_bottle --steps 2000 --no-progress"
+    E="timeout 60 python3 scripts/evaluate.py --task open_bottle --poses 10 --seed 1"
+    log "A: laptop cells + pretraining seed 2 + cut compiles"
+    (export XLA_PYTHON_CLIENT_PREALLOCATE=false
+     timeout 170 python3 scripts/sweep.py --tasks close_laptop --noise-levels 1 2 3 4 5 --seeds 0 1 2 \
+       --populations 512 --epochs 5 --backend mjx --no-progress --no-plot --out $R/sweep > $R/sweep_close_laptop.log 2>&1 &
+     for P in 512 4096; do
+       timeout 150 python3 benchmarks/bench_cem.py --tasks cut --populations $P --compile-only \
+         --out $R/c_cut_$P.json > $R/compile_cut_$P.log 2>&1 &
+     done
+     ($T --seed 2 --out $R/scratch_2 > $R/scratch_2.log 2>&1
+      $E --checkpoint $R/scratch_2 --label scratch_2 --out $R/scratch_2/eval.json >> $R/scratch_2.log 2>&1) &
+     (timeout 60 python3 scripts/train.py --pretrain --steps 4000 --no-progress --out $R/pre > $R/pre.log 2>&1
+      $T --seed 2 --pretrained $R/pre/classification --out $R/pre_2 > $R/pre_2.log 2>&1
+      $E --checkpoint $R/pre_2 --label pre_2 --out $R/pre_2/eval.json >> $R/pre_2.log 2>&1) &
+     wait)
+    tail -n 6 $R/sweep_close_laptop.log; grep -h mjx_compile_s $R/compile_*.log; tail -n 5 $R/scratch_2.log $R/pre.log $R/pre_2.log
+    ls $R/sweep/cells | wc -l; pack
+    log "B: cut timed"
+    timeout 60 python3 benchmarks/bench_cem.py --tasks cut --populations 512,4096 --out $R/bench_cem_cut.json
     pack
     ;;
   sweep)
