@@ -218,7 +218,7 @@ case "${1:-cem_bottle}" in
      done
      ($T --seed 2 --out $R/scratch_2 > $R/scratch_2.log 2>&1
       $E --checkpoint $R/scratch_2 --label scratch_2 --out $R/scratch_2/eval.json >> $R/scratch_2.log 2>&1) &
-     (timeout 60 python3 scripts/train.py --pretrain --steps 4000 --no-progress --out $R/pre > $R/pre.log 2>&1
+     (timeout 80 python3 scripts/train.py --pretrain --steps 4000 --no-progress --out $R/pre > $R/pre.log 2>&1
       $T --seed 2 --pretrained $R/pre/classification --out $R/pre_2 > $R/pre_2.log 2>&1
       $E --checkpoint $R/pre_2 --label pre_2 --out $R/pre_2/eval.json >> $R/pre_2.log 2>&1) &
      wait)
