@@ -18,8 +18,8 @@ Three joint models (screw kinds) are fitted to ``T_rel`` and compared by MAP:
   repeated, which makes it the joint ML estimate of axis and noise.
 - ``revolute3d``: position moves on a circle about the axis, orientation fixed:
   plane fit (SVD normal = ``s_hat``), algebraic circle fit in that plane (centre = ``q``),
-  then a geometric (ML) refinement of the circle by Levenberg-Marquardt; orientation =
-  chordal mean.
+  then a geometric (ML) refinement of the circle by Levenberg-Marquardt, the circle
+  going one way (``FitConfig.monotone_tol``); orientation = chordal mean.
 
 In all three the joint coordinate (``d_k``, ``theta_k``, ``phi_k``) is a degree-5
 polynomial in normalised time by default (``FitConfig.theta_degree``; ``None`` restores one

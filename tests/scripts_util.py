@@ -6,7 +6,6 @@ import pathlib
 from types import ModuleType
 
 ROOT = pathlib.Path(__file__).resolve().parents[1]
-SCRIPTS = ROOT / "scripts"
 
 
 def load_script(name: str, folder: str = "scripts") -> ModuleType:
