@@ -19,6 +19,19 @@ log() { echo "== $(date +%T) $*"; }
 # checkpoints stay behind.
 pack() { tar czf "$OUT/results.tgz" -C "${R:?}" --exclude=regression --exclude=segmentation \
   --exclude=classification . ; }
+# Session-4 building blocks (R is the phase's result folder):
+# the one-GPU sweep grid of one task (levels 1-5 x seeds 0-2, P = 512, 5 epochs): TASK LIMIT_S
+sweep_task() { timeout $2 python3 scripts/sweep.py --tasks $1 --noise-levels 1 2 3 4 5 --seeds 0 1 2 \
+  --populations 512 --epochs 5 --backend mjx --no-progress --no-plot --out $R/sweep > $R/sweep_$1.log 2>&1; }
+# fill the compilation cache for one timed CEM row: TASK POPULATION LIMIT_S
+compile_row() { timeout $3 python3 benchmarks/bench_cem.py --tasks $1 --populations $2 --compile-only \
+  --out $R/c_$1_$2.json > $R/compile_$1_$2.log 2>&1; }
+# paper-size M1 on open_bottle and its evaluation: NAME TRAIN_LIMIT_S EVAL_LIMIT_S [train.py flags]
+train_eval() { local n=$1 tl=$2 el=$3; shift 3
+  timeout $tl python3 scripts/train.py --task open_bottle --steps 2000 --no-progress "$@" --out $R/$n > $R/$n.log 2>&1
+  timeout $el python3 scripts/evaluate.py --task open_bottle --poses 10 --seed 1 --checkpoint $R/$n --label $n \
+    --out $R/$n/eval.json >> $R/$n.log 2>&1; }
+pretrain() { timeout $1 python3 scripts/train.py --pretrain --steps 4000 --no-progress --out $R/pre > $R/pre.log 2>&1; }
 case "${1:-cem_bottle}" in
   cem_bottle)
     log bench_cem open_bottle
@@ -149,47 +162,29 @@ case "${1:-cem_bottle}" in
     # Session 3, last minutes: only the close_laptop sweep cells (after the TF32 fix).
     R=runs/dev; mkdir -p $R
     export SCREWJAX_CACHE=$PWD/runs/jaxcache
-    timeout 140 python3 scripts/sweep.py --tasks close_laptop --noise-levels 1 2 3 4 5 --seeds 0 1 2 \
-      --populations 512 --epochs 5 --backend mjx --no-progress --no-plot --out $R/sweep > $R/sweep_close_laptop.log 2>&1
+    sweep_task close_laptop 140
     tail -n 20 $R/sweep_close_laptop.log; pack
     ;;
   s4a)
-    # Session 4, one call (~9 min): (A) side by side, untimed: the close_laptop sweep cells
-    # (after the TF32 fix), cut and stir again (monotone revolute3d coordinate), Table II at paper size on insert_roll, two more seeds each of
-    # scratch vs pretrained PointNet at paper size, and compiles for the timed rows;
-    # (B) timed CEM rows one at a time, in order of need: cut (never measured), open_bottle
-    # at 8192 / 16384 next to 4096 (does MJX's lead over 16-core C keep growing?).
+    # Session 4, one call (~8 min): (A) side by side, untimed: the close_laptop sweep cells
+    # (after the TF32 fix), cut and stir again (one-way revolute3d circle), Table II at paper
+    # size on insert_roll, two more seeds each of scratch vs pretrained PointNet at paper
+    # size, and compiles for the timed rows; (B) timed CEM rows one at a time, in order of
+    # need: cut (never measured), open_bottle at 8192 / 16384 next to 4096 (does MJX's lead
+    # over 16-core C keep growing?).
     R=runs/dev; mkdir -p $R
     export SCREWJAX_CACHE=$PWD/runs/jaxcache
-    T="timeout 110 python3 scripts/train.py --task open_bottle --steps 2000 --no-progress"
-    E="timeout 70 python3 scripts/evaluate.py --task open_bottle --poses 10 --seed 1"
-    log "A: laptop cells + insert_roll Table II + pretraining seeds + compiles"
+    log "A: sweep cells + insert_roll Table II + pretraining seeds + compiles"
     (export XLA_PYTHON_CLIENT_PREALLOCATE=false
-     for t in close_laptop cut stir; do
-       timeout 240 python3 scripts/sweep.py --tasks $t --noise-levels 1 2 3 4 5 --seeds 0 1 2 \
-         --populations 512 --epochs 5 --backend mjx --no-progress --no-plot --out $R/sweep > $R/sweep_$t.log 2>&1 &
-     done
+     for t in close_laptop cut stir; do sweep_task $t 240 & done
      timeout 240 python3 scripts/self_improve.py --task insert_roll --seed 0 --steps 2000 --lr-halve-every 500 \
        --steps-per-call 200 --width-scale 1 --points 2048 --backend c --out $R/self_improve_insert_roll \
        > $R/self_improve_insert_roll.log 2>&1 &
-     for tp in "cut 64" "cut 512" "cut 4096" "open_bottle 4096" "open_bottle 8192" "open_bottle 16384"; do
-       set -- $tp
-       timeout 220 python3 benchmarks/bench_cem.py --tasks $1 --populations $2 --compile-only \
-         --out $R/c_$1_$2.json > $R/compile_$1_$2.log 2>&1 &
-     done
-     for ss in 2 3; do
-       (for s in $ss; do
-          $T --seed $s --out $R/scratch_$s > $R/scratch_$s.log 2>&1
-          $E --checkpoint $R/scratch_$s --label scratch_$s --out $R/scratch_$s/eval.json >> $R/scratch_$s.log 2>&1
-        done) &
-     done
-     timeout 100 python3 scripts/train.py --pretrain --steps 4000 --no-progress --out $R/pre > $R/pre.log 2>&1
-     for ss in 2 3; do
-       (for s in $ss; do
-          $T --seed $s --pretrained $R/pre/classification --out $R/pre_$s > $R/pre_$s.log 2>&1
-          $E --checkpoint $R/pre_$s --label pre_$s --out $R/pre_$s/eval.json >> $R/pre_$s.log 2>&1
-        done) &
-     done
+     for P in 64 512 4096; do compile_row cut $P 220 & done
+     for P in 4096 8192 16384; do compile_row open_bottle $P 220 & done
+     for s in 2 3; do train_eval scratch_$s 110 70 --seed $s & done
+     pretrain 100
+     for s in 2 3; do train_eval pre_$s 110 70 --seed $s --pretrained $R/pre/classification & done
      wait)
     grep -h mjx_compile_s $R/compile_*.log; tail -n 4 $R/sweep_*.log; tail -n 6 $R/self_improve_insert_roll.log
     tail -n 5 $R/scratch_*.log $R/pre_*.log; ls $R/sweep/cells | wc -l; pack
@@ -201,26 +196,17 @@ case "${1:-cem_bottle}" in
     pack
     ;;
   s4b)
-    # Session 4, the short call the device time left allows (~5 min): (A) side by side the
-    # close_laptop sweep cells (after the TF32 fix), one more seed each of scratch vs
-    # pretrained PointNet at paper size, compiles for cut; (B) cut's CEM rows timed alone.
+    # Session 4, the short call (~5 min): (A) side by side the close_laptop sweep cells, one
+    # more seed each of scratch vs pretrained PointNet at paper size, compiles for cut;
+    # (B) cut's CEM rows timed alone.
     R=runs/dev; mkdir -p $R
     export SCREWJAX_CACHE=$PWD/runs/jaxcache
-    T="timeout 100 python3 scripts/train.py --task open_bottle --steps 2000 --no-progress"
-    E="timeout 60 python3 scripts/evaluate.py --task open_bottle --poses 10 --seed 1"
     log "A: laptop cells + pretraining seed 2 + cut compiles"
     (export XLA_PYTHON_CLIENT_PREALLOCATE=false
-     timeout 170 python3 scripts/sweep.py --tasks close_laptop --noise-levels 1 2 3 4 5 --seeds 0 1 2 \
-       --populations 512 --epochs 5 --backend mjx --no-progress --no-plot --out $R/sweep > $R/sweep_close_laptop.log 2>&1 &
-     for P in 512 4096; do
-       timeout 150 python3 benchmarks/bench_cem.py --tasks cut --populations $P --compile-only \
-         --out $R/c_cut_$P.json > $R/compile_cut_$P.log 2>&1 &
-     done
-     ($T --seed 2 --out $R/scratch_2 > $R/scratch_2.log 2>&1
-      $E --checkpoint $R/scratch_2 --label scratch_2 --out $R/scratch_2/eval.json >> $R/scratch_2.log 2>&1) &
-     (timeout 80 python3 scripts/train.py --pretrain --steps 4000 --no-progress --out $R/pre > $R/pre.log 2>&1
-      $T --seed 2 --pretrained $R/pre/classification --out $R/pre_2 > $R/pre_2.log 2>&1
-      $E --checkpoint $R/pre_2 --label pre_2 --out $R/pre_2/eval.json >> $R/pre_2.log 2>&1) &
+     sweep_task close_laptop 170 &
+     for P in 512 4096; do compile_row cut $P 150 & done
+     train_eval scratch_2 100 60 --seed 2 &
+     (pretrain 80; train_eval pre_2 100 60 --seed 2 --pretrained $R/pre/classification) &
      wait)
     tail -n 6 $R/sweep_close_laptop.log; grep -h mjx_compile_s $R/compile_*.log; tail -n 5 $R/scratch_2.log $R/pre.log $R/pre_2.log
     ls $R/sweep/cells | wc -l; pack

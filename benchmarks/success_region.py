@@ -15,7 +15,6 @@ from __future__ import annotations
 
 import argparse
 import dataclasses
-import json
 import pathlib
 import time
 
@@ -33,6 +32,7 @@ def parse_floats(p, name, text):
 
 
 def main(argv=None):
+    from screwjax.cli import task_names
     from tasks import TASKS
     p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("--tasks", default="all", help=f"comma list or 'all' ({', '.join(TASKS)})")
@@ -45,10 +45,7 @@ def main(argv=None):
     p.add_argument("--backend", default="c", choices=["c", "mjx", "auto"])
     p.add_argument("--out", type=pathlib.Path, default=pathlib.Path("runs/success_region"))
     a = p.parse_args(argv)
-    names = list(TASKS) if a.tasks == "all" else a.tasks.split(",")
-    for n in names:
-        if n not in TASKS:
-            p.error(f"--tasks: unknown task {n!r}; accepted: {', '.join(TASKS)}, all")
+    names = task_names(p, a.tasks)
     angles = parse_floats(p, "--angles-deg", a.angles_deg)
     offsets = parse_floats(p, "--offsets-cm", a.offsets_cm)
     if a.directions < 1:

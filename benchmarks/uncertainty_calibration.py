@@ -18,6 +18,7 @@ import numpy as np
 
 
 def main(argv=None):
+    from screwjax.cli import task_names
     from tasks import TASKS
     p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("--tasks", default="all", help=f"comma list or 'all' ({', '.join(TASKS)})")
@@ -25,10 +26,7 @@ def main(argv=None):
     p.add_argument("--demos", type=int, default=12, help="demos per task (>= 2)")
     p.add_argument("--out", type=pathlib.Path, default=pathlib.Path("runs/uncertainty_calibration.json"))
     a = p.parse_args(argv)
-    names = list(TASKS) if a.tasks == "all" else a.tasks.split(",")
-    for n in names:
-        if n not in TASKS:
-            p.error(f"--tasks: unknown task {n!r}; accepted: {', '.join(TASKS)}, all")
+    names = task_names(p, a.tasks)
     if a.demos < 2:
         p.error(f"--demos must be >= 2, got {a.demos}")
     import jax.numpy as jnp

@@ -56,6 +56,21 @@ def _default(o):
     raise TypeError(f"not JSON serialisable: {type(o)}")
 
 
+def task_names(parser, names, flag: str = "--tasks", allow_all: bool = True) -> list[str]:
+    """Task names from a comma string or a list; ``all`` (when allowed) means every task.
+    An unknown name is an argument error that names ``flag`` and lists what is accepted."""
+    from tasks import TASKS
+    if isinstance(names, str):
+        names = [t.strip() for t in names.split(",") if t.strip()]
+    if allow_all and list(names) == ["all"]:
+        return list(TASKS)
+    accepted = ", ".join(TASKS) + (", all" if allow_all else "")
+    for t in names:
+        if t not in TASKS:
+            parser.error(f"{flag}: unknown task {t!r}; accepted: {accepted}")
+    return list(names)
+
+
 def fail(parser, msg: str):
     """Exit with a clear argument error (no traceback)."""
     parser.error(msg)

@@ -14,7 +14,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-from screwjax.engines import Trace, make_engine
+from screwjax.engines import Trace, make_engine, resolve_backend
 from screwjax.episode import FAILURES, Plan, make_plan
 from screwjax.reward import Signals, episode_signals
 from screwjax.screw import ScrewAction, kind_code, validate_axis
@@ -64,9 +64,16 @@ def _scorer(task: Task, instance: int, use_grasp: bool):
     return jax.jit(jax.vmap(f))
 
 
+@functools.lru_cache(maxsize=None)
+def _task_engine(task: Task, instance: int, backend: str):
+    # One engine per task, instance and backend: ``task.model()`` builds a fresh MjModel,
+    # and an engine per call would recompile its jitted controls (MJX: the whole rollout)
+    # and keep one more thread pool alive every time.
+    return make_engine(backend, task.model(instance), task.timing, gripper.FINGER_OPEN)
+
+
 def rollout_plans(task: Task, plans: Plan, instance: int = 0, backend: str = "auto") -> Trace:
-    eng = make_engine(backend, task.model(instance), task.timing, gripper.FINGER_OPEN)
-    return eng.rollout(plans)
+    return _task_engine(task, instance, resolve_backend(backend)).rollout(plans)
 
 
 def score(task: Task, trace: Trace, instance: int = 0, use_grasp: bool = True) -> Signals:

@@ -28,7 +28,7 @@ import pathlib
 import sys
 import time
 
-from screwjax.cli import device_info, setup_jax, write_json
+from screwjax.cli import device_info, setup_jax, task_names, write_json
 
 # The paper's numbers (Tables III and IV): (success, episodes, dense metric in %; None = not reported).
 PAPER = {
@@ -66,13 +66,9 @@ def parse(argv=None):
     p.add_argument("--out", type=pathlib.Path, default=pathlib.Path("runs/ablate"))
     p.add_argument("--no-plot", action="store_true")
     a = p.parse_args(argv)
-    from tasks import TASKS
     from screwjax.baselines import TABLE_TASKS
-    a.tasks = [t.strip() for t in a.tasks.split(",") if t.strip()]
+    a.tasks = task_names(p, a.tasks, allow_all=False)
     a.tables = [t.strip().upper() for t in a.tables.split(",") if t.strip()]
-    for t in a.tasks:
-        if t not in TASKS:
-            p.error(f"--tasks: unknown task {t!r}; accepted: {', '.join(TASKS)}")
     for t in a.tables:
         if t not in TABLE_TASKS:
             p.error(f"--tables: unknown table {t!r}; accepted: III, IV")

@@ -40,7 +40,7 @@ import time
 from types import SimpleNamespace
 from typing import Any, Optional
 
-from screwjax.cli import device_info, start_distributed, write_json
+from screwjax.cli import device_info, start_distributed, task_names, write_json
 
 _HERE = pathlib.Path(__file__).resolve().parent
 SUMMARY_FIELDS = ("task", "noise_level", "population", "trials", "successes", "success_rate",
@@ -101,16 +101,13 @@ def parse(argv: Optional[list[str]] = None) -> tuple[argparse.ArgumentParser, ar
     p.add_argument("--no-progress", action="store_true", help="no tqdm bar")
     a = p.parse_args(argv)
     try:
-        tasks = _list(a.tasks, str, "tasks")
-        a.tasks = list(TASKS) if tasks == ["all"] else tasks
+        a.tasks = _list(a.tasks, str, "tasks")
         a.noise_levels = _list(a.noise_levels, int, "noise-levels")
         a.seeds = _list(a.seeds, int, "seeds")
         a.populations = _list(a.populations, int, "populations")
     except argparse.ArgumentTypeError as e:
         p.error(str(e))
-    for t in a.tasks:
-        if t not in TASKS:
-            p.error(f"--tasks: unknown task {t!r}; accepted: {', '.join(TASKS)}, all")
+    a.tasks = task_names(p, a.tasks)
     if not (a.tasks and a.noise_levels and a.seeds and a.populations):
         p.error("--tasks, --noise-levels, --seeds and --populations each need at least one value")
     bad = [x for x in a.noise_levels if not 0 <= x <= 5]
