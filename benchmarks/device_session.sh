@@ -17,8 +17,10 @@ python3 -c "import jax, mujoco; print(jax.__version__, mujoco.__version__, jax.d
 log() { echo "== $(date +%T) $*"; }
 # One tarball of the phase's result folder $R back (the device tool returns at most 8 files);
 # checkpoints stay behind.
-pack() { tar czf "$OUT/results.tgz" -C "${R:?}" --exclude=regression --exclude=segmentation \
-  --exclude=classification . ; }
+# Written to a temporary name and renamed, so a call stopped at its time limit mid-pack still
+# returns the previous complete tarball.
+pack() { tar czf "$OUT/.results.tmp" -C "${R:?}" --exclude=regression --exclude=segmentation \
+  --exclude=classification . && mv "$OUT/.results.tmp" "$OUT/results.tgz"; }
 # Session-4 building blocks (R is the phase's result folder):
 # the one-GPU sweep grid of one task (levels 1-5 x seeds 0-2, P = 512, 5 epochs): TASK LIMIT_S
 sweep_task() { timeout $2 python3 scripts/sweep.py --tasks $1 --noise-levels 1 2 3 4 5 --seeds 0 1 2 \
@@ -182,6 +184,7 @@ case "${1:-cem_bottle}" in
        > $R/self_improve_insert_roll.log 2>&1 &
      for P in 64 512 4096; do compile_row cut $P 220 & done
      for P in 4096 8192 16384; do compile_row open_bottle $P 220 & done
+     for t in close_laptop close_zipper; do compile_row $t 16384 220 & done
      for s in 2 3; do train_eval scratch_$s 110 70 --seed $s & done
      pretrain 100
      for s in 2 3; do train_eval pre_$s 110 70 --seed $s --pretrained $R/pre/classification & done
@@ -193,6 +196,9 @@ case "${1:-cem_bottle}" in
     pack
     timeout 110 python3 benchmarks/bench_cem.py --tasks open_bottle --populations 4096,8192,16384 \
       --c-populations 4096,8192 --out $R/bench_cem_bottle_big.json
+    pack
+    timeout 100 python3 benchmarks/bench_cem.py --tasks close_laptop,close_zipper --populations 16384 \
+      --c-populations 4096 --out $R/bench_cem_big.json
     pack
     ;;
   s4b)

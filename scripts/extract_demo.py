@@ -46,15 +46,21 @@ def plot_result(res, path: Path, title: str = "") -> None:
     c = res.cloud.mean(0).astype(float)
     q0 = res.q + np.dot(c - res.q, s) * s
     seg = np.stack([q0 - 0.15 * s, q0 + 0.15 * s])
+    op = res.report.get("object_prior")
+    fitted = None  # the fitted axis before the object prior moved it (same direction)
+    if op and op["shift_m"] > 0:
+        fitted = seg + (np.asarray(op["q_fitted"]) - res.q)
     fig = plt.figure(figsize=(13, 5.5))
     ax = fig.add_subplot(1, 2, 1, projection="3d")
     ax.scatter(*res.cloud.T, s=1, c="0.6", label="object cloud")
     ax.plot(*L[res.left.usable].T, "-o", c="tab:blue", ms=3, label="left wrist")
     ax.plot(*R[res.right.usable].T, "-o", c="tab:orange", ms=3, label="right wrist")
     ax.plot(*seg.T, c="red", lw=3, label=f"axis ({res.kind})")
+    if fitted is not None:
+        ax.plot(*fitted.T, "--", c="red", lw=1.5, alpha=0.6, label="fitted axis, before the object prior")
     ax.scatter(*res.g_l, c="tab:blue", marker="*", s=150, label="g_l")
     ax.scatter(*res.g_r, c="tab:orange", marker="*", s=150, label="g_r")
-    allp = np.concatenate([res.cloud, L[res.left.usable], R[res.right.usable], seg])
+    allp = np.concatenate([res.cloud, L[res.left.usable], R[res.right.usable], seg] + ([fitted] if fitted is not None else []))
     mid, half = (allp.max(0) + allp.min(0)) / 2, (allp.max(0) - allp.min(0)).max() / 2
     ax.set_xlim(mid[0] - half, mid[0] + half)
     ax.set_ylim(mid[1] - half, mid[1] + half)
@@ -79,6 +85,9 @@ def plot_result(res, path: Path, title: str = "") -> None:
     ax2.scatter(uv[:, 0], uv[:, 1], s=0.5, c="lime", alpha=0.4)
     uv = proj(seg)
     ax2.plot(uv[:, 0], uv[:, 1], c="red", lw=3, label="axis")
+    if fitted is not None:
+        uv = proj(fitted)
+        ax2.plot(uv[:, 0], uv[:, 1], "--", c="red", lw=1.5, alpha=0.6, label="fitted, before the object prior")
     for g, col in ((res.g_l, "tab:blue"), (res.g_r, "tab:orange")):
         u = proj(np.asarray(g)[None])[0]
         ax2.scatter([u[0]], [u[1]], marker="*", s=150, c=col, edgecolors="k")
@@ -100,13 +109,17 @@ def main(argv=None) -> int:
     ap.add_argument("--out", type=Path, required=True, help="output directory (created if missing)")
     ap.add_argument("--seed", type=int, default=0, help="seed of RANSAC and cloud resampling (default 0)")
     ap.add_argument("--no-progress", action="store_true", help="hide the tqdm progress bars")
+    ap.add_argument("--no-object-prior", action="store_true",
+                    help="keep the fitted revolute axis even where it misses the object (by default it is moved "
+                         "parallel to itself onto the object's surface; screwjax.video.pipeline.axis_onto_object)")
     ap.add_argument("--png", default="demo.png", help="name of the picture written in --out (default demo.png)")
     args = ap.parse_args(argv)
 
     from screwjax.video.pipeline import extract_demo
 
     try:
-        res = extract_demo(args.folder, progress=not args.no_progress, seed=args.seed)
+        res = extract_demo(args.folder, progress=not args.no_progress, seed=args.seed,
+                           object_prior=not args.no_object_prior)
     except (ValueError, ImportError) as e:
         print(f"extract_demo: {e}", file=sys.stderr)
         return 2
@@ -124,6 +137,10 @@ def main(argv=None) -> int:
               f"(raw tracker, rotations smoothed over +-{nz['smooth_half_window']} frames); "
               f"fitted in the {nz.get('reference_hand', 'left')} hand's frame"
               + (" (held fixed at its mean pose)" if nz.get("reference_pose") == "fixed" else ""))
+    op = res.report.get("object_prior")
+    if op and op["shift_m"] > 0:
+        print(f"  object prior: the fitted axis missed the object; moved {op['shift_m'] * 100:.1f} cm onto its surface "
+              f"(fitted q={np.round(op['q_fitted'], 3).tolist()})")
     print(f"  frames used {len(res.used)}/{len(res.recording)}; wrote {args.out}")
     return 0
 

@@ -182,6 +182,11 @@ def test_real_bottle_recording(tmp_path):
     assert cloud.shape == (2048, 3) and cloud.dtype == np.float32
     assert (tmp_path / "demo.png").is_file()
     assert len(d["frames"]["used"]) >= 3
+    # Issue #6's targets for the bottle: axis within 20 deg of vertical and within 5 cm of the
+    # bottle's centre (the centre of the circle fitted to the cloud's footprint).
+    dg = d["diagnostics"]
+    assert dg["angle_to_vertical_deg"] < 20.0
+    assert dg["axis_to_footprint_circle_centre_m"] < 0.05
 
 
 def _rot(axis, deg):
@@ -364,3 +369,40 @@ def test_fixed_reference_is_the_mean_pose_and_removes_reference_rotation_noise()
             d = c - q
             err[mode].append(np.linalg.norm(d - (d @ s) * s))
     assert np.mean(err["fixed"]) < 0.5 * np.mean(err["tracked"]), err
+
+
+def _visible_half_cylinder(centre, radius, n=4000, seed=0):
+    """Points of an upright cylinder (axis along camera y) that a camera at the origin
+    looking along +z sees: the half facing it (camera frame = base frame here)."""
+    rng = np.random.default_rng(seed)
+    phi = rng.uniform(-np.pi / 2, np.pi / 2, n)  # 0 faces the camera
+    y = rng.uniform(-0.08, 0.08, n)
+    return np.c_[centre[0] + radius * np.sin(phi), centre[1] + y, centre[2] - radius * np.cos(phi)]
+
+
+def test_object_prior_moves_an_axis_that_misses_the_object_onto_it():
+    from screwjax.video.pipeline import axis_meets_object, axis_onto_object
+
+    c, r, s = np.array([0.0, 0.0, 0.8]), 0.03, np.array([0.0, 1.0, 0.0])
+    cloud = _visible_half_cylinder(c, r)
+    T, shape = np.eye(4), (480, 640)
+    dist = lambda q: float(np.linalg.norm((c - q) - np.dot(c - q, s) * s))
+    # The true axis runs behind the visible surface: the camera cannot rule it out, so it stays.
+    assert axis_meets_object(s, c, cloud, K, T, shape).all()
+    q, rep = axis_onto_object(s, c, cloud, K, T, shape)
+    np.testing.assert_array_equal(q, c)
+    assert rep["axis_meets_object"] and rep["shift_m"] == 0.0
+    # 7 cm to the side (outside the silhouette) and 6 cm in front of the object: moved parallel
+    # to itself onto the surface, i.e. to about one radius from the centre line.
+    for off in ([0.07, 0.0, 0.0], [0.0, 0.0, -0.06], [-0.05, 0.02, -0.04]):
+        q0 = c + np.array(off)
+        assert not axis_meets_object(s, q0, cloud, K, T, shape).any()
+        q, rep = axis_onto_object(s, q0, cloud, K, T, shape)
+        assert rep["shift_m"] > 0.02 and not rep["axis_meets_object"]
+        assert dist(q) == pytest.approx(r, abs=0.006), off
+        assert np.dot(q - q0, s) == pytest.approx(0.0, abs=1e-12)  # moved normal to the axis
+    # apply=False reports but keeps the fitted axis.
+    q0 = c + np.array([0.07, 0.0, 0.0])
+    q, rep = axis_onto_object(s, q0, cloud, K, T, shape, apply=False)
+    np.testing.assert_array_equal(q, q0)
+    assert not rep["applied"] and rep["shift_m"] == 0.0 and rep["axis_to_near_points_m"] > 0.03

@@ -37,6 +37,13 @@ HAND_SCALE_M = 0.10  # size of a hand: turns a rotation spread into a point disp
 # still in the base frame, so its mean pose over the used frames stands for every frame
 # (fixed_reference); "tracked" = its per-frame pose (the paper's inv(T_left_k) @ T_right_k).
 REFERENCE_POSE = "fixed"
+# The object prior (axis_onto_object): a revolute joint's axis belongs to the object, so an
+# axis that misses the space the object may occupy is moved, parallel to itself, the least
+# distance that makes it touch the object's visible surface. False: keep the fitted axis.
+OBJECT_PRIOR = True
+SILHOUETTE_CELL_PX = 8  # the object's silhouette and z-buffer are kept on cells this size
+FRONT_MARGIN_M = 0.01  # an axis point this little in front of the visible surface still meets it
+NEAR_POINTS = 10  # the axis is moved to its NEAR_POINTS-th nearest cloud point (robust to strays)
 
 
 def hand_motion(P: np.ndarray) -> float:
@@ -92,6 +99,75 @@ def axis_to_base(P: np.ndarray, s: np.ndarray, q: np.ndarray):
     A = sum(np.eye(3) - np.outer(a, a) for a in S) + np.outer(sm, sm)
     b = sum((np.eye(3) - np.outer(a, a)) @ c for a, c in zip(S, Q)) + sm * np.dot(sm, Q.mean(0))
     return sm, np.linalg.solve(A, b)
+
+
+def axis_meets_object(s: np.ndarray, q: np.ndarray, cloud: np.ndarray, K: np.ndarray, T_base_cam: np.ndarray,
+                      shape: tuple[int, int], n: int = 60) -> np.ndarray:
+    """Which of ``n`` points of the axis line lie where the object may be, as the camera sees it.
+
+    The line ``(s, q)`` (base frame, m) is sampled over the span of ``cloud (M, 3)`` (base, m)
+    along ``s``. A sample may be inside the object when it projects (intrinsics ``K (3, 3)``,
+    camera-to-base ``T_base_cam (4, 4)``, image ``shape (H, W)``) into the object's silhouette
+    (the cloud's pixels on ``SILHOUETTE_CELL_PX`` cells, one cell dilated) and is not more than
+    ``FRONT_MARGIN_M`` in front of the nearest visible object surface there: the camera cannot
+    tell a point behind the surface from one inside the object. Returns ``(n,)`` bool.
+    """
+    s = np.asarray(s, float) / np.linalg.norm(s)
+    T_cam_base = np.linalg.inv(T_base_cam)
+    H, W = shape
+    h, w = H // SILHOUETTE_CELL_PX + 1, W // SILHOUETTE_CELL_PX + 1
+
+    def cells(P_base):
+        Pc = L.transform_points(T_cam_base, P_base)
+        ij = np.floor(L.project(Pc, K)[:, ::-1] / SILHOUETTE_CELL_PX).astype(int)
+        ok = (Pc[:, 2] > 0) & (ij[:, 0] >= 0) & (ij[:, 0] < h) & (ij[:, 1] >= 0) & (ij[:, 1] < w)
+        return Pc[:, 2], ij, ok
+
+    z, ij, ok = cells(np.asarray(cloud, float))
+    zbuf = np.full((h, w), np.inf)
+    np.minimum.at(zbuf, (ij[ok, 0], ij[ok, 1]), z[ok])
+    zp = np.pad(zbuf, 1, constant_values=np.inf)  # min filter: gaps in the resampled cloud stay inside
+    zbuf = np.min([zp[1 + a:h + 1 + a, 1 + b:w + 1 + b] for a in (-1, 0, 1) for b in (-1, 0, 1)], axis=0)
+    t = (np.asarray(cloud, float) - q) @ s
+    za, ija, oka = cells(q + np.linspace(t.min(), t.max(), n)[:, None] * s)
+    meets = np.zeros(n, bool)
+    meets[oka] = za[oka] >= zbuf[ija[oka, 0], ija[oka, 1]] - FRONT_MARGIN_M
+    return meets
+
+
+def axis_onto_object(s: np.ndarray, q: np.ndarray, cloud: np.ndarray, K: np.ndarray, T_base_cam: np.ndarray,
+                     shape: tuple[int, int], apply: bool = True) -> tuple[np.ndarray, dict]:
+    """The object prior for a revolute axis: ``(q_new (3,), report)``, base frame, m.
+
+    A revolute joint turns a part of the object about an axis fixed in the object (a cap
+    about the bottle's centre line, a lid about its hinge), so the axis passes through the
+    object or along its surface. If no point of the line meets the object
+    (:func:`axis_meets_object`), the line is moved parallel to itself towards its
+    ``NEAR_POINTS`` nearest cloud points, the least distance that makes it touch them; its
+    direction is unchanged. Why: the wrist position and palm rotation of a turning hand fix
+    the axis position through the ratio of the two, and MediaPipe under-states the rotation
+    of a hand turning a cap (``open_bottle_1``: the palm turns ~60 deg while the wrist sweeps
+    ~100 deg about the bottle), which puts the fitted axis beside the object. Limitation: the
+    axis of a hollow object seen from its open side (a pot's) runs through empty space in
+    front of the visible surface and would be moved onto the surface; revolute3d and
+    prismatic motions (hand motions, not object joints) are not given this prior. With
+    ``apply=False`` only the report is made (``q`` is returned unchanged).
+    """
+    s = np.asarray(s, float) / np.linalg.norm(s)
+    q = np.asarray(q, float)
+    meets = axis_meets_object(s, q, cloud, K, T_base_cam, shape)
+    D = np.asarray(cloud, float) - q
+    D -= np.outer(D @ s, s)  # perpendicular offsets of the cloud points from the line
+    dist = np.linalg.norm(D, axis=1)
+    near = np.argsort(dist)[:NEAR_POINTS]
+    rep = {"applied": bool(apply), "axis_meets_object": bool(meets.any()),
+           "axis_to_near_points_m": float(dist[near[-1]]), "shift_m": 0.0}
+    if meets.any() or not apply:
+        return q, rep
+    u = D[near].mean(0)
+    u /= np.linalg.norm(u)
+    rep["shift_m"] = float(dist[near[-1]])
+    return q + rep["shift_m"] * u, rep
 
 
 @dataclass
@@ -198,7 +274,7 @@ def tracker_noise(left: np.ndarray, right: np.ndarray, half_window: Optional[int
 
 
 def extract_demo(folder: str | Path, detector: Optional[HandDetector] = None, progress: bool = False,
-                 fit_fn: Optional[Callable] = None, seed: int = 0) -> DemoResult:
+                 fit_fn: Optional[Callable] = None, seed: int = 0, object_prior: bool = OBJECT_PRIOR) -> DemoResult:
     """Run the whole front end on a recording folder (see :mod:`recording` for the layout).
 
     Args:
@@ -207,6 +283,7 @@ def extract_demo(folder: str | Path, detector: Optional[HandDetector] = None, pr
       progress: tqdm bars for the per-frame loops.
       fit_fn: ``fit_screw(left (N,4,4), right (N,4,4))``; default ``screwjax.extract.fit_screw``.
       seed: RNG seed of RANSAC and the cloud resampling.
+      object_prior: move a revolute axis that misses the object onto it (:func:`axis_onto_object`).
     Raises:
       ValueError: bad folder (see :func:`load_recording`), no hands in the whole video, fewer
         than ``MIN_FRAMES`` frames with both hands, or no table plane / object points.
@@ -342,6 +419,15 @@ def extract_demo(folder: str | Path, detector: Optional[HandDetector] = None, pr
         keep |= np.isin(lab, np.unique(lab[near]))
     obj = cand[keep]
     cloud = C.resample_cloud(obj, N_CLOUD, rng).astype(np.float32)
+    prior = None
+    if fit.kind == "revolute":
+        q_fit = q_base
+        q_base, prior = axis_onto_object(s_base, q_base, cloud, K, Tbc, depths[0].shape, object_prior)
+        prior["q_fitted"] = q_fit.tolist()
+        if prior["shift_m"] > 0:
+            notes.append((ref, f"object prior: the fitted axis missed the object by {prior['shift_m'] * 100:.1f} cm; "
+                               "moved parallel to itself onto the object's surface"))
+            s_left, q_left = Tl0[:3, :3] @ s_base, Tl0[:3, :3] @ q_base + Tl0[:3, 3]
 
     res = DemoResult(kind=str(fit.kind), s_hat=s_base, q=q_base, scores={k: float(v) for k, v in dict(fit.scores).items()},
                      s_hat_left=s_left, q_left=q_left, g_l=contacts["left"].point, g_r=contacts["right"].point,
@@ -350,6 +436,7 @@ def extract_demo(folder: str | Path, detector: Optional[HandDetector] = None, pr
                      plane=(n, d), ref_frame=ref, recording=rec)
     res.report = _report(res, n_det, notes, len(obj), contacts)
     res.report["noise"] = noise
+    res.report["object_prior"] = prior
     return res
 
 
