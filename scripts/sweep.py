@@ -9,7 +9,10 @@ epochs of P episodes until the first success (screwjax.finetune.run_trial).
 
 Every finished cell is written to OUT/cells/<task>__L<L>__s<S>__P<P>.json at once; a
 rerun skips cells already there (so an interrupted sweep resumes), and refuses cells
-written with different settings (--epochs, --elites, ...) unless --force. At the end
+written with different settings (--epochs, --elites, ...) unless --force. A cell that raises
+(e.g. a simulated demo the fitter rejects) is written as <cell>.error.json with its traceback
+and left out of the table; the sweep goes on, exits with status 1, and a rerun retries the
+cell. At the end
 the whole grid is summarised per (task, level, population) into
 
   OUT/sweep.csv   one row per (task, noise level, population): successes, success rate,
@@ -37,6 +40,7 @@ import math
 import pathlib
 import sys
 import time
+import traceback
 from types import SimpleNamespace
 from typing import Any, Optional
 
@@ -332,30 +336,53 @@ def main(argv: Optional[list[str]] = None) -> Optional[dict]:
     t0 = time.time()
     bar = tqdm(total=len(grid), initial=len(grid) - len(todo), unit="cell", file=sys.stderr,
                disable=a.no_progress or not main_proc)
+    errors = []
     for t, L, s, P in todo:
+        name = cell_name(t, L, s, P)
         bar.set_description(f"{t} L{L} s{s} P{P}")
-        rec = run_cell(t, L, s, P, a, mesh)
+        try:
+            rec = run_cell(t, L, s, P, a, mesh)
+        except Exception as e:  # one bad cell (e.g. a demo the fitter rejects) must not end the sweep
+            # Every process runs the same cell with the same inputs, so all of them land here.
+            err = {"cell": name, "error": f"{type(e).__name__}: {e}",
+                   "traceback": traceback.format_exc().splitlines()[-12:]}
+            errors.append(err)
+            if main_proc:
+                print(f"\nsweep: cell {name} raised {err['error']}; recorded in "
+                      f"{cell_dir / (name + '.error.json')}, the sweep goes on (a rerun retries it)",
+                      file=sys.stderr, flush=True)
+                write_json(cell_dir / f"{name}.error.json", {"settings": settings_of(a, backend, P),
+                                                             "device": device_info(), **err})
+            bar.update(1)
+            continue
         if main_proc:
-            write_json(cell_dir / f"{cell_name(t, L, s, P)}.json",
+            write_json(cell_dir / f"{name}.json",
                        {"settings": settings_of(a, backend, P),
                         "sharding": shard.describe(mesh, P), "device": device_info(), **rec})
+            (cell_dir / f"{name}.error.json").unlink(missing_ok=True)
         bar.update(1)
         bar.set_postfix(ok=rec["success"], episodes=rec["episodes"])
     bar.close()
     if not main_proc:
         return None
     cells = []
+    failed = {e["cell"] for e in errors}
     for t, L, s, P in grid:
+        if cell_name(t, L, s, P) in failed:
+            continue
         c = json.loads((cell_dir / f"{cell_name(t, L, s, P)}.json").read_text())
         c.pop("trial", None)
         cells.append(c)
     rows = summarise(cells)
     config = {k: (str(v) if isinstance(v, pathlib.Path) else v) for k, v in vars(a).items()}
     config.update(backend_resolved=backend, wall_s=time.time() - t0, cells_run=len(todo), device=device_info())
-    out = {"config": config, "summary": rows, "cells": cells}
+    out = {"config": config, "summary": rows, "cells": cells, "errors": errors}
     write_json(a.out / "sweep.json", out)
     write_csv(rows, a.out / "sweep.csv")
     print_table(rows)
+    if errors:
+        print(f"\n{len(errors)} cell(s) raised an error and are left out of the table: "
+              + ", ".join(e["cell"] for e in errors) + f" (details in {cell_dir}/*.error.json)")
     print(f"\nwrote {a.out / 'sweep.csv'}, {a.out / 'sweep.json'}")
     if not a.no_plot:
         print(f"wrote {plot(rows, a.out / 'sweep.png')}")
@@ -372,4 +399,5 @@ def print_table(rows: list[dict]) -> None:
 
 
 if __name__ == "__main__":
-    main()
+    res = main()
+    sys.exit(1 if res and res["errors"] else 0)

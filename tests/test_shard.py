@@ -359,6 +359,37 @@ def test_sweep_grid_resume_table_plot(tmp_path, monkeypatch):
             sweep.parse(bad)
 
 
+def test_sweep_cell_error_is_recorded_and_retried(tmp_path, monkeypatch):
+    """A cell that raises is written as .error.json, left out of the table, and rerun on resume."""
+    sweep = _load_sweep()
+    calls, broken = [], {("stir", 3)}
+
+    def cell(task, level, seed, population, a, mesh=None):
+        calls.append((task, level))
+        if (task, level) in broken:
+            raise ValueError("right: frame 8 rotation is not orthonormal")
+        return {"task": task, "noise_level": level, "seed": seed, "population": population, "elites": 3,
+                "epochs_budget": a.epochs, "success": True, "episodes": 2, "epochs": 0, "true_kind": "revolute",
+                "init_kind": "revolute", "init_axis_error_deg": 1.0, "init_axis_error_cm": 0.1,
+                "axis_error_deg": 0.5, "axis_error_cm": 0.1, "wall_s": 0.0, "trial": {}}
+
+    monkeypatch.setattr(sweep, "run_cell", cell)
+    args = ["--tasks", "open_bottle,stir", "--noise-levels", "1", "3", "--seeds", "0", "--populations", "5",
+            "--epochs", "2", "--backend", "c", "--out", str(tmp_path), "--no-progress", "--no-plot"]
+    out = sweep.main(args)
+    assert len(calls) == 4 and len(out["cells"]) == 3  # the cells after the bad one still ran
+    assert [e["cell"] for e in out["errors"]] == ["stir__L3__s0__P5"]
+    assert "not orthonormal" in out["errors"][0]["error"]
+    err = json.loads((tmp_path / "cells" / "stir__L3__s0__P5.error.json").read_text())
+    assert err["error"].startswith("ValueError") and err["traceback"]
+    assert {(r["task"], r["noise_level"]) for r in out["summary"]} == {("open_bottle", 1), ("open_bottle", 3), ("stir", 1)}
+    calls.clear()
+    broken.clear()  # fixed: the rerun retries only that cell and removes its error file
+    out = sweep.main(args)
+    assert calls == [("stir", 3)] and out["errors"] == [] and len(out["cells"]) == 4
+    assert not (tmp_path / "cells" / "stir__L3__s0__P5.error.json").exists()
+
+
 def test_sweep_help():
     r = subprocess.run([sys.executable, str(_ROOT / "scripts" / "sweep.py"), "--help"], capture_output=True,
                        text=True, cwd=_ROOT, timeout=60)
