@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
 # The GPU benchmarks, as run through the device tool (see ../shared/docs/DEVICE.md).
 # Usage on the device machine, from the repository root, with .whl carried:
-#   bash benchmarks/device_session.sh PHASE      (PHASE: cem_bottle | tasks | final | sweep | s3a | s3b | s3c | s3d | s4a | s4b)
+#   bash benchmarks/device_session.sh PHASE      (PHASE: cem_bottle | tasks | final | sweep | s3a | s3b | s3c | s3d | s4a | s4b | s5)
 # Results go to $OUT (or runs/device when OUT is unset). Each step has its own time limit
 # so that a slow compile costs one step, not the whole call; bench_cem writes its JSON after
 # every row.
@@ -218,6 +218,28 @@ case "${1:-cem_bottle}" in
     ls $R/sweep/cells | wc -l; pack
     log "B: cut timed"
     timeout 60 python3 benchmarks/bench_cem.py --tasks cut --populations 512,4096 --out $R/bench_cem_cut.json
+    pack
+    ;;
+  s5)
+    # Session 5, the one short call the budget allows (~5.5 min): (A) side by side the
+    # close_laptop sweep cells (issue #8), compiles for the timed rows, one more paper-size
+    # M1 seed; (B) timed alone: cut (never measured) and open_bottle at 16384 next to C at 4096.
+    R=runs/dev; mkdir -p $R
+    export SCREWJAX_CACHE=$PWD/runs/jaxcache
+    log "A: laptop cells + compiles + scratch seed 2"
+    (export XLA_PYTHON_CLIENT_PREALLOCATE=false
+     sweep_task close_laptop 170 &
+     for P in 512 4096; do compile_row cut $P 150 & done
+     for P in 4096 16384; do compile_row open_bottle $P 150 & done
+     train_eval scratch_2 100 60 --seed 2 &
+     wait)
+    tail -n 6 $R/sweep_close_laptop.log; grep -h mjx_compile_s $R/compile_*.log; tail -n 5 $R/scratch_2.log
+    ls $R/sweep/cells | wc -l; pack
+    log "B: timed"
+    timeout 60 python3 benchmarks/bench_cem.py --tasks cut --populations 512,4096 --out $R/bench_cem_cut.json
+    pack
+    timeout 70 python3 benchmarks/bench_cem.py --tasks open_bottle --populations 4096,16384 --c-populations 4096 \
+      --out $R/bench_cem_bottle_big.json
     pack
     ;;
   sweep)
