@@ -162,9 +162,9 @@ def axis_onto_object(s: np.ndarray, q: np.ndarray, cloud: np.ndarray, K: np.ndar
     near = np.argsort(dist)[:NEAR_POINTS]
     rep = {"applied": bool(apply), "axis_meets_object": bool(meets.any()),
            "axis_to_near_points_m": float(dist[near[-1]]), "shift_m": 0.0}
-    if meets.any() or not apply:
-        return q, rep
     u = D[near].mean(0)
+    if meets.any() or not apply or np.linalg.norm(u) < 1e-9:  # (nearest points on both sides: no direction)
+        return q, rep
     u /= np.linalg.norm(u)
     rep["shift_m"] = float(dist[near[-1]])
     return q + rep["shift_m"] * u, rep
