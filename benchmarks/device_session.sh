@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
 # The GPU benchmarks, as run through the device tool (see ../shared/docs/DEVICE.md).
 # Usage on the device machine, from the repository root, with .whl carried:
-#   bash benchmarks/device_session.sh PHASE      (PHASE: cem_bottle | tasks | final | sweep | s3a | s3b | s3c | s3d | s4a | s4b | s5)
+#   bash benchmarks/device_session.sh PHASE      (PHASE: cem_bottle | tasks | final | sweep | s3a | s3b | s3c | s3d | s4a | s5)
 # Results go to $OUT (or runs/device when OUT is unset). Each step has its own time limit
 # so that a slow compile costs one step, not the whole call; bench_cem writes its JSON after
 # every row.
@@ -34,6 +34,10 @@ train_eval() { local n=$1 tl=$2 el=$3; shift 3
   timeout $el python3 scripts/evaluate.py --task open_bottle --poses 10 --seed 1 --checkpoint $R/$n --label $n \
     --out $R/$n/eval.json >> $R/$n.log 2>&1; }
 pretrain() { timeout $1 python3 scripts/train.py --pretrain --steps 4000 --no-progress --out $R/pre > $R/pre.log 2>&1; }
+# the result folder and compilation cache of a pending phase
+phase_dirs() { R=runs/dev; mkdir -p $R; export SCREWJAX_CACHE=$PWD/runs/jaxcache; }
+# one timed bench_cem call alone on the GPU, then pack: LIMIT_S bench_cem.py-args...
+timed() { local lim=$1; shift; timeout $lim python3 benchmarks/bench_cem.py "$@"; pack; }
 case "${1:-cem_bottle}" in
   cem_bottle)
     log bench_cem open_bottle
@@ -162,20 +166,18 @@ case "${1:-cem_bottle}" in
     ;;
   s3d)
     # Session 3, last minutes: only the close_laptop sweep cells (after the TF32 fix).
-    R=runs/dev; mkdir -p $R
-    export SCREWJAX_CACHE=$PWD/runs/jaxcache
+    phase_dirs
     sweep_task close_laptop 140
     tail -n 20 $R/sweep_close_laptop.log; pack
     ;;
   s4a)
-    # Session 4, one call (~8 min): (A) side by side, untimed: the close_laptop sweep cells
+    # Session 4, one call (~9 min): (A) side by side, untimed: the close_laptop sweep cells
     # (after the TF32 fix), cut and stir again (one-way revolute3d circle), Table II at paper
     # size on insert_roll, two more seeds each of scratch vs pretrained PointNet at paper
     # size, and compiles for the timed rows; (B) timed CEM rows one at a time, in order of
     # need: cut (never measured), open_bottle at 8192 / 16384 next to 4096 (does MJX's lead
-    # over 16-core C keep growing?).
-    R=runs/dev; mkdir -p $R
-    export SCREWJAX_CACHE=$PWD/runs/jaxcache
+    # over 16-core C keep growing?), close_laptop and close_zipper at 16384 (session 5).
+    phase_dirs
     log "A: sweep cells + insert_roll Table II + pretraining seeds + compiles"
     (export XLA_PYTHON_CLIENT_PREALLOCATE=false
      for t in close_laptop cut stir; do sweep_task $t 240 & done
@@ -192,40 +194,17 @@ case "${1:-cem_bottle}" in
     grep -h mjx_compile_s $R/compile_*.log; tail -n 4 $R/sweep_*.log; tail -n 6 $R/self_improve_insert_roll.log
     tail -n 5 $R/scratch_*.log $R/pre_*.log; ls $R/sweep/cells | wc -l; pack
     log "B: timed"
-    timeout 80 python3 benchmarks/bench_cem.py --tasks cut --populations 64,512,4096 --out $R/bench_cem_cut.json
-    pack
-    timeout 110 python3 benchmarks/bench_cem.py --tasks open_bottle --populations 4096,8192,16384 \
+    timed 80 --tasks cut --populations 64,512,4096 --out $R/bench_cem_cut.json
+    timed 110 --tasks open_bottle --populations 4096,8192,16384 \
       --c-populations 4096,8192 --out $R/bench_cem_bottle_big.json
-    pack
-    timeout 100 python3 benchmarks/bench_cem.py --tasks close_laptop,close_zipper --populations 16384 \
+    timed 100 --tasks close_laptop,close_zipper --populations 16384 \
       --c-populations 4096 --out $R/bench_cem_big.json
-    pack
-    ;;
-  s4b)
-    # Session 4, the short call (~5 min): (A) side by side the close_laptop sweep cells, one
-    # more seed each of scratch vs pretrained PointNet at paper size, compiles for cut;
-    # (B) cut's CEM rows timed alone.
-    R=runs/dev; mkdir -p $R
-    export SCREWJAX_CACHE=$PWD/runs/jaxcache
-    log "A: laptop cells + pretraining seed 2 + cut compiles"
-    (export XLA_PYTHON_CLIENT_PREALLOCATE=false
-     sweep_task close_laptop 170 &
-     for P in 512 4096; do compile_row cut $P 150 & done
-     train_eval scratch_2 100 60 --seed 2 &
-     (pretrain 80; train_eval pre_2 100 60 --seed 2 --pretrained $R/pre/classification) &
-     wait)
-    tail -n 6 $R/sweep_close_laptop.log; grep -h mjx_compile_s $R/compile_*.log; tail -n 5 $R/scratch_2.log $R/pre.log $R/pre_2.log
-    ls $R/sweep/cells | wc -l; pack
-    log "B: cut timed"
-    timeout 60 python3 benchmarks/bench_cem.py --tasks cut --populations 512,4096 --out $R/bench_cem_cut.json
-    pack
     ;;
   s5)
     # Session 5, the one short call the budget allows (~5.5 min): (A) side by side the
     # close_laptop sweep cells (issue #8), compiles for the timed rows, one more paper-size
     # M1 seed; (B) timed alone: cut (never measured) and open_bottle at 16384 next to C at 4096.
-    R=runs/dev; mkdir -p $R
-    export SCREWJAX_CACHE=$PWD/runs/jaxcache
+    phase_dirs
     log "A: laptop cells + compiles + scratch seed 2"
     (export XLA_PYTHON_CLIENT_PREALLOCATE=false
      sweep_task close_laptop 170 &
@@ -236,11 +215,9 @@ case "${1:-cem_bottle}" in
     tail -n 6 $R/sweep_close_laptop.log; grep -h mjx_compile_s $R/compile_*.log; tail -n 5 $R/scratch_2.log
     ls $R/sweep/cells | wc -l; pack
     log "B: timed"
-    timeout 60 python3 benchmarks/bench_cem.py --tasks cut --populations 512,4096 --out $R/bench_cem_cut.json
-    pack
-    timeout 70 python3 benchmarks/bench_cem.py --tasks open_bottle --populations 4096,16384 --c-populations 4096 \
+    timed 60 --tasks cut --populations 512,4096 --out $R/bench_cem_cut.json
+    timed 70 --tasks open_bottle --populations 4096,16384 --c-populations 4096 \
       --out $R/bench_cem_bottle_big.json
-    pack
     ;;
   sweep)
     log sweep open_bottle on one GPU
