@@ -34,18 +34,26 @@ def parse(argv=None):
     p.add_argument("--population", type=int, help="episodes per epoch (overrides --budget)")
     p.add_argument("--epochs", type=int, help="CEM epochs (overrides --budget)")
     p.add_argument("--elites", type=int, help="elite set size (overrides --budget)")
-    p.add_argument("--sigma-s", type=float, default=0.08, help="initial spread of s_hat components")
-    p.add_argument("--sigma-q", type=float, default=0.015, help="initial spread of q, m")
-    p.add_argument("--elite-pool", choices=["all", "epoch"], default="all")
-    p.add_argument("--param", choices=["q", "plucker"], default="q")
+    p.add_argument("--sigma-s", type=float, default=0.08,
+                   help="initial spread of each s_hat component (unitless, ~rad; default 0.08)")
+    p.add_argument("--sigma-q", type=float, default=0.015,
+                   help="initial spread of each q component, m (default 0.015)")
+    p.add_argument("--elite-pool", choices=["all", "epoch"], default="all",
+                   help="draw elites from every episode so far (all, Algorithm 1) or this epoch only")
+    p.add_argument("--param", choices=["q", "plucker"], default="q",
+                   help="perturb the axis point q (default) or the Pl\u00fccker moment m = q x s_hat")
     p.add_argument("--trials", type=int, default=1, help="trials per task, each at a novel pose")
-    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--seed", type=int, default=0, help="seeds poses, demos and CEM sampling (default 0)")
     p.add_argument("--init", choices=["gt", "demo", "model"], default="gt",
                    help="gt: true axis perturbed by --init-noise-*; demo: fit_screw on a simulated "
                         "noisy human demo; model: a trained predictor (--checkpoint)")
-    p.add_argument("--init-noise-deg", type=float, default=10.0)
-    p.add_argument("--init-noise-cm", type=float, default=2.0)
-    p.add_argument("--demo-noise-level", type=int, default=3, choices=[0, 1, 2, 3, 4, 5])
+    p.add_argument("--init-noise-deg", type=float, default=10.0,
+                   help="--init gt: tilt of the initial axis from the truth, deg (default 10)")
+    p.add_argument("--init-noise-cm", type=float, default=2.0,
+                   help="--init gt: shift of the initial axis normal to itself, cm (default 2)")
+    p.add_argument("--demo-noise-level", type=int, default=3, choices=[0, 1, 2, 3, 4, 5],
+                   help="--init demo: hand-tracking noise of the simulated demo, 0 none .. 5 worst "
+                        "(default 3; docs/extraction.md)")
     p.add_argument("--demo-sigma", choices=["fit", "fixed"], default="fit",
                    help="--init demo: fit (default) widens the first CEM spreads to the demo's own "
                         "axis uncertainty (a bootstrap of its fit, screwjax.extract.axis_uncertainty), "
@@ -59,8 +67,9 @@ def parse(argv=None):
                    help="devices to shard each CEM population over (MJX backend only; default: all "
                         "local devices; 1 = unsharded). Multi-host: devices per process")
     p.add_argument("--instance", type=int, default=0, help="object instance (0 = training object)")
-    p.add_argument("--out", type=pathlib.Path, default=pathlib.Path("runs/finetune"))
-    p.add_argument("--no-plot", action="store_true")
+    p.add_argument("--out", type=pathlib.Path, default=pathlib.Path("runs/finetune"),
+                   help="output folder: finetune.json, finetune.png (default runs/finetune)")
+    p.add_argument("--no-plot", action="store_true", help="skip the progress PNG")
     p.add_argument("--video", action="store_true", help="render the first successful episode (needs a GL backend)")
     a = p.parse_args(argv)
     budgets = {"paper": (5, 5, 3), "batched": (256, 5, 26), "custom": (5, 5, 3)}
