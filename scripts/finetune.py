@@ -52,8 +52,8 @@ def parse(argv=None):
     p.add_argument("--init-noise-cm", type=float, default=2.0,
                    help="--init gt: shift of the initial axis normal to itself, cm (default 2)")
     p.add_argument("--demo-noise-level", type=int, default=3, choices=[0, 1, 2, 3, 4, 5],
-                   help="--init demo: hand-tracking noise of the simulated demo, 0 none .. 5 worst "
-                        "(default 3; docs/extraction.md)")
+                   help="--init demo: noise of the simulated demo's hand poses, the paper's appendix "
+                        "levels (1: 1.0 cm / 2.5 deg .. 5: 3.0 cm / 12.5 deg per frame; 0: none; default 3)")
     p.add_argument("--demo-sigma", choices=["fit", "fixed"], default="fit",
                    help="--init demo: fit (default) widens the first CEM spreads to the demo's own "
                         "axis uncertainty (a bootstrap of its fit, screwjax.extract.axis_uncertainty), "
