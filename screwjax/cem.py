@@ -6,7 +6,8 @@ or the Plücker moment ``m = m_init + eps[3:6]``, ``q = s_hat x m`` (``param="pl
 optionally the pitch (``eps[6]``, m/rad) and grasp points (``eps[7:13]``, m; the paper's
 future work) are explored too. ``eps`` is drawn from a diagonal Gaussian ``N(mu, sigma^2)``
 (or, in the first epoch, uniformly within ``+-sigma`` as the authors' robot code does),
-refit to the elite set every epoch with per-dimension floors.
+refit to the elite set every epoch with per-dimension floors. ``antithetic=True`` draws
+the candidates in mirrored pairs ``mu +- d`` (an option; not the paper's).
 
 Ranking (:func:`screwjax.reward.rank_key`): waypoints completed before a sensed failure,
 ties broken by lower mean wrench, NaN rollouts last. Elites come from every episode so
@@ -49,6 +50,7 @@ class CEMConfig:
     smoothing: float = 0.7  # sigma <- max(floor, a * std(elites) + (1 - a) * sigma)
     first_uniform: bool = True
     include_mean: bool = True  # candidate 0 of each epoch is the current mean
+    antithetic: bool = False  # candidates after the mean come in pairs mu +- d
     elite_pool: str = "all"  # "all" | "epoch"
     param: str = "q"  # "q" | "plucker"
     explore_pitch: bool = False
@@ -141,6 +143,14 @@ def ask(cfg: CEMConfig, st: CEMState) -> tuple[CEMState, Array]:
     gauss = st.mu + st.sigma * jax.random.normal(k1, (P, D))
     unif = st.mu + st.sigma * jax.random.uniform(k1, (P, D), minval=-1.0, maxval=1.0)
     eps = jnp.where((st.epoch == 0) & cfg.first_uniform, unif, gauss)
+    if cfg.antithetic:
+        # Mirror every second deviation about mu (pairs 1-2, 3-4, ... with the mean at 0, or
+        # 0-1, 2-3, ... without it): each pair probes both sides of the current mean.
+        first = 1 if cfg.include_mean else 0
+        i = jnp.arange(P)
+        src = jnp.clip(i - ((i - first) % 2), 0, P - 1)
+        sign = jnp.where((i - first) % 2 == 0, 1.0, -1.0)
+        eps = st.mu + sign[:, None] * (eps[src] - st.mu)
     if cfg.include_mean:
         eps = eps.at[0].set(st.mu)
     return st.replace(key=key), eps

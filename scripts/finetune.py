@@ -42,6 +42,8 @@ def parse(argv=None):
                    help="draw elites from every episode so far (all, Algorithm 1) or this epoch only")
     p.add_argument("--param", choices=["q", "plucker"], default="q",
                    help="perturb the axis point q (default) or the Pl\u00fccker moment m = q x s_hat")
+    p.add_argument("--antithetic", action="store_true",
+                   help="sample candidates in mirrored pairs mu +- d around the current mean (not the paper's)")
     p.add_argument("--trials", type=int, default=1, help="trials per task, each at a novel pose")
     p.add_argument("--seed", type=int, default=0, help="seeds poses, demos and CEM sampling (default 0)")
     p.add_argument("--init", choices=["gt", "demo", "model"], default="gt",
@@ -162,7 +164,8 @@ def main(argv=None):
 
     names = list(TASKS) if a.task == "all" else [a.task]
     cfg = cem.CEMConfig(population=a.population, elites=a.elites, epochs=a.epochs, sigma_s=a.sigma_s,
-                        sigma_q=a.sigma_q, elite_pool=a.elite_pool, param=a.param).validate()
+                        sigma_q=a.sigma_q, elite_pool=a.elite_pool, param=a.param,
+                        antithetic=a.antithetic).validate()
     tasks = []
     for n in names:
         try:

@@ -76,6 +76,26 @@ def test_cem_sampling_statistics():
     assert np.all(eps_u[0] == 0)  # candidate 0 is the mean (the initial action itself)
 
 
+def test_cem_antithetic_pairs():
+    mu = jnp.arange(6, dtype=jnp.float32) / 10
+    for include_mean, P in ((True, 5), (False, 4), (True, 4)):
+        cfg = cem.CEMConfig(population=P, elites=2, epochs=2, antithetic=True, include_mean=include_mean,
+                            first_uniform=False)
+        st = cem.init_state(cfg, jax.random.PRNGKey(3)).replace(mu=mu)
+        _, eps = cem.ask(cfg, st)
+        d = np.asarray(eps - mu)
+        first = 1 if include_mean else 0
+        if include_mean:
+            assert np.all(d[0] == 0)
+        for i in range(first, P - 1, 2):  # mirrored pairs about the mean, each pair its own draw
+            np.testing.assert_allclose(d[i], -d[i + 1], atol=1e-6)
+            assert np.linalg.norm(d[i]) > 0
+        if (P - first) % 2:  # an odd one out is a plain draw
+            assert np.linalg.norm(d[-1]) > 0 and not np.allclose(d[-1], -d[-2])
+        if P - first >= 4:
+            assert not np.allclose(np.abs(d[first]), np.abs(d[first + 2]))
+
+
 def test_cem_elite_refit_and_nan():
     cfg = cem.CEMConfig(population=6, elites=2, epochs=2, smoothing=1.0, floor_s=0.0, floor_q=0.0)
     st = cem.init_state(cfg, jax.random.PRNGKey(0))
