@@ -28,21 +28,36 @@ def gpu_name() -> str:
         return "none"
 
 
-def main():
+def main(argv=None):
     p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("--tasks", default="open_bottle")
     p.add_argument("--populations", default="64,256,512,1024,4096")
     p.add_argument("--epochs", type=int, default=5)
-    p.add_argument("--c-populations", default=None, help="populations for the C engine (default: same)")
+    p.add_argument("--c-populations", default=None,
+                   help="populations for the C engine (default: same; 'none': no C rows)")
     p.add_argument("--skip-mjx", action="store_true")
     p.add_argument("--quick", action="store_true", help="tiny CPU smoke run")
     p.add_argument("--compile-only", action="store_true",
                    help="compile and run each MJX epoch once, time nothing: fills the persistent "
                         "compilation cache (several of these can run side by side)")
     p.add_argument("--out", type=pathlib.Path, default=pathlib.Path("runs/bench_cem.json"))
-    a = p.parse_args()
+    a = p.parse_args(argv)
     if a.quick:
         a.populations, a.epochs = "4", 2
+
+    def pop_list(flag: str, text: str) -> list[int]:
+        try:
+            v = [int(x) for x in text.split(",")]
+        except ValueError:
+            v = []
+        if not v or min(v) < 1:
+            p.error(f"{flag} must be a comma-separated list of populations >= 1 (e.g. 64,512), got {text!r}")
+        return v
+
+    pops = pop_list("--populations", a.populations)
+    cpops = [] if a.c_populations == "none" else pop_list("--c-populations", a.c_populations or a.populations)
+    if a.epochs < 1:
+        p.error(f"--epochs must be >= 1, got {a.epochs}")
     setup_jax()
     import jax
     import jax.numpy as jnp
@@ -53,8 +68,6 @@ def main():
     from screwjax.finetune import _epoch_fns
     from tasks import get_task, gripper
 
-    pops = [int(x) for x in a.populations.split(",")]
-    cpops = [int(x) for x in (a.c_populations or a.populations).split(",")]
     res = {"device": device_info(), "gpu": gpu_name(), "epochs": a.epochs, "rows": []}
     print(json.dumps({k: res[k] for k in ("device", "gpu")}), flush=True)
     for name in a.tasks.split(","):

@@ -1,0 +1,33 @@
+"""``benchmarks/bench_cem.py`` on the CPU: the C engine's rows and the argument errors (no timing
+is asserted: speed is measured on the GPU, docs/benchmarks.md)."""
+from __future__ import annotations
+
+import json
+
+import pytest
+
+from scripts_util import load_script
+
+bench = load_script("bench_cem", "benchmarks")
+
+
+def test_c_engine_rows(tmp_path):
+    out = tmp_path / "b.json"
+    bench.main(["--quick", "--skip-mjx", "--out", str(out)])
+    res = json.loads(out.read_text())
+    (row,) = res["rows"]
+    assert row["task"] == "open_bottle" and row["population"] == 4
+    assert row["c_threads"] >= 1 and row["c_rollouts_per_s"] > 0
+    assert not any(k.startswith("mjx_") for k in row)  # --skip-mjx: no MJX numbers, no ratio
+
+
+@pytest.mark.parametrize("args, msg", [
+    (["--populations", "64,abc"], "--populations must be a comma-separated list of populations >= 1"),
+    (["--populations", "0"], "--populations must be a comma-separated list of populations >= 1"),
+    (["--c-populations", "0"], "--c-populations must be a comma-separated list of populations >= 1"),
+    (["--epochs", "0"], "--epochs must be >= 1"),
+])
+def test_bad_arguments_name_the_flag(args, msg, capsys):
+    with pytest.raises(SystemExit):
+        bench.main(args)
+    assert msg in capsys.readouterr().err
