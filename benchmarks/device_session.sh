@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
 # The GPU benchmarks, as run through the device tool (see ../shared/docs/DEVICE.md).
 # Usage on the device machine, from the repository root, with .whl carried:
-#   bash benchmarks/device_session.sh PHASE      (PHASE: cem_bottle | tasks | final | sweep | s3a | s3b | s3c | s3d | s4a | s5)
+#   bash benchmarks/device_session.sh PHASE      (PHASE: cem_bottle | tasks | final | sweep | s3a | s3b | s3c | s3d | s4a | s5 | s6b | s6c)
 # Results go to $OUT (or runs/device when OUT is unset). Each step has its own time limit
 # so that a slow compile costs one step, not the whole call; bench_cem writes its JSON after
 # every row.
@@ -218,6 +218,25 @@ case "${1:-cem_bottle}" in
     timed 60 --tasks cut --populations 512,4096 --out $R/bench_cem_cut.json
     timed 70 --tasks open_bottle --populations 4096,16384 --c-populations 4096 \
       --out $R/bench_cem_bottle_big.json
+    ;;
+  s6b)
+    # Session 6, second call on the still-warm machine after s4a (its two M1 scratch seeds had
+    # hit their 110 s limit beside 20 other jobs): the scratch seeds alone, then open_bottle at
+    # 16384 (MJX only; s4a's 110 s row limit stopped before it). (The call as run passed
+    # --c-populations 0, which then wrote an empty C row; bench_cem.py now rejects 0.)
+    phase_dirs; R=runs/dev2; mkdir -p $R
+    (export XLA_PYTHON_CLIENT_PREALLOCATE=false
+     for s in 2 3; do train_eval scratch_$s 200 80 --seed $s & done
+     wait)
+    tail -n 6 $R/scratch_*.log; pack
+    timed 90 --tasks open_bottle --populations 16384 --c-populations none --out $R/bench_cem_bottle_16k.json
+    ;;
+  s6c)
+    # Session 6, third call: cut at 4096 (s4a's 80 s row limit stopped before it) and the cut
+    # sweep cells s4a left (it ran 11 of 15).
+    phase_dirs
+    timed 55 --tasks cut --populations 4096 --out $R/bench_cem_cut4096.json
+    sweep_task cut 85; tail -n 8 $R/sweep_cut.log; ls $R/sweep/cells | wc -l; pack
     ;;
   sweep)
     log sweep open_bottle on one GPU
