@@ -30,17 +30,22 @@ def gpu_name() -> str:
 
 def main(argv=None):
     p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    p.add_argument("--tasks", default="open_bottle")
-    p.add_argument("--populations", default="64,256,512,1024,4096")
-    p.add_argument("--epochs", type=int, default=5)
+    p.add_argument("--tasks", default="open_bottle", help="comma-separated task names (default open_bottle)")
+    p.add_argument("--populations", default="64,256,512,1024,4096",
+                   help="comma-separated CEM populations (episodes per epoch) to time; elites max(1, P // 10) "
+                        "(default 64,256,512,1024,4096; --quick: 4)")
+    p.add_argument("--epochs", type=int, default=5,
+                   help="MJX epochs timed after compiling, per population (default 5; --quick: 2)")
     p.add_argument("--c-populations", default=None,
                    help="populations for the C engine (default: same; 'none': no C rows)")
-    p.add_argument("--skip-mjx", action="store_true")
+    p.add_argument("--skip-mjx", action="store_true", help="no MJX compile or timing: MuJoCo C rows only")
     p.add_argument("--quick", action="store_true", help="tiny CPU smoke run")
     p.add_argument("--compile-only", action="store_true",
                    help="compile and run each MJX epoch once, time nothing: fills the persistent "
                         "compilation cache (several of these can run side by side)")
-    p.add_argument("--out", type=pathlib.Path, default=pathlib.Path("runs/bench_cem.json"))
+    p.add_argument("--out", type=pathlib.Path, default=pathlib.Path("runs/bench_cem.json"),
+                   help="output JSON file: device and one row per (task, population), rewritten after "
+                        "every row (default runs/bench_cem.json)")
     a = p.parse_args(argv)
     if a.quick:
         a.populations, a.epochs = "4", 2
@@ -89,7 +94,10 @@ def main(argv=None):
                 jax.block_until_ready(sig)
                 row["mjx_compile_s"] = time.perf_counter() - t0
                 if a.compile_only:
+                    res["rows"].append(row)
                     print(json.dumps(row), flush=True)
+                    a.out.parent.mkdir(parents=True, exist_ok=True)
+                    a.out.write_text(json.dumps(res, indent=2))
                     continue
                 t0 = time.perf_counter()
                 for _ in range(a.epochs):

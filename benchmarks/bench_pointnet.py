@@ -181,15 +181,20 @@ def bench_torch(args) -> dict:
 
 def main(argv=None) -> int:
     p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    p.add_argument("--steps", type=int, default=2000)
-    p.add_argument("--batch", type=int, default=16)
-    p.add_argument("--points", type=int, default=2048)
-    p.add_argument("--width-scale", type=float, default=1.0)
-    p.add_argument("--steps-per-call", type=int, default=500)
-    p.add_argument("--no-tnets", action="store_true", help="drop both T-Nets (as in FACTS.md's timing)")
-    p.add_argument("--no-torch", action="store_true")
+    p.add_argument("--steps", type=int, default=2000,
+                   help="JAX steps timed in scan calls (default 2000); per-step jit and PyTorch time "
+                        "steps // 10 (5..200)")
+    p.add_argument("--batch", type=int, default=16, help="clouds per training batch (default 16)")
+    p.add_argument("--points", type=int, default=2048, help="points per cloud (default 2048, the paper's)")
+    p.add_argument("--width-scale", type=float, default=1.0,
+                   help="multiply all layer widths, min 4 (default 1.0: the paper's net)")
+    p.add_argument("--steps-per-call", type=int, default=500,
+                   help="JAX training steps per jit call (lax.scan), at most --steps (default 500)")
+    p.add_argument("--no-tnets", action="store_true", help="drop both T-Nets (a lighter network, for comparison)")
+    p.add_argument("--no-torch", action="store_true", help="skip the PyTorch comparison")
     p.add_argument("--quick", action="store_true", help="CPU smoke test: 10 steps, batch 4, 128 points, tiny widths")
-    p.add_argument("--out", default="bench_pointnet.json")
+    p.add_argument("--out", default="bench_pointnet.json",
+                   help="output JSON file: args, devices, JAX and PyTorch timings (default bench_pointnet.json)")
     args = p.parse_args(argv)
     if args.quick:
         args.steps, args.batch, args.points, args.width_scale, args.steps_per_call = 10, 4, 128, 1 / 16, 5

@@ -39,11 +39,13 @@ def main(argv=None):
     p.add_argument("--angles-deg", default="0,2,4,6,9,12", help="axis tilts (deg)")
     p.add_argument("--offsets-cm", default="0,1,2", help="axis shifts (cm; prismatic tasks use 0 only)")
     p.add_argument("--directions", type=int, default=12, help="random directions per cell (>= 1)")
-    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--seed", type=int, default=0, help="seeds the poses and perturbation directions (default 0)")
     p.add_argument("--high-force-scale", type=float, default=1.0,
                    help="multiply each task's high_force threshold (a what-if; 1 = the task's own)")
-    p.add_argument("--backend", default="c", choices=["c", "mjx", "auto"])
-    p.add_argument("--out", type=pathlib.Path, default=pathlib.Path("runs/success_region"))
+    p.add_argument("--backend", default="c", choices=["c", "mjx", "auto"],
+                   help="rollout engine: c (MuJoCo C, default), mjx, auto (MJX on a GPU/TPU, C on a CPU)")
+    p.add_argument("--out", type=pathlib.Path, default=pathlib.Path("runs/success_region"),
+                   help="output folder: success_region.json, success_region.png (default runs/success_region)")
     a = p.parse_args(argv)
     names = task_names(p, a.tasks)
     angles = parse_floats(p, "--angles-deg", a.angles_deg)

@@ -63,8 +63,9 @@ def parse(argv=None):
                    help="shift the extracted axis by this distance (paper Q1: 1.42 cm)")
     p.add_argument("--backend", choices=["auto", "mjx", "c"], default="c",
                    help="rollout engine; c (MuJoCo C, threads over the batch) is the fast one on a CPU")
-    p.add_argument("--out", type=pathlib.Path, default=pathlib.Path("runs/ablate"))
-    p.add_argument("--no-plot", action="store_true")
+    p.add_argument("--out", type=pathlib.Path, default=pathlib.Path("runs/ablate"),
+                   help="output folder: ablate.json (rewritten after every trial), ablate.png (default runs/ablate)")
+    p.add_argument("--no-plot", action="store_true", help="skip ablate.png (bar charts of the tables)")
     a = p.parse_args(argv)
     from screwjax.baselines import TABLE_TASKS
     a.tasks = task_names(p, a.tasks, allow_all=False)

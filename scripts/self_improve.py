@@ -37,25 +37,39 @@ import numpy as np  # noqa: E402
 
 def parse(argv=None):
     p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    p.add_argument("--task", default="open_bottle", choices=["open_bottle", "insert_roll"])
-    p.add_argument("--seed", type=int, default=0)
-    p.add_argument("--out", default="runs/self_improve")
+    p.add_argument("--task", default="open_bottle", choices=["open_bottle", "insert_roll"],
+                   help="the Table II task to run (default open_bottle)")
+    p.add_argument("--seed", type=int, default=0,
+                   help="seeds the demo, the test poses, training and CEM sampling (default 0)")
+    p.add_argument("--out", default="runs/self_improve",
+                   help="output folder: self_improve.json, M1/ M2/ M3/ regression checkpoints "
+                        "(default runs/self_improve)")
     p.add_argument("--steps", type=int, default=300, help="training steps per model (from scratch)")
-    p.add_argument("--width-scale", type=float, default=0.25)
-    p.add_argument("--points", type=int, default=512)
-    p.add_argument("--batch", type=int, default=16)
-    p.add_argument("--lr", type=float, default=1e-3)
-    p.add_argument("--lr-halve-every", type=int, default=100)
-    p.add_argument("--steps-per-call", type=int, default=50)
-    p.add_argument("--loss", choices=["mse", "geometric"], default="mse")
-    p.add_argument("--demo-noise-level", type=int, default=3, choices=[0, 1, 2, 3, 4, 5])
+    p.add_argument("--width-scale", type=float, default=0.25,
+                   help="multiply all PointNet layer widths (default 0.25: per-point 16-32-256, FC 128-64)")
+    p.add_argument("--points", type=int, default=512,
+                   help="points per training cloud (default 512); camera clouds hold max(this, 2048)")
+    p.add_argument("--batch", type=int, default=16, help="clouds per training batch (default 16)")
+    p.add_argument("--lr", type=float, default=1e-3, help="initial Adam learning rate (default 1e-3)")
+    p.add_argument("--lr-halve-every", type=int, default=100,
+                   help="halve the learning rate every this many steps (floor 1e-5; default 100)")
+    p.add_argument("--steps-per-call", type=int, default=50,
+                   help="training steps per jit call (lax.scan; default 50)")
+    p.add_argument("--loss", choices=["mse", "geometric"], default="mse",
+                   help="mse: the paper's MSE on (s_hat, q) (default); geometric: direction + point-to-line")
+    p.add_argument("--demo-noise-level", type=int, default=3, choices=[0, 1, 2, 3, 4, 5],
+                   help="noise of the simulated demo that labels M1's example (paper levels 1-5; 0: none; "
+                        "default 3)")
     p.add_argument("--new-instance", type=int, default=1, help="the 'new object' (task.instances index >= 1)")
-    p.add_argument("--population", type=int, default=5)
-    p.add_argument("--epochs", type=int, default=5)
-    p.add_argument("--elites", type=int, default=3)
-    p.add_argument("--backend", choices=["auto", "mjx", "c"], default="c")
-    p.add_argument("--camera-size", default="160x160")
-    p.add_argument("--grasp-radius", type=float, default=0.03)
+    p.add_argument("--population", type=int, default=5, help="CEM episodes per epoch (default 5)")
+    p.add_argument("--epochs", type=int, default=5, help="CEM epochs per fine-tuning stage (default 5)")
+    p.add_argument("--elites", type=int, default=3, help="CEM elite set size (default 3)")
+    p.add_argument("--backend", choices=["auto", "mjx", "c"], default="c",
+                   help="rollout engine: c (MuJoCo C, default), mjx, auto (MJX on a GPU/TPU, C on a CPU)")
+    p.add_argument("--camera-size", default="160x160",
+                   help="depth-camera window WxH pixels, for training and prediction (default 160x160)")
+    p.add_argument("--grasp-radius", type=float, default=0.03,
+                   help="m, contact labels from g_l/g_r (default 0.03; the regression nets ignore them)")
     a = p.parse_args(argv)
     if a.new_instance < 1:
         p.error("--new-instance must be >= 1 (0 is the training object)")

@@ -89,19 +89,23 @@ def parse(argv: Optional[list[str]] = None) -> tuple[argparse.ArgumentParser, ar
                         "or --sigma-s/--sigma-q (fixed); see scripts/finetune.py")
     p.add_argument("--demo-sigma-scale", type=float, default=2.0,
                    help="--demo-sigma fit: spreads = this many bootstrap standard deviations")
-    p.add_argument("--elite-pool", choices=["all", "epoch"], default="all")
-    p.add_argument("--param", choices=["q", "plucker"], default="q")
+    p.add_argument("--elite-pool", choices=["all", "epoch"], default="all",
+                   help="draw elites from every episode so far (all, Algorithm 1) or this epoch only")
+    p.add_argument("--param", choices=["q", "plucker"], default="q",
+                   help="perturb the axis point q (default) or the Pl\u00fccker moment m = q x s_hat")
     p.add_argument("--backend", choices=["auto", "mjx", "c"], default="auto",
                    help="auto: MJX on a GPU/TPU, MuJoCo C on a CPU")
     p.add_argument("--devices", type=int, default=None,
                    help="devices to shard each population over (MJX only; default: all local devices)")
     p.add_argument("--instance", type=int, default=0, help="object instance (0 = training object)")
-    p.add_argument("--out", type=pathlib.Path, default=pathlib.Path("runs/sweep"))
+    p.add_argument("--out", type=pathlib.Path, default=pathlib.Path("runs/sweep"),
+                   help="output folder: cells/*.json (one per cell), sweep.csv, sweep.json, sweep.png "
+                        "(default runs/sweep)")
     p.add_argument("--force", action="store_true", help="recompute cells that are already written")
     p.add_argument("--summarize-only", action="store_true",
                    help="run nothing: summarise the grid's cells already in OUT/cells (missing cells are "
                         "listed and left out), e.g. cells copied back from a GPU machine")
-    p.add_argument("--no-plot", action="store_true")
+    p.add_argument("--no-plot", action="store_true", help="skip sweep.png (success rate and episodes vs noise level)")
     p.add_argument("--no-progress", action="store_true", help="no tqdm bar")
     a = p.parse_args(argv)
     try:
