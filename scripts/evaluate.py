@@ -9,6 +9,11 @@
 ``axis_error_cm`` (mean over N novel poses of the training object), the same for every
 instance (``per_instance``; for ``--synthetic bottle``: the training bottle and three
 unseen bottles of other radius / height), and contact IoU when a segmentation net exists.
+
+With ``--task`` and a net trained by ``train.py --task`` on the same task, the training
+object's row also says how far the predictions are from the net's own training label
+carried to each novel pose (``vs_label_deg`` / ``vs_label_cm``), next to how far that label
+is from the truth (``label_vs_truth``): a noisy demo's label error is not the net's.
 """
 from __future__ import annotations
 
@@ -22,8 +27,21 @@ sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), ".."
 import numpy as np  # noqa: E402
 
 
-def test_instances(args) -> dict:
-    """``{instance_name: [Example, ...]}`` of novel poses (world frame)."""
+def label_at_poses(label_object_frame: dict, poses) -> tuple[np.ndarray, np.ndarray]:
+    """A label given in the object's frame (``{"s_hat": (3,), "q": (3,) m}``, as train.py
+    stores it) carried to object ``poses`` (``tasks.base.Pose``): ``s (N, 3)``, ``q (N, 3)`` m,
+    world frame."""
+    s0 = np.asarray(label_object_frame["s_hat"], np.float64)
+    q0 = np.asarray(label_object_frame["q"], np.float64)
+    Ts = [pose.matrix() for pose in poses]
+    s = np.stack([T[:3, :3] @ s0 for T in Ts])
+    q = np.stack([T[:3, :3] @ q0 + T[:3, 3] for T in Ts])
+    return s.astype(np.float32), q.astype(np.float32)
+
+
+def test_instances(args) -> tuple[dict, dict]:
+    """``{instance_name: [Example, ...]}`` of novel poses (world frame), and with ``--task``
+    ``{instance_name: [Pose, ...]}`` (else empty)."""
     from screwjax import learn
     rng = np.random.default_rng(args.seed)
     if args.synthetic == "bottle":
@@ -31,7 +49,7 @@ def test_instances(args) -> dict:
         for spec in learn.TEST_BOTTLES:
             out[spec.name] = [learn.synthetic_bottle(spec, n_points=args.points, seed=args.seed * 1000 + i + 17,
                                                      **learn.random_bottle_pose(rng)) for i in range(args.poses)]
-        return out
+        return out, {}
     if args.task:
         # Novel poses of the training object (instance 0) and of every unseen instance
         # (task.instances[1:]) through the simulated depth camera; the labels are the
@@ -45,7 +63,7 @@ def test_instances(args) -> dict:
         except (ValueError, ModuleNotFoundError) as e:
             raise SystemExit(f"--task {args.task}: {e}") from e
         cfg = camera_config(args)
-        out = {}
+        out, pose_lists = {}, {}
         for inst in range(len(task.instances)):
             poses = [task.sample_pose(rng) for _ in range(args.poses)]
             obs = camera.get_camera(task, inst, cfg).capture(poses, seed=args.seed * 1000 + inst)
@@ -54,8 +72,9 @@ def test_instances(args) -> dict:
                 a = task.true_action(pose, inst)
                 exs.append(learn.Example(obs.points[i], obs.labels[i], np.asarray(a.s_hat, np.float32),
                                          np.asarray(a.q, np.float32), np.asarray(a.g_l), np.asarray(a.g_r)))
-            out["training object" if inst == 0 else f"instance {inst}"] = exs
-        return out
+            name = "training object" if inst == 0 else f"instance {inst}"
+            out[name], pose_lists[name] = exs, poses
+        return out, pose_lists
     raise SystemExit("give a data source: --task NAME, --synthetic bottle or --demo-dir DIR")
 
 
@@ -74,7 +93,7 @@ def demo_instances(args) -> dict:
         c, l, s, q = aug.augment_example(jax.random.PRNGKey(args.seed * 1000 + i), jnp.asarray(ex.cloud),
                                          jnp.asarray(ex.labels), jnp.asarray(ex.s_hat), jnp.asarray(ex.q), cfg)
         out.append(learn.Example(np.asarray(c), np.asarray(l), np.asarray(s), np.asarray(q)))
-    return {"demo_object": out}
+    return {"demo_object": out}, {}
 
 
 def print_appendix_table(result: dict, label: str) -> None:
@@ -93,18 +112,23 @@ def print_appendix_table(result: dict, label: str) -> None:
 
 def main(argv=None) -> int:
     p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    p.add_argument("--checkpoint", required=True)
-    p.add_argument("--task")
-    p.add_argument("--synthetic", choices=["bottle"])
-    p.add_argument("--demo-dir")
-    p.add_argument("--poses", type=int, default=10)
-    p.add_argument("--seed", type=int, default=1)
+    p.add_argument("--checkpoint", required=True,
+                   help="a train.py --out folder (regression/, optional segmentation/) or a regression checkpoint")
+    p.add_argument("--task", help="novel poses of this task's training object and unseen instances "
+                                  "(simulated depth camera; labels are the true axes)")
+    p.add_argument("--synthetic", choices=["bottle"], help="the synthetic training bottle and three unseen bottles")
+    p.add_argument("--demo-dir", help="novel rigid poses of a real demo's cloud (extract_demo.py output)")
+    p.add_argument("--poses", type=int, default=10, help="novel poses per object (default 10)")
+    p.add_argument("--seed", type=int, default=1, help="seeds the poses and the camera's point sampling (default 1)")
     p.add_argument("--points", type=int, default=None, help="default: the training --points")
-    p.add_argument("--grasp-radius", type=float, default=0.03)
+    p.add_argument("--grasp-radius", type=float, default=0.03,
+                   help="m, true contact labels: points within this of a grasp point (default 0.03)")
     p.add_argument("--camera-size", default="160x160", help="--task: depth-camera window WxH pixels")
     p.add_argument("--label", default=None, help="column name in the printed table (default: the checkpoint)")
-    p.add_argument("--out", required=True)
+    p.add_argument("--out", required=True, help="JSON file for the results")
     args = p.parse_args(argv)
+    if args.poses < 1:
+        p.error(f"--poses must be >= 1, got {args.poses}")
 
     import jax
     from screwjax import learn
@@ -112,10 +136,17 @@ def main(argv=None) -> int:
     reg_dir = os.path.join(args.checkpoint, "regression")
     reg_dir = reg_dir if os.path.isdir(reg_dir) else args.checkpoint
     seg_dir = os.path.join(args.checkpoint, "segmentation")
-    tr, st = learn.load_trained(reg_dir)
+    try:
+        tr, st = learn.load_trained(reg_dir)
+        source = learn.read_meta(reg_dir).get("source") or {}
+    except (ValueError, FileNotFoundError) as e:
+        p.error(f"--checkpoint {args.checkpoint}: {e}")
     points = args.points or tr.cfg.points
     args.points = max(points, 3000)
-    insts = demo_instances(args) if args.demo_dir else test_instances(args)
+    insts, pose_lists = demo_instances(args) if args.demo_dir else test_instances(args)
+    # The net's own label at the novel poses of its training object (train.py --task only).
+    label = source.get("label_object_frame") if (source.get("source") == "task" and source.get("task") == args.task
+                                                  and source.get("instance", 0) == 0) else None
     pred = learn.Predictor(tr, st)
     seg = None
     if os.path.isdir(seg_dir) and any(d.isdigit() for d in os.listdir(seg_dir)):
@@ -136,6 +167,11 @@ def main(argv=None) -> int:
         r = dict(axis_error_deg=float(err["angle_deg"].mean()), axis_error_cm=float(err["dist_cm"].mean()),
                  offset_cm=float(err["offset_cm"].mean()),
                  per_pose=[dict(angle_deg=float(a), dist_cm=float(d)) for a, d in zip(err["angle_deg"], err["dist_cm"])])
+        if label is not None and name == "training object":
+            s_lab, q_lab = label_at_poses(label, pose_lists[name])
+            e2 = learn.axis_errors(s, q, s_lab, q_lab)
+            r.update(vs_label_deg=float(e2["angle_deg"].mean()), vs_label_cm=float(e2["dist_cm"].mean()))
+            result["label_vs_truth"] = dict(deg=source.get("demo_axis_error_deg"), cm=source.get("demo_axis_error_cm"))
         if seg is not None:
             r["contacts"] = learn.contact_metrics(np.asarray(seg.contacts(cl)[0]), lab)
         result["per_instance"][name] = r
@@ -152,7 +188,11 @@ def main(argv=None) -> int:
     print_appendix_table(result, args.label or os.path.basename(os.path.normpath(args.checkpoint)))
     for k, v in result["per_instance"].items():
         print(f"  {k:12s} {v['axis_error_deg']:6.2f} deg {v['axis_error_cm']:6.2f} cm  offset {v['offset_cm']:6.2f} cm"
-              + (f"  IoU L/R {v['contacts']['iou_left']} / {v['contacts']['iou_right']}" if "contacts" in v else ""))
+              + (f"  IoU L/R {v['contacts']['iou_left']:.2f} / {v['contacts']['iou_right']:.2f}" if "contacts" in v else ""))
+    if "label_vs_truth" in result:
+        v, lt = result["per_instance"]["training object"], result["label_vs_truth"]
+        print(f"  training object: {v['vs_label_deg']:.2f} deg / {v['vs_label_cm']:.2f} cm from the net's own training "
+              f"label at each pose; that label is {lt['deg']:.2f} deg / {lt['cm']:.2f} cm off the truth")
     return 0
 
 

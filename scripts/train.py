@@ -101,8 +101,13 @@ def task_demo_example(name: str, seed: int, noise_level: int, cam_cfg, instance:
     s, q = (np.asarray(x, np.float32) for x in transform_axis(L[0], kf.s_hat, kf.q))
     ex = camera.example(task, pose, s, q, instance=instance, cfg=cam_cfg, seed=seed)
     ang, cm = axis_errors(task, s, q, pose, instance)
+    # The label in the object's frame (the base at that pose): evaluate.py carries it to novel
+    # poses to tell how far the net is from what it was taught, next to the truth.
+    T = np.linalg.inv(pose.matrix())
+    label_obj = dict(s_hat=(T[:3, :3] @ s).tolist(), q=(T[:3, :3] @ q + T[:3, 3]).tolist())
     info = dict(source="task", task=name, kind=task.kind, instance=instance,
-                pose=dict(x=pose.x, y=pose.y, yaw=pose.yaw), demo_noise_level=noise_level,
+                pose=dict(x=pose.x, y=pose.y, yaw=pose.yaw), label_object_frame=label_obj,
+                demo_noise_level=noise_level,
                 demo_map_kind=fit.kind, label_kind=task.kind, demo_axis_error_deg=ang, demo_axis_error_cm=cm,
                 camera=camera_dict(cam_cfg), n_object_points=int(len(np.unique(ex.cloud, axis=0))))
     print(f"[task {name}] demo at {pose}: MAP kind {fit.kind}, {task.kind} axis error {ang:.2f} deg / {cm:.2f} cm "
@@ -143,25 +148,30 @@ def main(argv=None) -> int:
     src.add_argument("--synthetic", choices=["bottle"], help="synthetic training object")
     p.add_argument("--pretrain", action="store_true",
                    help="pretrain the encoder on procedural primitives instead (no data source)")
-    p.add_argument("--out", required=True)
+    p.add_argument("--out", required=True,
+                   help="output folder: regression/ and segmentation/ (or classification/) checkpoints, "
+                        "summary.json, loss.png")
     p.add_argument("--steps", type=int, default=2000, help="total training steps (one batch each)")
-    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--seed", type=int, default=0,
+                   help="seeds the weights, the batches and, with --task, the demo's pose and noise (default 0)")
     p.add_argument("--resume", action="store_true", help="continue the checkpoints in --out")
-    p.add_argument("--loss", choices=["mse", "geometric"], default="mse")
+    p.add_argument("--loss", choices=["mse", "geometric"], default="mse",
+                   help="mse: the paper's MSE on (s_hat, q); geometric: sign-invariant direction + "
+                        "point-to-line distance (default mse)")
     p.add_argument("--pretrained", help="encoder checkpoint from --pretrain (regression net)")
     p.add_argument("--nets", default="regression,segmentation", help="comma list: regression,segmentation")
-    p.add_argument("--batch", type=int, default=16)
-    p.add_argument("--points", type=int, default=2048)
+    p.add_argument("--batch", type=int, default=16, help="clouds per step, each freshly augmented (default 16)")
+    p.add_argument("--points", type=int, default=2048, help="points per cloud (default 2048, the paper's)")
     p.add_argument("--steps-per-call", type=int, default=100, help="training steps per jit call (lax.scan)")
     p.add_argument("--save-every", type=int, default=500, help="checkpoint interval in steps")
-    p.add_argument("--lr", type=float, default=1e-3)
-    p.add_argument("--lr-halve-every", type=int, default=500)
+    p.add_argument("--lr", type=float, default=1e-3, help="Adam learning rate (default 1e-3)")
+    p.add_argument("--lr-halve-every", type=int, default=500, help="halve the learning rate every N steps (default 500)")
     p.add_argument("--width-scale", type=float, default=1.0, help="shrink all layer widths (CPU runs)")
     p.add_argument("--demo-noise-level", type=int, default=3, choices=[0, 1, 2, 3, 4, 5],
                    help="--task: noise level of the simulated human demo (paper levels 1-5)")
     p.add_argument("--camera-size", default="160x160", help="--task: depth-camera window WxH pixels")
     p.add_argument("--grasp-radius", type=float, default=0.03, help="m, contact labels from g_l/g_r")
-    p.add_argument("--no-progress", action="store_true")
+    p.add_argument("--no-progress", action="store_true", help="no progress bar (logs, batch jobs)")
     args = p.parse_args(argv)
 
     from tqdm import tqdm

@@ -1,0 +1,94 @@
+"""``scripts/train.py`` and ``scripts/evaluate.py`` end to end on the CPU: a tiny PointNet
+trained on one simulated ``open_bottle`` demo (depth camera 48 x 48, 64 points, 2 steps),
+resumed, and evaluated on novel poses; the label carried to novel poses; argument errors.
+The nets are far too small and short to be accurate: nothing here checks accuracy."""
+from __future__ import annotations
+
+import json
+import shutil
+
+import numpy as np
+import pytest
+
+from scripts_util import load_script
+
+train = load_script("train")
+evaluate = load_script("evaluate")
+
+TINY = ["--task", "open_bottle", "--width-scale", "0.1", "--points", "64", "--batch", "2",
+        "--steps-per-call", "2", "--save-every", "2", "--camera-size", "48x48", "--no-progress"]
+
+
+@pytest.fixture(scope="module")
+def trained(tmp_path_factory):
+    out = tmp_path_factory.mktemp("m1")
+    assert train.main(TINY + ["--steps", "2", "--out", str(out)]) == 0
+    return out
+
+
+def test_train_summary_and_checkpoints(trained):
+    summary = json.loads((trained / "summary.json").read_text())
+    assert set(summary["nets"]) == {"regression", "segmentation"}
+    assert all(v["steps"] == 2 and v["resumed_from"] == 0 for v in summary["nets"].values())
+    src = summary["source"]
+    assert src["task"] == "open_bottle" and src["label_kind"] == "revolute"
+    assert len(src["label_object_frame"]["s_hat"]) == 3 and len(src["label_object_frame"]["q"]) == 3
+    assert (trained / "loss.png").stat().st_size > 1000
+    with pytest.raises(SystemExit, match="already holds checkpoints"):
+        train.main(TINY + ["--steps", "2", "--out", str(trained)])
+
+
+def test_label_in_the_object_frame_is_pose_invariant(trained):
+    from screwjax.finetune import axis_errors
+    from tasks import get_task
+    from tasks.base import Pose
+    src = json.loads((trained / "summary.json").read_text())["source"]
+    task = get_task("open_bottle")
+    demo_pose = Pose(**src["pose"])
+    others = [Pose(0.41, 0.05, 0.4), Pose(0.48, -0.06, -0.3)]
+    s, q = evaluate.label_at_poses(src["label_object_frame"], [demo_pose] + others)
+    # Carried back to the demo pose it is the label train.py measured against the truth ...
+    ang, cm = axis_errors(task, s[0], q[0], demo_pose)
+    assert ang == pytest.approx(src["demo_axis_error_deg"], abs=1e-3)
+    assert cm == pytest.approx(src["demo_axis_error_cm"], abs=1e-3)
+    assert ang > 0.1  # a level-3 demo is off the truth, so the check above can fail
+    # ... and it moves with the object: the same error against the truth at other poses.
+    for i, pose in enumerate(others, 1):
+        a_i, c_i = axis_errors(task, s[i], q[i], pose)
+        assert a_i == pytest.approx(ang, abs=1e-3) and c_i == pytest.approx(cm, abs=1e-3)
+
+
+def test_evaluate_reports_truth_and_label(trained, tmp_path, capsys):
+    out = tmp_path / "eval.json"
+    assert evaluate.main(["--checkpoint", str(trained), "--task", "open_bottle", "--poses", "2",
+                          "--camera-size", "48x48", "--out", str(out)]) == 0
+    res = json.loads(out.read_text())
+    rows = res["per_instance"]
+    assert list(rows) == ["training object", "instance 1", "instance 2", "instance 3"]
+    for v in rows.values():
+        assert len(v["per_pose"]) == 2 and np.isfinite(v["axis_error_deg"]) and "contacts" in v
+    train_row = rows["training object"]
+    assert np.isfinite(train_row["vs_label_deg"]) and np.isfinite(train_row["vs_label_cm"])
+    assert not any("vs_label_deg" in v for k, v in rows.items() if k != "training object")
+    src = json.loads((trained / "summary.json").read_text())["source"]
+    assert res["label_vs_truth"]["deg"] == pytest.approx(src["demo_axis_error_deg"])
+    assert res["axis_error_deg"] == train_row["axis_error_deg"]
+    assert "from the net's own training label" in capsys.readouterr().out
+
+
+def test_resume_continues_to_the_new_step_count(trained, tmp_path):
+    out = tmp_path / "resumed"
+    shutil.copytree(trained, out)
+    assert train.main(TINY + ["--steps", "4", "--nets", "regression", "--resume", "--out", str(out)]) == 0
+    info = json.loads((out / "summary.json").read_text())["nets"]["regression"]
+    assert info["resumed_from"] == 2 and info["steps"] == 4
+
+
+@pytest.mark.parametrize("args, msg", [
+    (["--checkpoint", "/nonexistent/ckpt", "--task", "open_bottle"], "--checkpoint /nonexistent/ckpt: no checkpoint"),
+    (["--checkpoint", "x", "--task", "open_bottle", "--poses", "0"], "--poses must be >= 1"),
+])
+def test_evaluate_bad_arguments(args, msg, tmp_path, capsys):
+    with pytest.raises(SystemExit):
+        evaluate.main(args + ["--out", str(tmp_path / "e.json")])
+    assert msg in capsys.readouterr().err
