@@ -1,0 +1,44 @@
+"""``scripts/self_improve.py`` (Table II loop) end to end on the CPU with a tiny net, 2 training
+steps and a 1 x 2 CEM budget: the stages, the table and the bookkeeping of added data. The
+untrained predictor fails every stage, so this checks the loop's plumbing, not its success."""
+from __future__ import annotations
+
+import json
+
+import pytest
+
+from scripts_util import load_script
+
+si = load_script("self_improve")
+
+
+def test_tiny_loop_writes_the_table(tmp_path, capsys):
+    out = tmp_path / "si"
+    assert si.main(["--task", "insert_roll", "--steps", "2", "--width-scale", "0.1", "--points", "64",
+                    "--batch", "2", "--steps-per-call", "2", "--population", "2", "--epochs", "1",
+                    "--elites", "1", "--camera-size", "48x48", "--out", str(out)]) == 0
+    res = json.loads((out / "self_improve.json").read_text())
+    stages = [(s["stage"], s["model"], s["instance"]) for s in res["stages"]]
+    assert stages == [("same object", "M1", 0), ("same object", "M2", 0), ("new object", "M2", 1),
+                      ("new object", "M3", 1)]
+    for s in res["stages"]:
+        assert s["episodes"] <= 2 and s["epochs"] <= 1 and len(s["history"]) >= 1
+        assert s["final_axis"]["kind"] == "prismatic"
+    assert set(res["table"]) == {"same object M1", "same object M2", "new object M2", "new object M3"}
+    # A model is trained on the demo plus every successful action before it.
+    m = res["models"]
+    assert m["M1"]["examples"] == 1
+    assert m["M2"]["examples"] == 1 + int(res["data_added"]["M2"]) == 1 + int(res["stages"][0]["success"])
+    assert m["M3"]["examples"] == m["M2"]["examples"] + int(res["data_added"]["M3"])
+    assert res["demo"]["label_kind"] == "prismatic"
+    assert "Table II (simulation, insert_roll)" in capsys.readouterr().out
+
+
+@pytest.mark.parametrize("args, msg", [
+    (["--new-instance", "0"], "--new-instance must be >= 1"),
+    (["--task", "stir"], "invalid choice: 'stir'"),
+])
+def test_bad_arguments(args, msg, tmp_path, capsys):
+    with pytest.raises(SystemExit):
+        si.main(args + ["--out", str(tmp_path / "x")])
+    assert msg in capsys.readouterr().err
