@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
 # The GPU benchmarks, as run through the device tool (see ../shared/docs/DEVICE.md).
 # Usage on the device machine, from the repository root, with .whl carried:
-#   bash benchmarks/device_session.sh PHASE      (PHASE: cem_bottle | tasks | final | sweep | s3a | s3b | s3c | s3d | s4a | s5 | s6b | s6c)
+#   bash benchmarks/device_session.sh PHASE      (PHASE: cem_bottle | tasks | final | sweep | s3a | s3b | s3c | s3d | s4a | s5 | s6b | s6c | s7)
 # Results go to $OUT (or runs/device when OUT is unset). Each step has its own time limit
 # so that a slow compile costs one step, not the whole call; bench_cem writes its JSON after
 # every row.
@@ -237,6 +237,31 @@ case "${1:-cem_bottle}" in
     phase_dirs
     timed 55 --tasks cut --populations 4096 --out $R/bench_cem_cut4096.json
     sweep_task cut 85; tail -n 8 $R/sweep_cut.log; ls $R/sweep/cells | wc -l; pack
+    ;;
+  s7)
+    # Prepared in session 6 for the next call (~8 min): (A) side by side: the task-suite
+    # pretraining (train.py --pretrain-data tasks: depth-camera views of every task's objects
+    # but open_bottle's unseen instances) and paper-size M1 seeds 0-3 from it, judged against
+    # the scratch / primitive rows of sessions 3 and 6; the 4 cut sweep cells still missing;
+    # compiles for (B) the CEM rows never measured (insert_roll 64 / 4096, close_zipper and
+    # stir 64).
+    phase_dirs
+    log "A: task-suite pretraining + M1 seeds + cut cells + compiles"
+    # the 11 cut cells of session 6 travel with the tree, so the sweep runs only the 4 missing
+    mkdir -p $R/sweep/cells; cp benchmarks/results/h100_2026-12-15b/sweep_all/cells/cut__* $R/sweep/cells/
+    (export XLA_PYTHON_CLIENT_PREALLOCATE=false
+     sweep_task cut 240 &
+     compile_row insert_roll 64 200 & compile_row insert_roll 4096 200 &
+     compile_row close_zipper 64 200 & compile_row stir 64 200 &
+     timeout 150 python3 scripts/train.py --pretrain --pretrain-data tasks --steps 4000 --no-progress \
+       --out $R/pre_tasks > $R/pre_tasks.log 2>&1
+     for s in 0 1 2 3; do train_eval tasks_$s 150 70 --seed $s --nets regression \
+       --pretrained $R/pre_tasks/classification & done
+     wait)
+    tail -n 4 $R/sweep_cut.log $R/pre_tasks.log; tail -n 5 $R/tasks_*.log; ls $R/sweep/cells | wc -l; pack
+    log "B: timed"
+    timed 70 --tasks insert_roll --populations 64,4096 --out $R/bench_cem_roll.json
+    timed 50 --tasks close_zipper,stir --populations 64 --out $R/bench_cem_64.json
     ;;
   sweep)
     log sweep open_bottle on one GPU

@@ -161,6 +161,26 @@ def make_pool(examples: Sequence[Example], points: int, seed: int = 0, max_pool:
                 jnp.asarray(np.stack([e.q for e in exs])))
 
 
+def class_pool(clouds: Sequence[np.ndarray], classes: Sequence[int], points: int, seed: int = 0) -> Pool:
+    """A :class:`Pool` of labelled shapes for pretraining a classifier: ``clouds`` ``(N_i, 3)``
+    m, ``classes`` their int class ids (stored per point in ``labels``; the axis fields are
+    unused). Each cloud needs at least ``points`` finite points (``ValueError`` otherwise)."""
+    if len(clouds) == 0 or len(clouds) != len(classes):
+        raise ValueError(f"class_pool: need one class per cloud and at least one cloud, got "
+                         f"{len(clouds)} clouds and {len(classes)} classes")
+    key = jax.random.PRNGKey(seed)
+    out = []
+    for i, c in enumerate(clouds):
+        c = np.asarray(c, np.float32)
+        if c.ndim != 2 or c.shape[1] != 3 or len(c) < points or not np.all(np.isfinite(c)):
+            raise ValueError(f"class_pool: cloud {i} must be (N >= {points}, 3) and finite, got {c.shape}")
+        out.append(aug.resample_cloud(jax.random.fold_in(key, i), c, n=points))
+    E = len(out)
+    lab = jnp.broadcast_to(jnp.asarray(classes, jnp.int32)[:, None], (E, points))
+    zeros = jnp.zeros((E, 3), jnp.float32)
+    return Pool(jnp.stack(out), lab, zeros.at[:, 2].set(1.0), zeros)
+
+
 def make_batch(key: Array, pool: Pool, batch: int, points: int, aug_cfg: aug.AugmentConfig) -> dict:
     """A freshly augmented, normalised batch (jit-able).
 
@@ -497,7 +517,10 @@ class Trainer:
     def _batch(self, key, data):
         c = self.cfg
         if self.model_cfg.kind == "classification":
-            return primitive_batch(key, c.batch, c.points)
+            if data is None:
+                return primitive_batch(key, c.batch, c.points)
+            b = make_batch(key, data, c.batch, c.points, c.augment)  # a class_pool: y per cloud
+            return dict(x=b["x"], y=b["labels"][:, 0])
         return make_batch(key, data, c.batch, c.points, c.augment)
 
     def _loss_fn(self) -> Callable:
@@ -705,9 +728,15 @@ def pretrain_encoder(like: PointNetConfig, out_dir: str, steps: int, batch: int 
     return tr
 
 
-def classification_accuracy(tr: Trainer, state: TrainState, n: int = 256, seed: int = 123) -> float:
-    """Accuracy of a primitive classifier on ``n`` fresh shapes."""
-    b = primitive_batch(jax.random.PRNGKey(seed), n, tr.cfg.points)
+def classification_accuracy(tr: Trainer, state: TrainState, n: int = 256, seed: int = 123,
+                            pool: Optional[Pool] = None) -> float:
+    """Accuracy of a classifier on ``n`` fresh primitive shapes, or (``pool``, a
+    :func:`class_pool` of held-out views) on ``n`` augmented draws from it."""
+    if pool is not None:
+        b = make_batch(jax.random.PRNGKey(seed), pool, n, tr.cfg.points, tr.cfg.augment)
+        b = dict(x=b["x"], y=b["labels"][:, 0])
+    else:
+        b = primitive_batch(jax.random.PRNGKey(seed), n, tr.cfg.points)
     logits, _ = tr.model(state)(b["x"], train=False)
     return float(jnp.mean(jnp.argmax(logits, -1) == b["y"]))
 

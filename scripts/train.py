@@ -115,6 +115,30 @@ def task_demo_example(name: str, seed: int, noise_level: int, cam_cfg, instance:
     return ex, info
 
 
+def task_suite_views(views: int, cam_cfg, seed: int, holdout: str | None) -> tuple[list, list, list]:
+    """Depth-camera clouds of the task suite's objects for pretraining a classifier (the
+    stand-in for ModelNet-40): every instance of every task at ``views`` random poses,
+    except the unseen instances (1, 2, ...) of ``holdout``, kept out so that evaluating that
+    task's unseen instances stays a test on shapes never seen. Returns ``(clouds, classes,
+    objects)``: world-frame ``(N, 3)`` m clouds, the task index of each (``tasks.TASKS``) and
+    the ``"task/instance"`` names used."""
+    from screwjax import camera
+    from tasks import TASKS, get_task
+    clouds, classes, objects = [], [], []
+    rng = np.random.default_rng(seed)
+    for c, name in enumerate(TASKS):
+        task = get_task(name)
+        for inst in range(len(task.instances)):
+            if name == holdout and inst > 0:
+                continue
+            poses = [task.sample_pose(rng) for _ in range(views)]
+            obs = camera.get_camera(task, inst, cam_cfg).capture(poses, seed=seed * 1000 + c * 10 + inst, grasps=False)
+            clouds += [np.asarray(x) for x in obs.points]
+            classes += [c] * views
+            objects.append(f"{name}/{inst}")
+    return clouds, classes, objects
+
+
 def camera_dict(cfg) -> dict:
     import dataclasses
     return dataclasses.asdict(cfg)
@@ -147,7 +171,16 @@ def main(argv=None) -> int:
     src.add_argument("--demo-dir", help="folder with cloud.npy and screw_action.json")
     src.add_argument("--synthetic", choices=["bottle"], help="synthetic training object")
     p.add_argument("--pretrain", action="store_true",
-                   help="pretrain the encoder on procedural primitives instead (no data source)")
+                   help="pretrain the encoder on a shape classification instead (no data source; see "
+                        "--pretrain-data)")
+    p.add_argument("--pretrain-data", choices=["primitives", "tasks"], default="primitives",
+                   help="--pretrain: five procedural primitives generated every step (default), or depth-camera "
+                        "views of the task suite's objects, classified by task")
+    p.add_argument("--pretrain-views", type=int, default=32,
+                   help="--pretrain-data tasks: random poses per object (default 32; as many again held out)")
+    p.add_argument("--pretrain-holdout", default="open_bottle",
+                   help="--pretrain-data tasks: this task's unseen instances stay out of pretraining "
+                        "(default open_bottle, the one evaluated on unseen instances; 'none': use all)")
     p.add_argument("--out", required=True,
                    help="output folder: regression/ and segmentation/ (or classification/) checkpoints, "
                         "summary.json, loss.png")
@@ -185,13 +218,32 @@ def main(argv=None) -> int:
         if n not in ("regression", "segmentation"):
             raise SystemExit(f"unknown net {n!r} in --nets")
 
+    held_out_pool = None
     if args.pretrain:
         like = pn.regression_config(args.width_scale)
-        cfg = pn.classification_config(len(learn.PRIMITIVES), like)
         tcfg = learn.TrainConfig(batch=args.batch, points=args.points, seed=args.seed, lr=args.lr,
                                  lr_halve_every=args.lr_halve_every)
-        jobs = [("classification", cfg, tcfg, None)]
-        source = dict(source="procedural primitives", classes=list(learn.PRIMITIVES))
+        if args.pretrain_data == "primitives":
+            cfg = pn.classification_config(len(learn.PRIMITIVES), like)
+            jobs = [("classification", cfg, tcfg, None)]
+            source = dict(source="procedural primitives", classes=list(learn.PRIMITIVES))
+        else:
+            from tasks import TASKS
+            if args.pretrain_views < 1:
+                raise SystemExit(f"--pretrain-views must be >= 1, got {args.pretrain_views}")
+            holdout = None if args.pretrain_holdout == "none" else args.pretrain_holdout
+            if holdout is not None and holdout not in TASKS:
+                raise SystemExit(f"--pretrain-holdout {holdout!r}: not a task ({', '.join(TASKS)}) or 'none'")
+            cam = camera_config(args)
+            clouds, classes, objects = task_suite_views(args.pretrain_views, cam, args.seed, holdout)
+            # The same objects at other poses measure the accuracy.
+            cl_test, y_test, _ = task_suite_views(args.pretrain_views, cam, args.seed + 7919, holdout)
+            held_out_pool = learn.class_pool(cl_test, y_test, args.points, seed=args.seed + 1)
+            cfg = pn.classification_config(len(TASKS), like)
+            jobs = [("classification", cfg, tcfg, learn.class_pool(clouds, classes, args.points, seed=args.seed))]
+            source = dict(source="task suite views", classes=list(TASKS), objects=objects,
+                          views_per_object=args.pretrain_views, holdout=holdout, camera=camera_dict(cam))
+            print(f"[pretrain] {len(clouds)} views of {len(objects)} objects ({', '.join(objects)})")
     else:
         examples, source = load_training_example(args)
         jobs = []
@@ -234,7 +286,10 @@ def main(argv=None) -> int:
                     checkpoint=ckpt, model_config=cfg.to_dict(), train_config=tcfg.to_dict(),
                     pretrained=args.pretrained if name == "regression" else None)
         if name == "classification":
-            info["accuracy_fresh_shapes"] = learn.classification_accuracy(tr, state)
+            if held_out_pool is None:
+                info["accuracy_fresh_shapes"] = learn.classification_accuracy(tr, state)
+            else:
+                info["accuracy_held_out_views"] = learn.classification_accuracy(tr, state, pool=held_out_pool)
         elif name == "regression":
             pr = learn.Predictor(tr, state)
             ex = examples[0]

@@ -92,3 +92,33 @@ def test_evaluate_bad_arguments(args, msg, tmp_path, capsys):
     with pytest.raises(SystemExit):
         evaluate.main(args + ["--out", str(tmp_path / "e.json")])
     assert msg in capsys.readouterr().err
+
+
+def test_pretrain_on_task_suite_views(tmp_path):
+    from tasks import TASKS
+    out = tmp_path / "pre"
+    assert train.main(["--pretrain", "--pretrain-data", "tasks", "--pretrain-views", "2", "--steps", "2",
+                       "--width-scale", "0.1", "--points", "64", "--batch", "2", "--steps-per-call", "2",
+                       "--save-every", "2", "--camera-size", "48x48", "--no-progress", "--out", str(out)]) == 0
+    s = json.loads((out / "summary.json").read_text())
+    src = s["source"]
+    assert src["classes"] == list(TASKS) and src["holdout"] == "open_bottle"
+    # The evaluated task's unseen instances stay out; every other object is in.
+    assert "open_bottle/0" in src["objects"] and not any(o.startswith("open_bottle/") and o != "open_bottle/0"
+                                                        for o in src["objects"])
+    assert "close_laptop/3" in src["objects"] and "cut/1" in src["objects"]
+    assert 0.0 <= s["nets"]["classification"]["accuracy_held_out_views"] <= 1.0
+    # Its encoder goes into a regression net of the same widths.
+    ft = tmp_path / "ft"
+    assert train.main(TINY + ["--steps", "2", "--nets", "regression", "--pretrained", str(out / "classification"),
+                              "--out", str(ft)]) == 0
+    assert json.loads((ft / "summary.json").read_text())["nets"]["regression"]["pretrained"] == str(out / "classification")
+
+
+@pytest.mark.parametrize("args, msg", [
+    (["--pretrain-holdout", "open_jar"], "--pretrain-holdout 'open_jar': not a task"),
+    (["--pretrain-views", "0"], "--pretrain-views must be >= 1"),
+])
+def test_pretrain_bad_arguments(args, msg, tmp_path):
+    with pytest.raises(SystemExit, match=msg):
+        train.main(["--pretrain", "--pretrain-data", "tasks", "--out", str(tmp_path / "p")] + args)
