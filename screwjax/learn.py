@@ -485,8 +485,9 @@ _CHUNK_CACHE: dict = {}
 class Trainer:
     """Trains one PointNet (regression / segmentation / classification) with ``lax.scan``.
 
-    ``data`` is a :class:`Pool` (regression, segmentation) or ``None`` (classification on
-    :func:`primitive_batch`). ``history`` holds the per-step training loss.
+    ``data`` is a :class:`Pool` (regression, segmentation; classification of a
+    :func:`class_pool`) or ``None`` (classification on :func:`primitive_batch`). ``history``
+    holds the per-step training loss.
     """
 
     def __init__(self, model_cfg: PointNetConfig, train_cfg: TrainConfig, data: Optional[Pool] = None):
