@@ -154,7 +154,9 @@ def main(argv=None) -> int:
         seg = learn.Predictor(str_, sst)
 
     key = jax.random.PRNGKey(args.seed)
-    result = dict(checkpoint=os.path.abspath(args.checkpoint), poses=args.poses, seed=args.seed, points=points,
+    # The step says whether a run cut short by a time limit is being judged (latest checkpoint).
+    result = dict(checkpoint=os.path.abspath(args.checkpoint), checkpoint_step=int(st.step), poses=args.poses,
+                  seed=args.seed, points=points,
                   source="synthetic bottle" if args.synthetic else ("demo_dir" if args.demo_dir else args.task),
                   per_instance={})
     for name, exs in insts.items():

@@ -73,6 +73,7 @@ def test_evaluate_reports_truth_and_label(trained, tmp_path, capsys):
     src = json.loads((trained / "summary.json").read_text())["source"]
     assert res["label_vs_truth"]["deg"] == pytest.approx(src["demo_axis_error_deg"])
     assert res["axis_error_deg"] == train_row["axis_error_deg"]
+    assert res["checkpoint_step"] == 2
     assert "from the net's own training label" in capsys.readouterr().out
 
 
