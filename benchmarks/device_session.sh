@@ -253,9 +253,9 @@ case "${1:-cem_bottle}" in
      sweep_task cut 240 &
      compile_row insert_roll 64 200 & compile_row insert_roll 4096 200 &
      compile_row close_zipper 64 200 & compile_row stir 64 200 &
-     timeout 150 python3 scripts/train.py --pretrain --pretrain-data tasks --steps 4000 --no-progress \
+     timeout 200 python3 scripts/train.py --pretrain --pretrain-data tasks --steps 4000 --no-progress \
        --out $R/pre_tasks > $R/pre_tasks.log 2>&1
-     for s in 0 1 2 3; do train_eval tasks_$s 150 70 --seed $s --nets regression --save-every 2000 \
+     for s in 0 1 2 3; do train_eval tasks_$s 130 60 --seed $s --nets regression --save-every 2000 \
        --pretrained $R/pre_tasks/classification & done
      wait)
     tail -n 4 $R/sweep_cut.log $R/pre_tasks.log; tail -n 5 $R/tasks_*.log; ls $R/sweep/cells | wc -l; pack
