@@ -164,19 +164,21 @@ def make_pool(examples: Sequence[Example], points: int, seed: int = 0, max_pool:
 def class_pool(clouds: Sequence[np.ndarray], classes: Sequence[int], points: int, seed: int = 0) -> Pool:
     """A :class:`Pool` of labelled shapes for pretraining a classifier: ``clouds`` ``(N_i, 3)``
     m, ``classes`` their int class ids (stored per point in ``labels``; the axis fields are
-    unused). Each cloud needs at least ``points`` finite points (``ValueError`` otherwise)."""
+    unused). Each cloud needs at least ``points`` finite points (``ValueError`` otherwise);
+    up to ``4 * points`` of them are kept, for fresh subsets every step."""
     if len(clouds) == 0 or len(clouds) != len(classes):
         raise ValueError(f"class_pool: need one class per cloud and at least one cloud, got "
                          f"{len(clouds)} clouds and {len(classes)} classes")
     key = jax.random.PRNGKey(seed)
-    out = []
+    clouds = [np.asarray(c, np.float32) for c in clouds]
     for i, c in enumerate(clouds):
-        c = np.asarray(c, np.float32)
         if c.ndim != 2 or c.shape[1] != 3 or len(c) < points or not np.all(np.isfinite(c)):
             raise ValueError(f"class_pool: cloud {i} must be (N >= {points}, 3) and finite, got {c.shape}")
-        out.append(aug.resample_cloud(jax.random.fold_in(key, i), c, n=points))
+    # As in make_pool: keep up to 4x the points, so every step draws a fresh subset.
+    P = min(min(len(c) for c in clouds), 4 * points)
+    out = [aug.resample_cloud(jax.random.fold_in(key, i), c, n=P) for i, c in enumerate(clouds)]
     E = len(out)
-    lab = jnp.broadcast_to(jnp.asarray(classes, jnp.int32)[:, None], (E, points))
+    lab = jnp.broadcast_to(jnp.asarray(classes, jnp.int32)[:, None], (E, P))
     zeros = jnp.zeros((E, 3), jnp.float32)
     return Pool(jnp.stack(out), lab, zeros.at[:, 2].set(1.0), zeros)
 

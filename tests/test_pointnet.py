@@ -186,7 +186,7 @@ def test_class_pool_batches_carry_each_cloud_class(bottle):
     rng = np.random.default_rng(0)
     box = rng.uniform(-0.05, 0.05, (300, 3)).astype(np.float32)
     p = learn.class_pool([bottle.cloud, box], [3, 5], POINTS)
-    assert p.cloud.shape == (2, POINTS, 3) and set(np.unique(np.asarray(p.labels))) == {3, 5}
+    assert p.cloud.shape == (2, 4 * POINTS, 3) and set(np.unique(np.asarray(p.labels))) == {3, 5}
     cfg = pn.classification_config(6, TINY)
     tr = learn.Trainer(cfg, TCFG, p)
     b = tr._batch(jax.random.PRNGKey(1), p)
