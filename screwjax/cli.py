@@ -30,6 +30,19 @@ def start_distributed(parser) -> None:
         parser.error(str(e))
 
 
+def add_cem_search_args(p) -> None:
+    """The CEM search flags that finetune.py and sweep.py share (defaults of
+    :class:`screwjax.cem.CEMConfig`'s paper settings)."""
+    p.add_argument("--sigma-s", type=float, default=0.08,
+                   help="initial spread of each s_hat component (unitless, ~rad; default 0.08)")
+    p.add_argument("--sigma-q", type=float, default=0.015,
+                   help="initial spread of each q component, m (default 0.015)")
+    p.add_argument("--elite-pool", choices=["all", "epoch"], default="all",
+                   help="draw elites from every episode so far (all, Algorithm 1) or this epoch only")
+    p.add_argument("--param", choices=["q", "plucker"], default="q",
+                   help="perturb the axis point q (default) or the Pl\u00fccker moment m = q x s_hat")
+
+
 def device_info() -> dict:
     import jax
     import platform

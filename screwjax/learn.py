@@ -150,15 +150,18 @@ def make_pool(examples: Sequence[Example], points: int, seed: int = 0, max_pool:
     if n_min < points:
         raise ValueError(f"an example has {n_min} points, fewer than --points {points}; "
                          "lower --points or give denser clouds")
-    P = min(n_min, max_pool or 4 * points)
-    key = jax.random.PRNGKey(seed)
-    clouds, labels = [], []
-    for i, e in enumerate(exs):
-        c, l = aug.resample_cloud(jax.random.fold_in(key, i), e.cloud, e.labels, P)
-        clouds.append(c)
-        labels.append(l)
-    return Pool(jnp.stack(clouds), jnp.stack(labels), jnp.asarray(np.stack([e.s_hat for e in exs])),
+    clouds, labels = _resample_stack([e.cloud for e in exs], [e.labels for e in exs], points, seed, max_pool)
+    return Pool(clouds, labels, jnp.asarray(np.stack([e.s_hat for e in exs])),
                 jnp.asarray(np.stack([e.q for e in exs])))
+
+
+def _resample_stack(clouds, labels, points: int, seed: int, max_pool: Optional[int] = None):
+    """Every cloud (and its per-point labels) resampled to ``min(N_min, max_pool or 4 *
+    points)`` points, so that each training step can draw a fresh subset; stacked."""
+    P = min(min(len(c) for c in clouds), max_pool or 4 * points)
+    key = jax.random.PRNGKey(seed)
+    out = [aug.resample_cloud(jax.random.fold_in(key, i), c, l, P) for i, (c, l) in enumerate(zip(clouds, labels))]
+    return jnp.stack([c for c, _ in out]), jnp.stack([l for _, l in out])
 
 
 def class_pool(clouds: Sequence[np.ndarray], classes: Sequence[int], points: int, seed: int = 0) -> Pool:
@@ -169,18 +172,21 @@ def class_pool(clouds: Sequence[np.ndarray], classes: Sequence[int], points: int
     if len(clouds) == 0 or len(clouds) != len(classes):
         raise ValueError(f"class_pool: need one class per cloud and at least one cloud, got "
                          f"{len(clouds)} clouds and {len(classes)} classes")
-    key = jax.random.PRNGKey(seed)
     clouds = [np.asarray(c, np.float32) for c in clouds]
     for i, c in enumerate(clouds):
         if c.ndim != 2 or c.shape[1] != 3 or len(c) < points or not np.all(np.isfinite(c)):
             raise ValueError(f"class_pool: cloud {i} must be (N >= {points}, 3) and finite, got {c.shape}")
-    # As in make_pool: keep up to 4x the points, so every step draws a fresh subset.
-    P = min(min(len(c) for c in clouds), 4 * points)
-    out = [aug.resample_cloud(jax.random.fold_in(key, i), c, n=P) for i, c in enumerate(clouds)]
-    E = len(out)
-    lab = jnp.broadcast_to(jnp.asarray(classes, jnp.int32)[:, None], (E, P))
-    zeros = jnp.zeros((E, 3), jnp.float32)
-    return Pool(jnp.stack(out), lab, zeros.at[:, 2].set(1.0), zeros)
+    cloud, lab = _resample_stack(clouds, [np.full(len(c), k, np.int32) for c, k in zip(clouds, classes)],
+                                 points, seed)
+    zeros = jnp.zeros((len(clouds), 3), jnp.float32)
+    return Pool(cloud, lab, zeros.at[:, 2].set(1.0), zeros)
+
+
+def class_batch(key: Array, pool: Pool, batch: int, points: int, aug_cfg: aug.AugmentConfig) -> dict:
+    """A freshly augmented batch of a :func:`class_pool`: ``x (B, n, 3)`` normalised clouds and
+    ``y (B,)`` their class ids."""
+    b = make_batch(key, pool, batch, points, aug_cfg)
+    return dict(x=b["x"], y=b["labels"][:, 0])
 
 
 def make_batch(key: Array, pool: Pool, batch: int, points: int, aug_cfg: aug.AugmentConfig) -> dict:
@@ -522,8 +528,7 @@ class Trainer:
         if self.model_cfg.kind == "classification":
             if data is None:
                 return primitive_batch(key, c.batch, c.points)
-            b = make_batch(key, data, c.batch, c.points, c.augment)  # a class_pool: y per cloud
-            return dict(x=b["x"], y=b["labels"][:, 0])
+            return class_batch(key, data, c.batch, c.points, c.augment)
         return make_batch(key, data, c.batch, c.points, c.augment)
 
     def _loss_fn(self) -> Callable:
@@ -736,8 +741,7 @@ def classification_accuracy(tr: Trainer, state: TrainState, n: int = 256, seed: 
     """Accuracy of a classifier on ``n`` fresh primitive shapes, or (``pool``, a
     :func:`class_pool` of held-out views) on ``n`` augmented draws from it."""
     if pool is not None:
-        b = make_batch(jax.random.PRNGKey(seed), pool, n, tr.cfg.points, tr.cfg.augment)
-        b = dict(x=b["x"], y=b["labels"][:, 0])
+        b = class_batch(jax.random.PRNGKey(seed), pool, n, tr.cfg.points, tr.cfg.augment)
     else:
         b = primitive_batch(jax.random.PRNGKey(seed), n, tr.cfg.points)
     logits, _ = tr.model(state)(b["x"], train=False)

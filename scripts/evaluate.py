@@ -23,6 +23,7 @@ import os
 import sys
 
 sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), ".."))
+sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))  # scripts/train.py, also when imported
 
 import numpy as np  # noqa: E402
 
@@ -56,7 +57,6 @@ def test_instances(args) -> tuple[dict, dict]:
         # task's ground truth at each pose (true axis, contacts from the true grasp points).
         from screwjax import camera
         from tasks import get_task
-        sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
         from train import camera_config
         try:
             task = get_task(args.task)
@@ -84,7 +84,6 @@ def demo_instances(args) -> dict:
     import jax.numpy as jnp
     from screwjax import augment as aug
     from screwjax import learn
-    sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
     from train import load_training_example
     ex = load_training_example(args)[0][0]
     cfg = aug.AugmentConfig(translate_xy=0.15, max_tilt=0.15, scale_prob=0.0, jitter_sigma=0.0)

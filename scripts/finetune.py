@@ -21,7 +21,7 @@ import pathlib
 import sys
 import time
 
-from screwjax.cli import device_info, start_distributed, write_json
+from screwjax.cli import add_cem_search_args, device_info, start_distributed, write_json
 
 
 def parse(argv=None):
@@ -34,14 +34,7 @@ def parse(argv=None):
     p.add_argument("--population", type=int, help="episodes per epoch (overrides --budget)")
     p.add_argument("--epochs", type=int, help="CEM epochs (overrides --budget)")
     p.add_argument("--elites", type=int, help="elite set size (overrides --budget)")
-    p.add_argument("--sigma-s", type=float, default=0.08,
-                   help="initial spread of each s_hat component (unitless, ~rad; default 0.08)")
-    p.add_argument("--sigma-q", type=float, default=0.015,
-                   help="initial spread of each q component, m (default 0.015)")
-    p.add_argument("--elite-pool", choices=["all", "epoch"], default="all",
-                   help="draw elites from every episode so far (all, Algorithm 1) or this epoch only")
-    p.add_argument("--param", choices=["q", "plucker"], default="q",
-                   help="perturb the axis point q (default) or the Pl\u00fccker moment m = q x s_hat")
+    add_cem_search_args(p)
     p.add_argument("--antithetic", action="store_true",
                    help="sample candidates in mirrored pairs mu +- d around the current mean (not the paper's)")
     p.add_argument("--trials", type=int, default=1, help="trials per task, each at a novel pose")

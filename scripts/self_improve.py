@@ -31,6 +31,7 @@ import sys
 import time
 
 sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), ".."))
+sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))  # scripts/train.py, also when imported
 
 import numpy as np  # noqa: E402
 
@@ -101,7 +102,6 @@ def main(argv=None) -> int:
     from screwjax.finetune import axis_errors, run_trial
     from screwjax.predict import predict_action
     from tasks import get_task
-    sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))  # scripts/train.py, also when imported
     from train import camera_config, task_demo_example
 
     task = get_task(a.task)

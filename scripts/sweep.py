@@ -44,7 +44,7 @@ import traceback
 from types import SimpleNamespace
 from typing import Any, Optional
 
-from screwjax.cli import device_info, start_distributed, task_names, write_json
+from screwjax.cli import add_cem_search_args, device_info, start_distributed, task_names, write_json
 
 _HERE = pathlib.Path(__file__).resolve().parent
 SUMMARY_FIELDS = ("task", "noise_level", "population", "trials", "successes", "success_rate",
@@ -82,17 +82,12 @@ def parse(argv: Optional[list[str]] = None) -> tuple[argparse.ArgumentParser, ar
     p.add_argument("--epochs", type=int, default=3, help="CEM epochs per trial (default 3; the paper: 5)")
     p.add_argument("--elites", type=int, default=None,
                    help="elite set size (default: min(P, max(3, round(P / 10))), i.e. 3 of 5, 26 of 256)")
-    p.add_argument("--sigma-s", type=float, default=0.08, help="initial spread of s_hat components")
-    p.add_argument("--sigma-q", type=float, default=0.015, help="initial spread of q, m")
+    add_cem_search_args(p)
     p.add_argument("--demo-sigma", choices=["fit", "fixed"], default="fit",
                    help="first CEM spreads: widened to the demo fit's axis uncertainty (fit, default) "
                         "or --sigma-s/--sigma-q (fixed); see scripts/finetune.py")
     p.add_argument("--demo-sigma-scale", type=float, default=2.0,
                    help="--demo-sigma fit: spreads = this many bootstrap standard deviations")
-    p.add_argument("--elite-pool", choices=["all", "epoch"], default="all",
-                   help="draw elites from every episode so far (all, Algorithm 1) or this epoch only")
-    p.add_argument("--param", choices=["q", "plucker"], default="q",
-                   help="perturb the axis point q (default) or the Pl\u00fccker moment m = q x s_hat")
     p.add_argument("--backend", choices=["auto", "mjx", "c"], default="auto",
                    help="auto: MJX on a GPU/TPU, MuJoCo C on a CPU")
     p.add_argument("--devices", type=int, default=None,
