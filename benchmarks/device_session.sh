@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
 # The GPU benchmarks, as run through the device tool (see ../shared/docs/DEVICE.md).
 # Usage on the device machine, from the repository root, with .whl carried:
-#   bash benchmarks/device_session.sh PHASE      (PHASE: cem_bottle | tasks | final | sweep | s3a | s3b | s3c | s3d | s4a | s5 | s6b | s6c | s7)
+#   bash benchmarks/device_session.sh PHASE      (PHASE: cem_bottle | tasks | final | sweep | s3a | s3b | s3c | s3d | s4a | s5 | s6b | s6c | s7 | s7b)
 # Results go to $OUT (or runs/device when OUT is unset). Each step has its own time limit
 # so that a slow compile costs one step, not the whole call; bench_cem writes its JSON after
 # every row.
@@ -32,7 +32,7 @@ compile_row() { timeout $3 python3 benchmarks/bench_cem.py --tasks $1 --populati
 train_eval() { local n=$1 tl=$2 el=$3; shift 3
   timeout $tl python3 scripts/train.py --task open_bottle --steps 2000 --no-progress "$@" --out $R/$n > $R/$n.log 2>&1
   timeout $el python3 scripts/evaluate.py --task open_bottle --poses 10 --seed 1 --checkpoint $R/$n --label $n \
-    --out $R/$n/eval.json >> $R/$n.log 2>&1; }
+    ${EVAL_FLAGS:-} --out $R/$n/eval.json >> $R/$n.log 2>&1; }
 pretrain() { timeout $1 python3 scripts/train.py --pretrain --steps 4000 --no-progress --out $R/pre > $R/pre.log 2>&1; }
 # the result folder and compilation cache of a pending phase
 phase_dirs() { R=runs/dev; mkdir -p $R; export SCREWJAX_CACHE=$PWD/runs/jaxcache; }
@@ -239,13 +239,14 @@ case "${1:-cem_bottle}" in
     sweep_task cut 85; tail -n 8 $R/sweep_cut.log; ls $R/sweep/cells | wc -l; pack
     ;;
   s7)
-    # Prepared in session 6 for the next call (~8 min): (A) side by side: the task-suite
+    # Prepared in session 6, extended in session 7 (~7 min), side by side: the task-suite
     # pretraining (train.py --pretrain-data tasks: depth-camera views of every task's objects
-    # but open_bottle's unseen instances) and paper-size M1 seeds 0-3 from it, judged against
-    # the scratch / primitive rows of sessions 3 and 6; the 4 cut sweep cells still missing;
-    # compiles for (B) the CEM rows never measured (insert_roll 64 / 4096, close_zipper and
-    # stir 64).
+    # but open_bottle's unseen instances) and paper-size M1 seeds 0-3 from it, next to
+    # scratch seeds 0-3 run again (their session-3/6 checkpoints were not kept); every M1 is
+    # evaluated with 8-turn test-time augmentation (eval.json keeps the plain errors as
+    # no_tta). Also the 4 cut sweep cells still missing and the compiles for s7b.
     phase_dirs
+    export EVAL_FLAGS="--tta 8"
     log "A: task-suite pretraining + M1 seeds + cut cells + compiles"
     # the 11 cut cells of session 6 travel with the tree, so the sweep runs only the 4 missing
     mkdir -p $R/sweep/cells; cp benchmarks/results/h100_2026-12-15b/sweep_all/cells/cut__* $R/sweep/cells/
@@ -253,12 +254,17 @@ case "${1:-cem_bottle}" in
      sweep_task cut 240 &
      compile_row insert_roll 64 200 & compile_row insert_roll 4096 200 &
      compile_row close_zipper 64 200 & compile_row stir 64 200 &
-     timeout 200 python3 scripts/train.py --pretrain --pretrain-data tasks --steps 4000 --no-progress \
+     for s in 0 1 2 3; do train_eval scratch_$s 240 60 --seed $s --nets regression --save-every 2000 & done
+     timeout 230 python3 scripts/train.py --pretrain --pretrain-data tasks --steps 4000 --no-progress \
        --out $R/pre_tasks > $R/pre_tasks.log 2>&1
-     for s in 0 1 2 3; do train_eval tasks_$s 130 60 --seed $s --nets regression --save-every 2000 \
+     for s in 0 1 2 3; do train_eval tasks_$s 150 60 --seed $s --nets regression --save-every 2000 \
        --pretrained $R/pre_tasks/classification & done
      wait)
-    tail -n 4 $R/sweep_cut.log $R/pre_tasks.log; tail -n 5 $R/tasks_*.log; ls $R/sweep/cells | wc -l; pack
+    tail -n 4 $R/sweep_cut.log $R/pre_tasks.log; tail -n 5 $R/scratch_*.log $R/tasks_*.log; ls $R/sweep/cells | wc -l; pack
+    ;;
+  s7b)
+    # Session 7, on the machine s7 left warm (its compilation cache): the CEM rows never measured.
+    phase_dirs
     log "B: timed"
     timed 70 --tasks insert_roll --populations 64,4096 --out $R/bench_cem_roll.json
     timed 50 --tasks close_zipper,stir --populations 64 --out $R/bench_cem_64.json

@@ -780,10 +780,24 @@ class Predictor:
 
         self._fwd = partial(fwd, state.params, state.rest)
 
-    def axes(self, clouds: Array):
-        """Regression: ``(s_hat (B, 3) unit, q (B, 3) m)`` in the clouds' frame."""
-        out, c, scale = self._fwd(jnp.asarray(clouds, jnp.float32))
-        return denormalize_axis(out, c, scale)
+    def axes(self, clouds: Array, tta: int = 1):
+        """Regression: ``(s_hat (B, 3) unit, q (B, 3) m)`` in the clouds' frame.
+
+        ``tta > 1``: test-time augmentation over the training augmentation's yaw group. Each
+        cloud is also seen turned about the world z axis through its centroid by ``2 pi k /
+        tta`` (k = 1 .. tta - 1); every prediction is turned back and the ``tta`` axes are
+        averaged (directions sign-aligned to the unturned one, then normalised; points
+        averaged and moved to the foot of the perpendicular from the centroid). A net trained
+        with full-circle yaw augmentation should be equivariant to these turns; averaging
+        removes the part of its error that is not.
+        """
+        if not isinstance(tta, (int, np.integer)) or tta < 1:
+            raise ValueError(f"tta must be an integer >= 1 (1: no test-time augmentation), got {tta!r}")
+        clouds = jnp.asarray(clouds, jnp.float32)
+        if tta == 1:
+            out, c, scale = self._fwd(clouds)
+            return denormalize_axis(out, c, scale)
+        return _yaw_averaged_axes(self._fwd, clouds, int(tta))
 
     def contacts(self, clouds: Array):
         """Segmentation: labels ``(B, N)`` and predicted grasp points ``g_l, g_r (B, 3)`` m
@@ -799,6 +813,23 @@ class Predictor:
             g = jnp.where(cnt > 0, jnp.sum(clouds * m, -2) / jnp.maximum(cnt, 1), c)
             out += [g, cnt[..., 0] > 0]
         return tuple(out)
+
+
+def _yaw_averaged_axes(fwd, clouds: Array, tta: int):
+    """:meth:`Predictor.axes` with ``tta`` yaw turns (see there). ``clouds (B, N, 3)`` m."""
+    b = clouds.shape[0]
+    c = jnp.mean(clouds, axis=-2)  # (B, 3)
+    R = jax.vmap(aug.rot_z)(jnp.arange(tta, dtype=jnp.float32) * (2.0 * math.pi / tta))  # (K, 3, 3)
+    turned = jnp.einsum("kij,bnj->kbni", R, clouds - c[:, None]) + c[:, None]  # (K, B, N, 3)
+    out, cc, scale = fwd(turned.reshape(tta * b, *clouds.shape[1:]))
+    s_k, q_k = (x.reshape(tta, b, 3) for x in denormalize_axis(out, cc, scale))
+    s_back = jnp.einsum("kji,kbj->kbi", R, s_k)  # R^T s
+    q_back = jnp.einsum("kji,kbj->kbi", R, q_k - c) + c
+    sign = jnp.where(jnp.sum(s_back * s_back[:1], -1, keepdims=True) < 0, -1.0, 1.0)
+    s = jnp.sum(sign * s_back, 0)
+    s = s / jnp.linalg.norm(s, axis=-1, keepdims=True)
+    d = jnp.mean(q_back, 0) - c
+    return s, c + d - jnp.sum(d * s, -1, keepdims=True) * s
 
 
 def axis_errors(s_pred, q_pred, s_true, q_true, centroid=None) -> dict:

@@ -123,11 +123,16 @@ def main(argv=None) -> int:
     p.add_argument("--grasp-radius", type=float, default=0.03,
                    help="m, true contact labels: points within this of a grasp point (default 0.03)")
     p.add_argument("--camera-size", default="160x160", help="--task: depth-camera window WxH pixels")
+    p.add_argument("--tta", type=int, default=1,
+                   help="test-time augmentation: average the axis over this many yaw turns of each cloud "
+                        "(default 1: none); with K > 1 the unturned prediction's errors are kept as 'no_tta'")
     p.add_argument("--label", default=None, help="column name in the printed table (default: the checkpoint)")
     p.add_argument("--out", required=True, help="JSON file for the results")
     args = p.parse_args(argv)
     if args.poses < 1:
         p.error(f"--poses must be >= 1, got {args.poses}")
+    if args.tta < 1:
+        p.error(f"--tta must be >= 1 (1: no test-time augmentation), got {args.tta}")
 
     import jax
     from screwjax import learn
@@ -155,7 +160,7 @@ def main(argv=None) -> int:
     key = jax.random.PRNGKey(args.seed)
     # The step says whether a run cut short by a time limit is being judged (latest checkpoint).
     result = dict(checkpoint=os.path.abspath(args.checkpoint), checkpoint_step=int(st.step), poses=args.poses,
-                  seed=args.seed, points=points,
+                  seed=args.seed, points=points, tta=args.tta,
                   source="synthetic bottle" if args.synthetic else ("demo_dir" if args.demo_dir else args.task),
                   per_instance={})
     for name, exs in insts.items():
@@ -163,11 +168,14 @@ def main(argv=None) -> int:
                         for i, e in enumerate(exs)])
         cl, lab = np.stack(cl), np.stack(lab)
         s_true, q_true = np.stack([e.s_hat for e in exs]), np.stack([e.q for e in exs])
-        s, q = pred.axes(cl)
+        s, q = pred.axes(cl, tta=args.tta)
         err = learn.axis_errors(s, q, s_true, q_true, centroid=cl.mean(1))
         r = dict(axis_error_deg=float(err["angle_deg"].mean()), axis_error_cm=float(err["dist_cm"].mean()),
                  offset_cm=float(err["offset_cm"].mean()),
                  per_pose=[dict(angle_deg=float(a), dist_cm=float(d)) for a, d in zip(err["angle_deg"], err["dist_cm"])])
+        if args.tta > 1:
+            e1 = learn.axis_errors(*pred.axes(cl), s_true, q_true)
+            r["no_tta"] = dict(axis_error_deg=float(e1["angle_deg"].mean()), axis_error_cm=float(e1["dist_cm"].mean()))
         if label is not None and name == "training object":
             s_lab, q_lab = label_at_poses(label, pose_lists[name])
             e2 = learn.axis_errors(s, q, s_lab, q_lab)
@@ -189,7 +197,9 @@ def main(argv=None) -> int:
     print_appendix_table(result, args.label or os.path.basename(os.path.normpath(args.checkpoint)))
     for k, v in result["per_instance"].items():
         print(f"  {k:12s} {v['axis_error_deg']:6.2f} deg {v['axis_error_cm']:6.2f} cm  offset {v['offset_cm']:6.2f} cm"
-              + (f"  IoU L/R {v['contacts']['iou_left']:.2f} / {v['contacts']['iou_right']:.2f}" if "contacts" in v else ""))
+              + (f"  IoU L/R {v['contacts']['iou_left']:.2f} / {v['contacts']['iou_right']:.2f}" if "contacts" in v else "")
+              + (f"  (no tta: {v['no_tta']['axis_error_deg']:.2f} deg {v['no_tta']['axis_error_cm']:.2f} cm)"
+                 if "no_tta" in v else ""))
     if "label_vs_truth" in result:
         v, lt = result["per_instance"]["training object"], result["label_vs_truth"]
         print(f"  training object: {v['vs_label_deg']:.2f} deg / {v['vs_label_cm']:.2f} cm from the net's own training "

@@ -195,3 +195,48 @@ def test_class_pool_batches_carry_each_cloud_class(bottle):
         learn.class_pool([bottle.cloud, box[:10]], [0, 1], POINTS)
     with pytest.raises(ValueError, match="one class per cloud"):
         learn.class_pool([bottle.cloud], [0, 1], POINTS)
+
+
+def _equivariant_fwd(bias):
+    """A stand-in regression net, exactly yaw-equivariant plus a fixed ``bias (3,)`` added to
+    its direction in whatever frame the cloud arrives in (the part TTA should remove): the
+    direction is from the centroid to the cloud's first point, the line passes the centroid."""
+    def fwd(clouds):
+        x, c, scale = pn.normalize_cloud(clouds)
+        s = x[:, 0] / jnp.linalg.norm(x[:, 0], axis=-1, keepdims=True) + bias
+        return jnp.concatenate([s, jnp.zeros_like(s)], -1), c, scale
+    return fwd
+
+
+def test_yaw_tta_undoes_turns_and_averages_out_a_non_equivariant_bias():
+    key = jax.random.PRNGKey(3)
+    clouds = jax.random.normal(key, (3, 16, 3)) * 0.05 + jnp.array([0.4, -0.1, 0.8])
+    c = clouds.mean(1)
+    plain = _equivariant_fwd(jnp.zeros(3))
+    s0, q0 = pn.denormalize_axis(*plain(clouds))
+    # An equivariant net: every turned prediction turned back is the unturned one.
+    s, q = learn._yaw_averaged_axes(plain, clouds, 6)
+    np.testing.assert_allclose(s, s0, atol=1e-5)
+    np.testing.assert_allclose(q, c, atol=1e-6)  # foot of the perpendicular from the centroid
+    # A horizontal bias fixed in the net's input frame turns with the cloud, so over a full
+    # circle of turns it mostly cancels (not exactly: each turned direction is normalised
+    # before the average).
+    biased_fwd = _equivariant_fwd(jnp.array([0.3, 0.0, 0.0]))
+    biased, _ = pn.denormalize_axis(*biased_fwd(clouds))
+    err_plain = np.asarray(learn.axis_angle_error_deg(biased, s0))
+    err_tta = np.asarray(learn.axis_angle_error_deg(learn._yaw_averaged_axes(biased_fwd, clouds, 6)[0], s0))
+    assert err_plain.min() > 5.0  # the bias is visible without TTA
+    assert np.all(err_tta < 0.2 * err_plain), (err_tta, err_plain)
+
+
+def test_predictor_tta_argument_is_checked(pool):
+    tr = learn.Trainer(TINY, TCFG, pool)
+    pred = learn.Predictor(tr, tr.init_state())
+    clouds = jnp.concatenate([pool.cloud[:1], pool.cloud[:1] + 0.1])
+    s1, q1 = pred.axes(clouds)
+    s4, q4 = pred.axes(clouds, tta=4)
+    assert s4.shape == s1.shape == (2, 3) and np.all(np.isfinite(s4)) and np.all(np.isfinite(q4))
+    np.testing.assert_allclose(jnp.linalg.norm(s4, axis=-1), 1.0, atol=1e-5)
+    for bad in (0, -1, 2.5):
+        with pytest.raises(ValueError, match="tta must be an integer >= 1"):
+            pred.axes(clouds, tta=bad)

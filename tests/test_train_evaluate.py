@@ -75,6 +75,15 @@ def test_evaluate_reports_truth_and_label(trained, tmp_path, capsys):
     assert res["axis_error_deg"] == train_row["axis_error_deg"]
     assert res["checkpoint_step"] == 2
     assert "from the net's own training label" in capsys.readouterr().out
+    # Test-time augmentation keeps the unturned prediction's errors beside its own.
+    out3 = tmp_path / "eval_tta.json"
+    assert evaluate.main(["--checkpoint", str(trained), "--task", "open_bottle", "--poses", "2",
+                          "--camera-size", "48x48", "--tta", "3", "--out", str(out3)]) == 0
+    res3 = json.loads(out3.read_text())
+    assert res3["tta"] == 3 and res["tta"] == 1
+    for k, v in res3["per_instance"].items():
+        assert v["no_tta"]["axis_error_deg"] == pytest.approx(rows[k]["axis_error_deg"], abs=1e-4)
+        assert np.isfinite(v["axis_error_deg"])
 
 
 def test_resume_continues_to_the_new_step_count(trained, tmp_path):
@@ -88,6 +97,7 @@ def test_resume_continues_to_the_new_step_count(trained, tmp_path):
 @pytest.mark.parametrize("args, msg", [
     (["--checkpoint", "/nonexistent/ckpt", "--task", "open_bottle"], "--checkpoint /nonexistent/ckpt: no checkpoint"),
     (["--checkpoint", "x", "--task", "open_bottle", "--poses", "0"], "--poses must be >= 1"),
+    (["--checkpoint", "x", "--task", "open_bottle", "--tta", "0"], "--tta must be >= 1"),
 ])
 def test_evaluate_bad_arguments(args, msg, tmp_path, capsys):
     with pytest.raises(SystemExit):
