@@ -40,27 +40,7 @@ from nets.pointnet import (NUM_CONTACT_CLASSES, PointNetConfig, build_model, can
                            to_normalized_axis)
 from screwjax import augment as aug
 
-try:  # shared metrics (another module of this package); same definitions as below
-    from screwjax.metrics import axis_angle_error_deg, line_distance, offset_at_point
-except ImportError:  # pragma: no cover - fallback while metrics.py does not exist
-    def axis_angle_error_deg(s1, s2):
-        a = s1 / jnp.linalg.norm(s1, axis=-1, keepdims=True)
-        b = s2 / jnp.linalg.norm(s2, axis=-1, keepdims=True)
-        return jnp.degrees(jnp.arccos(jnp.clip(jnp.abs(jnp.sum(a * b, -1)), 0.0, 1.0)))
-
-    def line_distance(s1, q1, s2, q2):
-        a = s1 / jnp.linalg.norm(s1, axis=-1, keepdims=True)
-        b = s2 / jnp.linalg.norm(s2, axis=-1, keepdims=True)
-        n = jnp.cross(a, b)
-        nn = jnp.linalg.norm(n, axis=-1)
-        par = nn < 1e-6
-        skew = jnp.abs(jnp.sum((q2 - q1) * n, -1)) / jnp.where(par, 1.0, nn)
-        return jnp.where(par, jnp.linalg.norm(jnp.cross(a, q2 - q1), axis=-1), skew)
-
-    def offset_at_point(s_est, q_est, s_true, q_true, p):
-        b = s_true / jnp.linalg.norm(s_true, axis=-1, keepdims=True)
-        foot = q_true + jnp.sum((p - q_true) * b, -1, keepdims=True) * b
-        return aug.point_line_distance(foot, s_est, q_est)
+from screwjax.metrics import axis_angle_error_deg, line_distance, offset_at_point
 
 CHECKPOINT_FORMAT = "screwjax-pointnet-v1"
 

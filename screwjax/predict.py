@@ -53,26 +53,30 @@ def load(checkpoint_dir: str, net: str = "regression"):
     return learn.Predictor(tr, st), cfg, tr.cfg.points, meta
 
 
-def predict_axis(checkpoint_dir, task: Task, poses, instance: int = 0, seed: int = 0):
-    """Predicted axes for a list of poses: ``(s_hat (B, 3), q (B, 3), clouds (B, n, 3))``, world."""
+def predict_axis(checkpoint_dir, task: Task, poses, instance: int = 0, seed: int = 0, tta: int = 1):
+    """Predicted axes for a list of poses: ``(s_hat (B, 3), q (B, 3), clouds (B, n, 3))``, world.
+
+    ``tta > 1`` averages the prediction over that many yaw turns of each cloud
+    (:meth:`screwjax.learn.Predictor.axes`)."""
     pred, cfg, points, _ = load(os.path.abspath(str(checkpoint_dir)))
     obs = get_camera(task, instance, cfg).capture(list(poses), seed=seed, grasps=False)
     key = jax.random.PRNGKey(seed)
     clouds = jnp.stack([aug.resample_cloud(jax.random.fold_in(key, i), c, n=points)
                         for i, c in enumerate(obs.points)])
-    s, q = pred.axes(clouds)
+    s, q = pred.axes(clouds, tta=tta)
     return np.asarray(s), np.asarray(q), np.asarray(clouds)
 
 
 def predict_action(checkpoint_dir, task: Task, pose: Pose, instance: int = 0, grasps: str = "true",
-                   seed: int = 0) -> ScrewAction:
+                   seed: int = 0, tta: int = 1) -> ScrewAction:
     """The model's screw action for the object ``instance`` at ``pose`` (world frame).
 
     ``grasps``: ``"true"`` (the task's grasp points) or ``"model"`` (segmentation net).
+    ``tta``: yaw turns the axis is averaged over (1: the plain prediction).
     """
     if grasps not in ("true", "model"):
         raise ValueError(f"grasps must be 'true' or 'model', got {grasps!r}")
-    s, q, clouds = predict_axis(checkpoint_dir, task, [pose], instance, seed)
+    s, q, clouds = predict_axis(checkpoint_dir, task, [pose], instance, seed, tta)
     true = task.true_action(pose, instance)
     g_l, g_r = np.asarray(true.g_l), np.asarray(true.g_r)
     if grasps == "model":

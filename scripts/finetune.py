@@ -56,6 +56,8 @@ def parse(argv=None):
     p.add_argument("--demo-sigma-scale", type=float, default=2.0,
                    help="--demo-sigma fit: spreads = this many bootstrap standard deviations (default 2: about the 95 %% region)")
     p.add_argument("--checkpoint", type=pathlib.Path, help="predictor checkpoint dir for --init model")
+    p.add_argument("--tta", type=int, default=1,
+                   help="--init model: average the prediction over this many yaw turns of the cloud (default 1: none)")
     p.add_argument("--backend", choices=["auto", "mjx", "c"], default="auto",
                    help="auto: MJX on a GPU/TPU, MuJoCo C on a CPU")
     p.add_argument("--devices", type=int, default=None,
@@ -91,6 +93,8 @@ def parse(argv=None):
         p.error(f"--demo-sigma-scale must be > 0, got {a.demo_sigma_scale}")
     if a.init == "model" and a.checkpoint is None:
         p.error("--init model needs --checkpoint DIR (from scripts/train.py)")
+    if a.tta < 1:
+        p.error(f"--tta must be >= 1 (1: no test-time augmentation), got {a.tta}")
     return p, a
 
 
@@ -114,8 +118,8 @@ def initial_action(task, pose, a, rng):
         kind = fit.kind
         unc = axis_uncertainty(fit)
     else:
-        from screwjax.predict import predict_action  # wired by the PointNet work
-        return predict_action(a.checkpoint, task, pose, a.instance), None
+        from screwjax.predict import predict_action
+        return predict_action(a.checkpoint, task, pose, a.instance, tta=a.tta), None
     return ScrewAction(g_l=true.g_l, g_r=true.g_r, s_hat=jnp.asarray(s, jnp.float32),
                        q=jnp.asarray(q, jnp.float32), kind=kind), unc
 

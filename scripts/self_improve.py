@@ -61,6 +61,8 @@ def parse(argv=None):
     p.add_argument("--demo-noise-level", type=int, default=3, choices=[0, 1, 2, 3, 4, 5],
                    help="noise of the simulated demo that labels M1's example (paper levels 1-5; 0: none; "
                         "default 3)")
+    p.add_argument("--tta", type=int, default=1,
+                   help="average each prediction over this many yaw turns of the cloud (default 1: none)")
     p.add_argument("--new-instance", type=int, default=1, help="the 'new object' (task.instances index >= 1)")
     p.add_argument("--population", type=int, default=5, help="CEM episodes per epoch (default 5)")
     p.add_argument("--epochs", type=int, default=5, help="CEM epochs per fine-tuning stage (default 5)")
@@ -74,6 +76,8 @@ def parse(argv=None):
     a = p.parse_args(argv)
     if a.new_instance < 1:
         p.error("--new-instance must be >= 1 (0 is the training object)")
+    if a.tta < 1:
+        p.error(f"--tta must be >= 1 (1: no test-time augmentation), got {a.tta}")
     return a
 
 
@@ -121,7 +125,7 @@ def main(argv=None) -> int:
     def stage(label, model, instance):
         nonlocal key
         pose = task.sample_pose(rng)
-        init = predict_action(models[model]["checkpoint"], task, pose, instance)
+        init = predict_action(models[model]["checkpoint"], task, pose, instance, tta=a.tta)
         ang0, cm0 = axis_errors(task, init.s_hat, init.q, pose, instance)
         key, k = jax.random.split(key)
         t0 = time.time()

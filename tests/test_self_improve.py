@@ -36,6 +36,7 @@ def test_tiny_loop_writes_the_table(tmp_path, capsys):
 
 @pytest.mark.parametrize("args, msg", [
     (["--new-instance", "0"], "--new-instance must be >= 1"),
+    (["--tta", "0"], "--tta must be >= 1"),
     (["--task", "stir"], "invalid choice: 'stir'"),
 ])
 def test_bad_arguments(args, msg, tmp_path, capsys):

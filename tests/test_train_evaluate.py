@@ -76,7 +76,7 @@ def test_evaluate_reports_truth_and_label(trained, tmp_path, capsys):
     assert res["checkpoint_step"] == 2
     assert "from the net's own training label" in capsys.readouterr().out
     # Test-time augmentation keeps the unturned prediction's errors beside its own.
-    out3 = tmp_path / "eval_tta.json"
+    out3 = tmp_path / "runs" / "m1" / "eval.json"
     assert evaluate.main(["--checkpoint", str(trained), "--task", "open_bottle", "--poses", "2",
                           "--camera-size", "48x48", "--tta", "3", "--out", str(out3)]) == 0
     res3 = json.loads(out3.read_text())
@@ -84,6 +84,15 @@ def test_evaluate_reports_truth_and_label(trained, tmp_path, capsys):
     for k, v in res3["per_instance"].items():
         assert v["no_tta"]["axis_error_deg"] == pytest.approx(rows[k]["axis_error_deg"], abs=1e-4)
         assert np.isfinite(v["axis_error_deg"])
+    # benchmarks/tta_table.py turns such files into the docs' table; a plain file is refused.
+    assert load_script("tta_table", "benchmarks").main([str(tmp_path / "runs")]) == 0
+    table = capsys.readouterr().out
+    row = next(line for line in table.splitlines() if line.startswith("| m1 |"))
+    assert f"{rows['training object']['axis_error_deg']:.2f} deg" in row
+    (tmp_path / "plain" / "m1").mkdir(parents=True)
+    (tmp_path / "plain" / "m1" / "eval.json").write_text(out.read_text())
+    with pytest.raises(SystemExit, match="without --tta"):
+        load_script("tta_table", "benchmarks").main([str(tmp_path / "plain")])
 
 
 def test_resume_continues_to_the_new_step_count(trained, tmp_path):

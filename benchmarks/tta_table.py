@@ -1,0 +1,66 @@
+#!/usr/bin/env python
+"""Plain vs test-time-augmented axis errors of several evaluated M1 nets, as a Markdown table.
+
+    python benchmarks/tta_table.py benchmarks/results/cpu_2026-12-15/tta_m1_small
+
+Reads every ``RUN/eval.json`` under the folder (written by ``scripts/evaluate.py --tta K``
+with K > 1, which keeps the unturned prediction's errors as ``no_tta``) and prints, per run,
+the training object's and the unseen instances' mean angle (deg) and line distance (cm)
+against the true axis, without and with TTA, plus the mean over runs.
+"""
+from __future__ import annotations
+
+import argparse
+import glob
+import json
+import os
+import sys
+
+import numpy as np
+
+
+def rows_of(root: str) -> list[tuple]:
+    """``(run, step, label_deg, 8 errors)`` per ``root/*/eval.json``; errors in the order
+    training plain (deg, cm), training TTA, unseen plain, unseen TTA."""
+    out = []
+    for path in sorted(glob.glob(os.path.join(root, "*", "eval.json"))):
+        r = json.load(open(path))
+        if r.get("tta", 1) < 2:
+            raise SystemExit(f"{path}: evaluated without --tta K > 1, so it holds no plain/TTA pair")
+        pi = r["per_instance"]
+        first, *unseen = pi.values()
+
+        def pair(v, plain):
+            x = v["no_tta"] if plain else v
+            return x["axis_error_deg"], x["axis_error_cm"]
+
+        errs = [*pair(first, True), *pair(first, False)]
+        for plain in (True, False):
+            errs += list(np.mean([pair(v, plain) for v in unseen], 0)) if unseen else [np.nan, np.nan]
+        out.append((os.path.basename(os.path.dirname(path)), r.get("checkpoint_step"),
+                    (r.get("label_vs_truth") or {}).get("deg"), *errs))
+    return out
+
+
+def main(argv=None) -> int:
+    p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    p.add_argument("folder", help="folder holding RUN/eval.json files")
+    args = p.parse_args(argv)
+    rows = rows_of(args.folder)
+    if not rows:
+        raise SystemExit(f"{args.folder}: no */eval.json found")
+    k = json.load(open(glob.glob(os.path.join(args.folder, "*", "eval.json"))[0]))["tta"]
+    cell = "{:.2f} deg, {:.2f} cm".format
+    lab = lambda x: "-" if x is None else f"{x:.2f}"  # noqa: E731
+    print(f"| run | step | label vs truth (deg) | training object, plain | training object, TTA {k} "
+          f"| unseen mean, plain | unseen mean, TTA {k} |")
+    print("| --- | --- | --- | --- | --- | --- | --- |")
+    for name, step, label, *e in rows:
+        print(f"| {name} | {step} | {lab(label)} | {cell(*e[0:2])} | {cell(*e[2:4])} | {cell(*e[4:6])} | {cell(*e[6:8])} |")
+    m = np.mean([r[3:] for r in rows], 0)
+    print(f"| mean of {len(rows)} | | | {cell(*m[0:2])} | {cell(*m[2:4])} | {cell(*m[4:6])} | {cell(*m[6:8])} |")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
