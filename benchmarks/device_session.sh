@@ -263,11 +263,17 @@ case "${1:-cem_bottle}" in
     tail -n 4 $R/sweep_cut.log $R/pre_tasks.log; tail -n 5 $R/scratch_*.log $R/tasks_*.log; ls $R/sweep/cells | wc -l; pack
     ;;
   s7b)
-    # Session 7, on the machine s7 left warm (its compilation cache): the CEM rows never measured.
+    # Session 7, on the machine s7 left warm (its compilation cache): the CEM rows never
+    # measured, then Table II at paper size with test-time augmentation.
     phase_dirs
     log "B: timed"
     timed 70 --tasks insert_roll --populations 64,4096 --out $R/bench_cem_roll.json
     timed 50 --tasks close_zipper,stir --populations 64 --out $R/bench_cem_64.json
+    # Table II at paper size with 8-turn test-time augmentation (session 6's run had none)
+    log "self_improve open_bottle --tta 8"
+    timeout 280 python3 scripts/self_improve.py --task open_bottle --seed 0 --steps 2000 --lr-halve-every 500 \
+      --steps-per-call 200 --width-scale 1 --points 2048 --backend c --tta 8 --out $R/self_improve_tta8 \
+      > $R/self_improve_tta8.log 2>&1; tail -n 8 $R/self_improve_tta8.log; pack
     ;;
   sweep)
     log sweep open_bottle on one GPU
