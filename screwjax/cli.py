@@ -43,6 +43,26 @@ def add_cem_search_args(p) -> None:
                    help="perturb the axis point q (default) or the Pl\u00fccker moment m = q x s_hat")
 
 
+def _tta_count(text: str) -> int:
+    try:
+        k = int(text)
+    except ValueError:
+        k = 0
+    if k < 1:
+        import argparse
+        raise argparse.ArgumentTypeError(f"must be an integer >= 1 (1: no test-time augmentation), got {text!r}")
+    return k
+
+
+def add_tta_arg(p) -> None:
+    """``--tta K`` of the scripts that run the regression net; ``None`` stands for
+    :data:`screwjax.predict.DEFAULT_TTA` (not imported here: it pulls in jax, and ``--help``
+    should stay fast)."""
+    p.add_argument("--tta", type=_tta_count, default=None, metavar="K",
+                   help="average each predicted axis over K yaw turns of its cloud (test-time augmentation; "
+                        "default screwjax.predict.DEFAULT_TTA = 8; 1: the plain prediction)")
+
+
 def device_info() -> dict:
     import jax
     import platform

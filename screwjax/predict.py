@@ -30,6 +30,17 @@ from screwjax.screw import ScrewAction
 from tasks.base import Pose, Task
 
 
+# Yaw turns each prediction is averaged over (learn.Predictor.axes). Measured in
+# docs/pointnet.md ("Test-time augmentation"): 8 turns cut the CPU-size M1's error on the
+# training bottle from 7.5 to 3.5 deg (four seeds); 16 did not do better than 8.
+DEFAULT_TTA = 8
+
+
+def resolve_tta(tta: Optional[int]) -> int:
+    """``tta``, or :data:`DEFAULT_TTA` when it is ``None`` (a script flag left unset)."""
+    return DEFAULT_TTA if tta is None else int(tta)
+
+
 def _has_ckpt(d: str) -> bool:
     return os.path.isdir(d) and any(x.isdigit() for x in os.listdir(d))
 
@@ -53,26 +64,27 @@ def load(checkpoint_dir: str, net: str = "regression"):
     return learn.Predictor(tr, st), cfg, tr.cfg.points, meta
 
 
-def predict_axis(checkpoint_dir, task: Task, poses, instance: int = 0, seed: int = 0, tta: int = 1):
+def predict_axis(checkpoint_dir, task: Task, poses, instance: int = 0, seed: int = 0,
+                 tta: Optional[int] = None):
     """Predicted axes for a list of poses: ``(s_hat (B, 3), q (B, 3), clouds (B, n, 3))``, world.
 
-    ``tta > 1`` averages the prediction over that many yaw turns of each cloud
-    (:meth:`screwjax.learn.Predictor.axes`)."""
+    ``tta``: yaw turns of each cloud the prediction is averaged over
+    (:meth:`screwjax.learn.Predictor.axes`; ``None``: :data:`DEFAULT_TTA`, 1: none)."""
     pred, cfg, points, _ = load(os.path.abspath(str(checkpoint_dir)))
     obs = get_camera(task, instance, cfg).capture(list(poses), seed=seed, grasps=False)
     key = jax.random.PRNGKey(seed)
     clouds = jnp.stack([aug.resample_cloud(jax.random.fold_in(key, i), c, n=points)
                         for i, c in enumerate(obs.points)])
-    s, q = pred.axes(clouds, tta=tta)
+    s, q = pred.axes(clouds, tta=resolve_tta(tta))
     return np.asarray(s), np.asarray(q), np.asarray(clouds)
 
 
 def predict_action(checkpoint_dir, task: Task, pose: Pose, instance: int = 0, grasps: str = "true",
-                   seed: int = 0, tta: int = 1) -> ScrewAction:
+                   seed: int = 0, tta: Optional[int] = None) -> ScrewAction:
     """The model's screw action for the object ``instance`` at ``pose`` (world frame).
 
     ``grasps``: ``"true"`` (the task's grasp points) or ``"model"`` (segmentation net).
-    ``tta``: yaw turns the axis is averaged over (1: the plain prediction).
+    ``tta``: yaw turns the axis is averaged over (``None``: :data:`DEFAULT_TTA`; 1: none).
     """
     if grasps not in ("true", "model"):
         raise ValueError(f"grasps must be 'true' or 'model', got {grasps!r}")

@@ -27,6 +27,8 @@ sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))  # scripts/train.
 
 import numpy as np  # noqa: E402
 
+from screwjax.cli import add_tta_arg  # noqa: E402
+
 
 def label_at_poses(label_object_frame: dict, poses) -> tuple[np.ndarray, np.ndarray]:
     """A label given in the object's frame (``{"s_hat": (3,), "q": (3,) m}``, as train.py
@@ -123,19 +125,17 @@ def main(argv=None) -> int:
     p.add_argument("--grasp-radius", type=float, default=0.03,
                    help="m, true contact labels: points within this of a grasp point (default 0.03)")
     p.add_argument("--camera-size", default="160x160", help="--task: depth-camera window WxH pixels")
-    p.add_argument("--tta", type=int, default=1,
-                   help="test-time augmentation: average the axis over this many yaw turns of each cloud "
-                        "(default 1: none); with K > 1 the unturned prediction's errors are kept as 'no_tta'")
+    add_tta_arg(p)  # with K > 1 the unturned prediction's errors are kept as 'no_tta'
     p.add_argument("--label", default=None, help="column name in the printed table (default: the checkpoint)")
     p.add_argument("--out", required=True, help="JSON file for the results")
     args = p.parse_args(argv)
     if args.poses < 1:
         p.error(f"--poses must be >= 1, got {args.poses}")
-    if args.tta < 1:
-        p.error(f"--tta must be >= 1 (1: no test-time augmentation), got {args.tta}")
 
     import jax
     from screwjax import learn
+    from screwjax.predict import resolve_tta
+    args.tta = resolve_tta(args.tta)
 
     reg_dir = os.path.join(args.checkpoint, "regression")
     reg_dir = reg_dir if os.path.isdir(reg_dir) else args.checkpoint

@@ -21,7 +21,7 @@ import pathlib
 import sys
 import time
 
-from screwjax.cli import add_cem_search_args, device_info, start_distributed, write_json
+from screwjax.cli import add_cem_search_args, add_tta_arg, device_info, start_distributed, write_json
 
 
 def parse(argv=None):
@@ -56,8 +56,7 @@ def parse(argv=None):
     p.add_argument("--demo-sigma-scale", type=float, default=2.0,
                    help="--demo-sigma fit: spreads = this many bootstrap standard deviations (default 2: about the 95 %% region)")
     p.add_argument("--checkpoint", type=pathlib.Path, help="predictor checkpoint dir for --init model")
-    p.add_argument("--tta", type=int, default=1,
-                   help="--init model: average the prediction over this many yaw turns of the cloud (default 1: none)")
+    add_tta_arg(p)
     p.add_argument("--backend", choices=["auto", "mjx", "c"], default="auto",
                    help="auto: MJX on a GPU/TPU, MuJoCo C on a CPU")
     p.add_argument("--devices", type=int, default=None,
@@ -93,8 +92,6 @@ def parse(argv=None):
         p.error(f"--demo-sigma-scale must be > 0, got {a.demo_sigma_scale}")
     if a.init == "model" and a.checkpoint is None:
         p.error("--init model needs --checkpoint DIR (from scripts/train.py)")
-    if a.tta < 1:
-        p.error(f"--tta must be >= 1 (1: no test-time augmentation), got {a.tta}")
     return p, a
 
 
@@ -206,6 +203,9 @@ def main(argv=None):
         print(f"note: MuJoCo C warned {n_warn} time(s) ({first_warn!r}): those rollouts diverged and "
               f"end failed there ('nan', unless a sensed failure came first)", flush=True)
     config = {k: (str(v) if isinstance(v, pathlib.Path) else v) for k, v in vars(a).items()}
+    if a.init == "model":
+        from screwjax.predict import resolve_tta
+        config["tta"] = resolve_tta(a.tta)
     config.update(backend_resolved=resolve_backend(a.backend), wall_s=wall, device=device_info(),
                   sharding=shard.describe(mesh, a.population))
     out = write_json(a.out / "finetune.json", {"config": config, "trials": trials})

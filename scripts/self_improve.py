@@ -35,6 +35,8 @@ sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))  # scripts/train.
 
 import numpy as np  # noqa: E402
 
+from screwjax.cli import add_tta_arg  # noqa: E402
+
 
 def parse(argv=None):
     p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
@@ -61,8 +63,7 @@ def parse(argv=None):
     p.add_argument("--demo-noise-level", type=int, default=3, choices=[0, 1, 2, 3, 4, 5],
                    help="noise of the simulated demo that labels M1's example (paper levels 1-5; 0: none; "
                         "default 3)")
-    p.add_argument("--tta", type=int, default=1,
-                   help="average each prediction over this many yaw turns of the cloud (default 1: none)")
+    add_tta_arg(p)
     p.add_argument("--new-instance", type=int, default=1, help="the 'new object' (task.instances index >= 1)")
     p.add_argument("--population", type=int, default=5, help="CEM episodes per epoch (default 5)")
     p.add_argument("--epochs", type=int, default=5, help="CEM epochs per fine-tuning stage (default 5)")
@@ -76,8 +77,6 @@ def parse(argv=None):
     a = p.parse_args(argv)
     if a.new_instance < 1:
         p.error("--new-instance must be >= 1 (0 is the training object)")
-    if a.tta < 1:
-        p.error(f"--tta must be >= 1 (1: no test-time augmentation), got {a.tta}")
     return a
 
 
@@ -104,7 +103,8 @@ def main(argv=None) -> int:
     import jax
     from screwjax import camera, cem
     from screwjax.finetune import axis_errors, run_trial
-    from screwjax.predict import predict_action
+    from screwjax.predict import predict_action, resolve_tta
+    a.tta = resolve_tta(a.tta)
     from tasks import get_task
     from train import camera_config, task_demo_example
 

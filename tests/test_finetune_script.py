@@ -57,7 +57,7 @@ def test_demo_spreads_widen_only_with_fit(runs):
     (["--task", "juggle"], "unknown task"),
     (["--demo-sigma-scale", "0"], "--demo-sigma-scale"),
     (["--init", "model"], "--checkpoint"),
-    (["--tta", "0"], "--tta must be >= 1"),
+    (["--tta", "0"], "argument --tta: must be an integer >= 1"),
 ])
 def test_bad_arguments_fail_before_compiling(script, argv, msg, capsys):
     with pytest.raises(SystemExit) as e:

@@ -240,3 +240,13 @@ def test_predictor_tta_argument_is_checked(pool):
     for bad in (0, -1, 2.5):
         with pytest.raises(ValueError, match="tta must be an integer >= 1"):
             pred.axes(clouds, tta=bad)
+
+
+def test_tta_flag_help_states_the_library_default():
+    import argparse
+    from screwjax.cli import add_tta_arg
+    from screwjax.predict import DEFAULT_TTA, resolve_tta
+    p = argparse.ArgumentParser()
+    add_tta_arg(p)
+    assert f"DEFAULT_TTA = {DEFAULT_TTA};" in p.format_help().replace("\n", " ").replace("  ", " ")
+    assert resolve_tta(p.parse_args([]).tta) == DEFAULT_TTA and resolve_tta(p.parse_args(["--tta", "1"]).tta) == 1

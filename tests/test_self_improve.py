@@ -18,6 +18,8 @@ def test_tiny_loop_writes_the_table(tmp_path, capsys):
                     "--batch", "2", "--steps-per-call", "2", "--population", "2", "--epochs", "1",
                     "--elites", "1", "--camera-size", "48x48", "--out", str(out)]) == 0
     res = json.loads((out / "self_improve.json").read_text())
+    from screwjax.predict import DEFAULT_TTA
+    assert res["config"]["tta"] == DEFAULT_TTA > 1  # --tta left unset: the library's default
     stages = [(s["stage"], s["model"], s["instance"]) for s in res["stages"]]
     assert stages == [("same object", "M1", 0), ("same object", "M2", 0), ("new object", "M2", 1),
                       ("new object", "M3", 1)]
@@ -36,7 +38,7 @@ def test_tiny_loop_writes_the_table(tmp_path, capsys):
 
 @pytest.mark.parametrize("args, msg", [
     (["--new-instance", "0"], "--new-instance must be >= 1"),
-    (["--tta", "0"], "--tta must be >= 1"),
+    (["--tta", "0"], "argument --tta: must be an integer >= 1"),
     (["--task", "stir"], "invalid choice: 'stir'"),
 ])
 def test_bad_arguments(args, msg, tmp_path, capsys):

@@ -61,7 +61,7 @@ def test_label_in_the_object_frame_is_pose_invariant(trained):
 def test_evaluate_reports_truth_and_label(trained, tmp_path, capsys):
     out = tmp_path / "eval.json"
     assert evaluate.main(["--checkpoint", str(trained), "--task", "open_bottle", "--poses", "2",
-                          "--camera-size", "48x48", "--out", str(out)]) == 0
+                          "--camera-size", "48x48", "--tta", "1", "--out", str(out)]) == 0
     res = json.loads(out.read_text())
     rows = res["per_instance"]
     assert list(rows) == ["training object", "instance 1", "instance 2", "instance 3"]
@@ -80,7 +80,7 @@ def test_evaluate_reports_truth_and_label(trained, tmp_path, capsys):
     assert evaluate.main(["--checkpoint", str(trained), "--task", "open_bottle", "--poses", "2",
                           "--camera-size", "48x48", "--tta", "3", "--out", str(out3)]) == 0
     res3 = json.loads(out3.read_text())
-    assert res3["tta"] == 3 and res["tta"] == 1
+    assert res3["tta"] == 3 and res["tta"] == 1 and "no_tta" not in rows["training object"]
     for k, v in res3["per_instance"].items():
         assert v["no_tta"]["axis_error_deg"] == pytest.approx(rows[k]["axis_error_deg"], abs=1e-4)
         assert np.isfinite(v["axis_error_deg"])
@@ -106,7 +106,7 @@ def test_resume_continues_to_the_new_step_count(trained, tmp_path):
 @pytest.mark.parametrize("args, msg", [
     (["--checkpoint", "/nonexistent/ckpt", "--task", "open_bottle"], "--checkpoint /nonexistent/ckpt: no checkpoint"),
     (["--checkpoint", "x", "--task", "open_bottle", "--poses", "0"], "--poses must be >= 1"),
-    (["--checkpoint", "x", "--task", "open_bottle", "--tta", "0"], "--tta must be >= 1"),
+    (["--checkpoint", "x", "--task", "open_bottle", "--tta", "0"], "argument --tta: must be an integer >= 1"),
 ])
 def test_evaluate_bad_arguments(args, msg, tmp_path, capsys):
     with pytest.raises(SystemExit):
