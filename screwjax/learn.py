@@ -750,6 +750,7 @@ class Predictor:
 
     def __init__(self, trainer: Trainer, state: TrainState):
         self.kind = trainer.model_cfg.kind
+        self.trained_yaw_range = float(trainer.cfg.augment.yaw_range)  # rad
         graphdef = trainer.graphdef
 
         @jax.jit
@@ -760,6 +761,11 @@ class Predictor:
 
         self._fwd = partial(fwd, state.params, state.rest)
 
+    @property
+    def full_circle(self) -> bool:
+        """Whether the net was trained with yaw augmentation over the full circle (TTA allowed)."""
+        return self.trained_yaw_range >= 2 * math.pi - 1e-6
+
     def axes(self, clouds: Array, tta: int = 1):
         """Regression: ``(s_hat (B, 3) unit, q (B, 3) m)`` in the clouds' frame.
 
@@ -769,7 +775,8 @@ class Predictor:
         averaged (directions sign-aligned to the unturned one, then normalised; points
         averaged and moved to the foot of the perpendicular from the centroid). A net trained
         with full-circle yaw augmentation should be equivariant to these turns; averaging
-        removes the part of its error that is not.
+        removes the part of its error that is not. Refused (``ValueError``) for a net trained
+        with a narrower yaw range.
         """
         if not isinstance(tta, (int, np.integer)) or tta < 1:
             raise ValueError(f"tta must be an integer >= 1 (1: no test-time augmentation), got {tta!r}")
@@ -777,6 +784,10 @@ class Predictor:
         if tta == 1:
             out, c, scale = self._fwd(clouds)
             return denormalize_axis(out, c, scale)
+        if not self.full_circle:
+            # Turns the net never saw in training would add error instead of averaging it out.
+            raise ValueError(f"tta={tta} turns the cloud over the full circle, but this net was trained with yaw "
+                             f"augmentation over {math.degrees(self.trained_yaw_range):.0f} deg only; use tta=1")
         return _yaw_averaged_axes(self._fwd, clouds, int(tta))
 
     def contacts(self, clouds: Array):

@@ -32,13 +32,16 @@ from tasks.base import Pose, Task
 
 # Yaw turns each prediction is averaged over (learn.Predictor.axes). Measured in
 # docs/pointnet.md ("Test-time augmentation"): 8 turns cut the CPU-size M1's error on the
-# training bottle from 7.5 to 3.5 deg (four seeds); 16 did not do better than 8.
+# training bottle from 7.5 to 3.5 deg (four seeds); 16 turns were within 0.8 deg of 8.
 DEFAULT_TTA = 8
 
 
-def resolve_tta(tta: Optional[int]) -> int:
-    """``tta``, or :data:`DEFAULT_TTA` when it is ``None`` (a script flag left unset)."""
-    return DEFAULT_TTA if tta is None else int(tta)
+def resolve_tta(tta: Optional[int], predictor: Optional[learn.Predictor] = None) -> int:
+    """``tta``, or when it is ``None`` (a script flag left unset) :data:`DEFAULT_TTA`, or 1 for
+    a ``predictor`` trained without full-circle yaw augmentation (which refuses turns)."""
+    if tta is not None:
+        return int(tta)
+    return DEFAULT_TTA if predictor is None or predictor.full_circle else 1
 
 
 def _has_ckpt(d: str) -> bool:
@@ -75,7 +78,7 @@ def predict_axis(checkpoint_dir, task: Task, poses, instance: int = 0, seed: int
     key = jax.random.PRNGKey(seed)
     clouds = jnp.stack([aug.resample_cloud(jax.random.fold_in(key, i), c, n=points)
                         for i, c in enumerate(obs.points)])
-    s, q = pred.axes(clouds, tta=resolve_tta(tta))
+    s, q = pred.axes(clouds, tta=resolve_tta(tta, pred))
     return np.asarray(s), np.asarray(q), np.asarray(clouds)
 
 

@@ -135,7 +135,6 @@ def main(argv=None) -> int:
     import jax
     from screwjax import learn
     from screwjax.predict import resolve_tta
-    args.tta = resolve_tta(args.tta)
 
     reg_dir = os.path.join(args.checkpoint, "regression")
     reg_dir = reg_dir if os.path.isdir(reg_dir) else args.checkpoint
@@ -147,11 +146,14 @@ def main(argv=None) -> int:
         p.error(f"--checkpoint {args.checkpoint}: {e}")
     points = args.points or tr.cfg.points
     args.points = max(points, 3000)
+    pred = learn.Predictor(tr, st)
+    args.tta = resolve_tta(args.tta, pred)
+    if args.tta > 1 and not pred.full_circle:
+        p.error(f"--tta {args.tta}: this net was trained without full-circle yaw augmentation; use --tta 1")
     insts, pose_lists = demo_instances(args) if args.demo_dir else test_instances(args)
     # The net's own label at the novel poses of its training object (train.py --task only).
     label = source.get("label_object_frame") if (source.get("source") == "task" and source.get("task") == args.task
                                                   and source.get("instance", 0) == 0) else None
-    pred = learn.Predictor(tr, st)
     seg = None
     if os.path.isdir(seg_dir) and any(d.isdigit() for d in os.listdir(seg_dir)):
         str_, sst = learn.load_trained(seg_dir)

@@ -1,6 +1,8 @@
 """PointNet nets, augmentation, training, checkpoints (CPU, tiny nets, few points)."""
 from __future__ import annotations
 
+import dataclasses
+
 import jax
 import jax.numpy as jnp
 import numpy as np
@@ -240,6 +242,14 @@ def test_predictor_tta_argument_is_checked(pool):
     for bad in (0, -1, 2.5):
         with pytest.raises(ValueError, match="tta must be an integer >= 1"):
             pred.axes(clouds, tta=bad)
+    # A net trained without full-circle yaw augmentation is not turned.
+    narrow = learn.Trainer(TINY, dataclasses.replace(TCFG, augment=aug.AugmentConfig(yaw_range=1.0)), pool)
+    narrow_pred = learn.Predictor(narrow, narrow.init_state())
+    with pytest.raises(ValueError, match="yaw augmentation over 57 deg only"):
+        narrow_pred.axes(clouds, tta=4)
+    # ... and a flag left unset means no turns for it, the default number for the others.
+    from screwjax.predict import DEFAULT_TTA, resolve_tta
+    assert resolve_tta(None, narrow_pred) == 1 and resolve_tta(None, pred) == DEFAULT_TTA
 
 
 def test_tta_flag_help_states_the_library_default():
