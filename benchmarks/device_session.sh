@@ -239,41 +239,32 @@ case "${1:-cem_bottle}" in
     sweep_task cut 85; tail -n 8 $R/sweep_cut.log; ls $R/sweep/cells | wc -l; pack
     ;;
   s7)
-    # Prepared in session 6, extended in session 7 (~7 min), side by side: the task-suite
-    # pretraining (train.py --pretrain-data tasks: depth-camera views of every task's objects
-    # but open_bottle's unseen instances) and paper-size M1 seeds 0-3 from it, next to
-    # scratch seeds 0-3 run again (their session-3/6 checkpoints were not kept); every M1 is
-    # evaluated with 8-turn test-time augmentation (eval.json keeps the plain errors as
-    # no_tta). Also the 4 cut sweep cells still missing and the compiles for s7b.
+    # Session 7 (~6.5 min; the session's device budget after eight failed starts), side by
+    # side: paper-size M1 scratch seeds 0-3 again (their checkpoints were not kept) and Table
+    # II on open_bottle, both with 8-turn test-time augmentation (eval.json keeps the plain
+    # errors as no_tta); the task-suite pretraining (train.py --pretrain-data tasks:
+    # depth-camera views of every task's objects but open_bottle's unseen instances) and M1
+    # seeds 0-3 from it.
     phase_dirs
     export EVAL_FLAGS="--tta 8"
-    log "A: task-suite pretraining + M1 seeds + cut cells + compiles"
-    # the 11 cut cells of session 6 travel with the tree, so the sweep runs only the 4 missing
-    mkdir -p $R/sweep/cells; cp benchmarks/results/h100_2026-12-15b/sweep_all/cells/cut__* $R/sweep/cells/
+    log "A: M1 seeds, Table II, task-suite pretraining"
     (export XLA_PYTHON_CLIENT_PREALLOCATE=false
-     sweep_task cut 240 &
-     compile_row insert_roll 64 200 & compile_row insert_roll 4096 200 &
-     compile_row close_zipper 64 200 & compile_row stir 64 200 &
-     for s in 0 1 2 3; do train_eval scratch_$s 240 60 --seed $s --nets regression --save-every 2000 & done
-     timeout 230 python3 scripts/train.py --pretrain --pretrain-data tasks --steps 4000 --no-progress \
+     for s in 0 1 2 3; do train_eval scratch_$s 150 60 --seed $s --nets regression --save-every 2000 & done
+     timeout 360 python3 scripts/self_improve.py --task open_bottle --seed 0 --steps 2000 --lr-halve-every 500 \
+       --steps-per-call 200 --width-scale 1 --points 2048 --backend c --tta 8 --out $R/self_improve_tta8 \
+       > $R/self_improve_tta8.log 2>&1 &
+     timeout 200 python3 scripts/train.py --pretrain --pretrain-data tasks --steps 4000 --no-progress \
        --out $R/pre_tasks > $R/pre_tasks.log 2>&1
-     for s in 0 1 2 3; do train_eval tasks_$s 150 60 --seed $s --nets regression --save-every 2000 \
+     for s in 0 1 2 3; do train_eval tasks_$s 120 50 --seed $s --nets regression --save-every 2000 \
        --pretrained $R/pre_tasks/classification & done
      wait)
-    tail -n 4 $R/sweep_cut.log $R/pre_tasks.log; tail -n 5 $R/scratch_*.log $R/tasks_*.log; ls $R/sweep/cells | wc -l; pack
+    tail -n 4 $R/pre_tasks.log; tail -n 6 $R/scratch_*.log $R/tasks_*.log; tail -n 8 $R/self_improve_tta8.log; pack
     ;;
   s7b)
-    # Session 7, on the machine s7 left warm (its compilation cache): the CEM rows never
-    # measured, then Table II at paper size with test-time augmentation.
+    # Session 7, if device time is left: the CEM rows never measured (each compiles first).
     phase_dirs
-    log "B: timed"
-    timed 70 --tasks insert_roll --populations 64,4096 --out $R/bench_cem_roll.json
-    timed 50 --tasks close_zipper,stir --populations 64 --out $R/bench_cem_64.json
-    # Table II at paper size with 8-turn test-time augmentation (session 6's run had none)
-    log "self_improve open_bottle --tta 8"
-    timeout 280 python3 scripts/self_improve.py --task open_bottle --seed 0 --steps 2000 --lr-halve-every 500 \
-      --steps-per-call 200 --width-scale 1 --points 2048 --backend c --tta 8 --out $R/self_improve_tta8 \
-      > $R/self_improve_tta8.log 2>&1; tail -n 8 $R/self_improve_tta8.log; pack
+    for r in "insert_roll 64" "insert_roll 4096" "close_zipper 64" "stir 64"; do set -- $r
+      compile_row $1 $2 150; timed 60 --tasks $1 --populations $2 --out $R/bench_cem_$1_$2.json; done
     ;;
   sweep)
     log sweep open_bottle on one GPU
