@@ -239,7 +239,7 @@ case "${1:-cem_bottle}" in
     sweep_task cut 85; tail -n 8 $R/sweep_cut.log; ls $R/sweep/cells | wc -l; pack
     ;;
   s7)
-    # Session 7 (~6.5 min; the session's device budget after eight failed starts), side by
+    # Session 7 (~6 min; the session's device budget after eight failed starts), side by
     # side: paper-size M1 scratch seeds 0-3 again (their checkpoints were not kept) and Table
     # II on open_bottle, both with 8-turn test-time augmentation (eval.json keeps the plain
     # errors as no_tta); the task-suite pretraining (train.py --pretrain-data tasks:
@@ -250,12 +250,12 @@ case "${1:-cem_bottle}" in
     log "A: M1 seeds, Table II, task-suite pretraining"
     (export XLA_PYTHON_CLIENT_PREALLOCATE=false
      for s in 0 1 2 3; do train_eval scratch_$s 150 60 --seed $s --nets regression --save-every 2000 & done
-     timeout 360 python3 scripts/self_improve.py --task open_bottle --seed 0 --steps 2000 --lr-halve-every 500 \
+     timeout 300 python3 scripts/self_improve.py --task open_bottle --seed 0 --steps 2000 --lr-halve-every 500 \
        --steps-per-call 200 --width-scale 1 --points 2048 --backend c --tta 8 --out $R/self_improve_tta8 \
        > $R/self_improve_tta8.log 2>&1 &
-     timeout 200 python3 scripts/train.py --pretrain --pretrain-data tasks --steps 4000 --no-progress \
+     timeout 180 python3 scripts/train.py --pretrain --pretrain-data tasks --steps 4000 --no-progress \
        --out $R/pre_tasks > $R/pre_tasks.log 2>&1
-     for s in 0 1 2 3; do train_eval tasks_$s 120 50 --seed $s --nets regression --save-every 2000 \
+     for s in 0 1 2 3; do train_eval tasks_$s 110 45 --seed $s --nets regression --save-every 2000 \
        --pretrained $R/pre_tasks/classification & done
      wait)
     tail -n 4 $R/pre_tasks.log; tail -n 6 $R/scratch_*.log $R/tasks_*.log; tail -n 8 $R/self_improve_tta8.log; pack
