@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
 # The GPU benchmarks, as run through the device tool (see ../shared/docs/DEVICE.md).
 # Usage on the device machine, from the repository root, with .whl carried:
-#   bash benchmarks/device_session.sh PHASE      (PHASE: cem_bottle | tasks | final | sweep | s3a | s3b | s3c | s3d | s4a | s5 | s6b | s6c | s7 | s7b)
+#   bash benchmarks/device_session.sh PHASE      (PHASE: cem_bottle | tasks | final | sweep | s3a | s3b | s3c | s3d | s4a | s5 | s6b | s6c | s7 | s7m | s7b)
 # Results go to $OUT (or runs/device when OUT is unset). Each step has its own time limit
 # so that a slow compile costs one step, not the whole call; bench_cem writes its JSON after
 # every row.
@@ -259,6 +259,18 @@ case "${1:-cem_bottle}" in
        --pretrained $R/pre_tasks/classification & done
      wait)
     tail -n 4 $R/pre_tasks.log; tail -n 6 $R/scratch_*.log $R/tasks_*.log; tail -n 8 $R/self_improve_tta8.log; pack
+    ;;
+  s7m)
+    # s7 without the pretraining arm (~4 min), for when less device time is left.
+    phase_dirs
+    export EVAL_FLAGS="--tta 8"
+    (export XLA_PYTHON_CLIENT_PREALLOCATE=false
+     for s in 0 1 2 3; do train_eval scratch_$s 130 50 --seed $s --nets regression --save-every 2000 & done
+     timeout 210 python3 scripts/self_improve.py --task open_bottle --seed 0 --steps 2000 --lr-halve-every 500 \
+       --steps-per-call 200 --width-scale 1 --points 2048 --backend c --tta 8 --out $R/self_improve_tta8 \
+       > $R/self_improve_tta8.log 2>&1 &
+     wait)
+    tail -n 6 $R/scratch_*.log; tail -n 8 $R/self_improve_tta8.log; pack
     ;;
   s7b)
     # Session 7, if device time is left: the CEM rows never measured (each compiles first).
