@@ -261,16 +261,18 @@ case "${1:-cem_bottle}" in
     tail -n 4 $R/pre_tasks.log; tail -n 6 $R/scratch_*.log $R/tasks_*.log; tail -n 8 $R/self_improve_tta8.log; pack
     ;;
   s7m)
-    # s7 without the pretraining arm (~4 min), for when less device time is left.
+    # s7 without the pretraining arm (~4 min), for when less device time is left; packs every
+    # 30 s so that a call stopped at its limit still returns what had finished.
     phase_dirs
     export EVAL_FLAGS="--tta 8"
+    (while sleep 30; do pack; done) & packer=$!
     (export XLA_PYTHON_CLIENT_PREALLOCATE=false
      for s in 0 1 2 3; do train_eval scratch_$s 130 50 --seed $s --nets regression --save-every 2000 & done
      timeout 210 python3 scripts/self_improve.py --task open_bottle --seed 0 --steps 2000 --lr-halve-every 500 \
        --steps-per-call 200 --width-scale 1 --points 2048 --backend c --tta 8 --out $R/self_improve_tta8 \
        > $R/self_improve_tta8.log 2>&1 &
      wait)
-    tail -n 6 $R/scratch_*.log; tail -n 8 $R/self_improve_tta8.log; pack
+    kill $packer; tail -n 6 $R/scratch_*.log; tail -n 8 $R/self_improve_tta8.log; pack
     ;;
   s7b)
     # Session 7, if device time is left: the CEM rows never measured (each compiles first).
