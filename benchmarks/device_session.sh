@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
 # The GPU benchmarks, as run through the device tool (see ../shared/docs/DEVICE.md).
 # Usage on the device machine, from the repository root, with .whl carried:
-#   bash benchmarks/device_session.sh PHASE      (PHASE: cem_bottle | tasks | final | sweep | s3a | s3b | s3c | s3d | s4a | s5 | s6b | s6c | s7 | s7m | s7b)
+#   bash benchmarks/device_session.sh PHASE      (PHASE: cem_bottle | tasks | final | sweep | s3a | s3b | s3c | s3d | s4a | s5 | s6b | s6c | s7 | s7m | s7n | s7b)
 # Results go to $OUT (or runs/device when OUT is unset). Each step has its own time limit
 # so that a slow compile costs one step, not the whole call; bench_cem writes its JSON after
 # every row.
@@ -273,6 +273,16 @@ case "${1:-cem_bottle}" in
        > $R/self_improve_tta8.log 2>&1 &
      wait)
     kill $packer; tail -n 6 $R/scratch_*.log; tail -n 8 $R/self_improve_tta8.log; pack
+    ;;
+  s7n)
+    # The smallest: paper-size M1 scratch seeds 0-3 with TTA (~3 min), packing every 30 s.
+    phase_dirs
+    export EVAL_FLAGS="--tta 8"
+    (while sleep 30; do pack; done) & packer=$!
+    (export XLA_PYTHON_CLIENT_PREALLOCATE=false
+     for s in 0 1 2 3; do train_eval scratch_$s 110 40 --seed $s --nets regression --save-every 2000 & done
+     wait)
+    kill $packer; tail -n 6 $R/scratch_*.log; pack
     ;;
   s7b)
     # Session 7, if device time is left: the CEM rows never measured (each compiles first).
