@@ -36,6 +36,14 @@ train_eval() { local n=$1 tl=$2 el=$3; shift 3
 pretrain() { timeout $1 python3 scripts/train.py --pretrain --steps 4000 --no-progress --out $R/pre > $R/pre.log 2>&1; }
 # the result folder and compilation cache of a pending phase
 phase_dirs() { R=runs/dev; mkdir -p $R; export SCREWJAX_CACHE=$PWD/runs/jaxcache; }
+# Session 7 building blocks: paper-size M1 scratch seeds 0-3 in the background (TRAIN_LIMIT_S
+# EVAL_LIMIT_S), Table II on open_bottle at paper size with 8-turn TTA in the background
+# (LIMIT_S), and a packer every 30 s so that a call stopped at its limit returns what finished.
+m1_scratch_seeds() { for s in 0 1 2 3; do train_eval scratch_$s $1 $2 --seed $s --nets regression --save-every 2000 & done; }
+table2_tta() { timeout $1 python3 scripts/self_improve.py --task open_bottle --seed 0 --steps 2000 --lr-halve-every 500 \
+  --steps-per-call 200 --width-scale 1 --points 2048 --backend c --tta 8 --out $R/self_improve_tta8 \
+  > $R/self_improve_tta8.log 2>&1 & }
+start_packer() { (while sleep 30; do pack; done) & packer=$!; }
 # one timed bench_cem call alone on the GPU, then pack: LIMIT_S bench_cem.py-args...
 timed() { local lim=$1; shift; timeout $lim python3 benchmarks/bench_cem.py "$@"; pack; }
 case "${1:-cem_bottle}" in
@@ -239,7 +247,7 @@ case "${1:-cem_bottle}" in
     sweep_task cut 85; tail -n 8 $R/sweep_cut.log; ls $R/sweep/cells | wc -l; pack
     ;;
   s7)
-    # Session 7 (~6 min; the session's device budget after eight failed starts), side by
+    # Prepared in session 7 (~6 min; no machine could be started that session), side by
     # side: paper-size M1 scratch seeds 0-3 again (their checkpoints were not kept) and Table
     # II on open_bottle, both with 8-turn test-time augmentation (eval.json keeps the plain
     # errors as no_tta); the task-suite pretraining (train.py --pretrain-data tasks:
@@ -249,10 +257,7 @@ case "${1:-cem_bottle}" in
     export EVAL_FLAGS="--tta 8"
     log "A: M1 seeds, Table II, task-suite pretraining"
     (export XLA_PYTHON_CLIENT_PREALLOCATE=false
-     for s in 0 1 2 3; do train_eval scratch_$s 150 60 --seed $s --nets regression --save-every 2000 & done
-     timeout 300 python3 scripts/self_improve.py --task open_bottle --seed 0 --steps 2000 --lr-halve-every 500 \
-       --steps-per-call 200 --width-scale 1 --points 2048 --backend c --tta 8 --out $R/self_improve_tta8 \
-       > $R/self_improve_tta8.log 2>&1 &
+     m1_scratch_seeds 150 60; table2_tta 300
      timeout 180 python3 scripts/train.py --pretrain --pretrain-data tasks --steps 4000 --no-progress \
        --out $R/pre_tasks > $R/pre_tasks.log 2>&1
      for s in 0 1 2 3; do train_eval tasks_$s 110 45 --seed $s --nets regression --save-every 2000 \
@@ -261,27 +266,17 @@ case "${1:-cem_bottle}" in
     tail -n 4 $R/pre_tasks.log; tail -n 6 $R/scratch_*.log $R/tasks_*.log; tail -n 8 $R/self_improve_tta8.log; pack
     ;;
   s7m)
-    # s7 without the pretraining arm (~4 min), for when less device time is left; packs every
-    # 30 s so that a call stopped at its limit still returns what had finished.
+    # s7 without the pretraining arm (~4 min), for when less device time is left.
     phase_dirs
-    export EVAL_FLAGS="--tta 8"
-    (while sleep 30; do pack; done) & packer=$!
-    (export XLA_PYTHON_CLIENT_PREALLOCATE=false
-     for s in 0 1 2 3; do train_eval scratch_$s 130 50 --seed $s --nets regression --save-every 2000 & done
-     timeout 210 python3 scripts/self_improve.py --task open_bottle --seed 0 --steps 2000 --lr-halve-every 500 \
-       --steps-per-call 200 --width-scale 1 --points 2048 --backend c --tta 8 --out $R/self_improve_tta8 \
-       > $R/self_improve_tta8.log 2>&1 &
-     wait)
+    export EVAL_FLAGS="--tta 8"; start_packer
+    (export XLA_PYTHON_CLIENT_PREALLOCATE=false; m1_scratch_seeds 130 50; table2_tta 210; wait)
     kill $packer; tail -n 6 $R/scratch_*.log; tail -n 8 $R/self_improve_tta8.log; pack
     ;;
   s7n)
-    # The smallest: paper-size M1 scratch seeds 0-3 with TTA (~3 min), packing every 30 s.
+    # The smallest: paper-size M1 scratch seeds 0-3 with TTA (~3 min).
     phase_dirs
-    export EVAL_FLAGS="--tta 8"
-    (while sleep 30; do pack; done) & packer=$!
-    (export XLA_PYTHON_CLIENT_PREALLOCATE=false
-     for s in 0 1 2 3; do train_eval scratch_$s 110 40 --seed $s --nets regression --save-every 2000 & done
-     wait)
+    export EVAL_FLAGS="--tta 8"; start_packer
+    (export XLA_PYTHON_CLIENT_PREALLOCATE=false; m1_scratch_seeds 110 40; wait)
     kill $packer; tail -n 6 $R/scratch_*.log; pack
     ;;
   s7b)
