@@ -778,17 +778,23 @@ class Predictor:
         removes the part of its error that is not. Refused (``ValueError``) for a net trained
         with a narrower yaw range.
         """
-        if not isinstance(tta, (int, np.integer)) or tta < 1:
-            raise ValueError(f"tta must be an integer >= 1 (1: no test-time augmentation), got {tta!r}")
+        tta = self.check_tta(tta)
         clouds = jnp.asarray(clouds, jnp.float32)
         if tta == 1:
             out, c, scale = self._fwd(clouds)
             return denormalize_axis(out, c, scale)
-        if not self.full_circle:
+        return _yaw_averaged_axes(self._fwd, clouds, tta)
+
+    def check_tta(self, tta) -> int:
+        """``tta`` as an int, or ``ValueError``: it must be an integer >= 1, and above 1 only
+        for a net trained with full-circle yaw augmentation (:attr:`full_circle`)."""
+        if not isinstance(tta, (int, np.integer)) or tta < 1:
+            raise ValueError(f"tta must be an integer >= 1 (1: no test-time augmentation), got {tta!r}")
+        if tta > 1 and not self.full_circle:
             # Turns the net never saw in training would add error instead of averaging it out.
             raise ValueError(f"tta={tta} turns the cloud over the full circle, but this net was trained with yaw "
                              f"augmentation over {math.degrees(self.trained_yaw_range):.0f} deg only; use tta=1")
-        return _yaw_averaged_axes(self._fwd, clouds, int(tta))
+        return int(tta)
 
     def contacts(self, clouds: Array):
         """Segmentation: labels ``(B, N)`` and predicted grasp points ``g_l, g_r (B, 3)`` m

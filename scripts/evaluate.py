@@ -147,9 +147,10 @@ def main(argv=None) -> int:
     points = args.points or tr.cfg.points
     args.points = max(points, 3000)
     pred = learn.Predictor(tr, st)
-    args.tta = resolve_tta(args.tta, pred)
-    if args.tta > 1 and not pred.full_circle:
-        p.error(f"--tta {args.tta}: this net was trained without full-circle yaw augmentation; use --tta 1")
+    try:  # before the camera captures: a refused --tta costs nothing
+        args.tta = pred.check_tta(resolve_tta(args.tta, pred))
+    except ValueError as e:
+        p.error(f"--tta: {e}")
     insts, pose_lists = demo_instances(args) if args.demo_dir else test_instances(args)
     # The net's own label at the novel poses of its training object (train.py --task only).
     label = source.get("label_object_frame") if (source.get("source") == "task" and source.get("task") == args.task

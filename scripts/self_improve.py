@@ -104,9 +104,10 @@ def main(argv=None) -> int:
     from screwjax import camera, cem
     from screwjax.finetune import axis_errors, run_trial
     from screwjax.predict import predict_action, resolve_tta
-    a.tta = resolve_tta(a.tta)
     from tasks import get_task
     from train import camera_config, task_demo_example
+
+    a.tta = resolve_tta(a.tta)  # the nets trained here turn over the full circle
 
     task = get_task(a.task)
     if a.new_instance >= len(task.instances):
