@@ -16,6 +16,7 @@ import pathlib
 import socket
 import subprocess
 import sys
+import tempfile
 
 import pytest
 
@@ -168,20 +169,32 @@ def _child_mjx4() -> dict:
 
 
 def _spawn(mode: str, n_dev: int, extra_env: dict | None = None) -> subprocess.Popen:
+    """Start ``python tests/test_shard.py MODE`` with ``n_dev`` fake CPU devices. The child
+    writes its JSON result to a file of its own, not to stdout: gloo's C++ logging shares
+    the child's stdout and once landed inside the result line (CI, session 7)."""
+    fd, result_path = tempfile.mkstemp(prefix=f"shard_{mode}_", suffix=".json")
+    os.close(fd)
     env = dict(os.environ)
+    env["SCREWJAX_TEST_RESULT"] = result_path
     env["XLA_FLAGS"] = (env.get("XLA_FLAGS", "") + f" --xla_force_host_platform_device_count={n_dev}").strip()
     env["JAX_PLATFORMS"] = "cpu"
     env["PYTHONPATH"] = str(_ROOT) + os.pathsep + env.get("PYTHONPATH", "")
     env.update(extra_env or {})
-    return subprocess.Popen([sys.executable, str(_FILE), mode], env=env, cwd=_ROOT, text=True,
-                            stdout=subprocess.PIPE, stderr=subprocess.PIPE)
+    p = subprocess.Popen([sys.executable, str(_FILE), mode], env=env, cwd=_ROOT, text=True,
+                         stdout=subprocess.PIPE, stderr=subprocess.PIPE)
+    p.result_path = pathlib.Path(result_path)
+    return p
 
 
 def _result(p: subprocess.Popen, timeout: int = 150) -> dict:
-    out, err = p.communicate(timeout=timeout)
-    assert p.returncode == 0, f"child failed (rc {p.returncode}):\n{err[-4000:]}"
-    line = [ln for ln in out.splitlines() if ln.startswith("RESULT ")][-1]
-    return json.loads(line[len("RESULT "):])
+    try:
+        out, err = p.communicate(timeout=timeout)
+        assert p.returncode == 0, f"child failed (rc {p.returncode}):\n{err[-4000:]}"
+        text = p.result_path.read_text()
+        assert text, f"child wrote no result; its stdout ends:\n{out[-2000:]}"
+        return json.loads(text)
+    finally:
+        p.result_path.unlink(missing_ok=True)
 
 
 # --------------------------------------------------------------------------- tests
@@ -405,4 +418,4 @@ if __name__ == "__main__":  # the subprocess side: python tests/test_shard.py MO
     jax.config.update("jax_persistent_cache_min_compile_time_secs", 0.5)
     mode = sys.argv[1]
     res = {"fake4": _child_fake4, "multihost": _child_multihost, "mjx4": _child_mjx4}[mode]()
-    print("RESULT " + json.dumps(res), flush=True)
+    pathlib.Path(os.environ["SCREWJAX_TEST_RESULT"]).write_text(json.dumps(res))
