@@ -6,7 +6,7 @@ chosen source (--init), and runs CEM (sample -> roll out -> rank by sensed episo
 then mean wrench -> refit) until the first success or --epochs.
 
 Examples:
-  python scripts/finetune.py                                   # one task, paper budget, CPU
+  python scripts/finetune.py                                   # open_bottle from a level-3 demo, paper budget, CPU
   python scripts/finetune.py --task all --trials 3 --budget paper --init demo --demo-noise-level 3
   python scripts/finetune.py --task open_bottle --population 256 --epochs 5 --backend mjx
   python scripts/finetune.py --backend mjx --population 256 --devices 4   # shard over 4 GPUs
@@ -39,9 +39,10 @@ def parse(argv=None):
                    help="sample candidates in mirrored pairs mu +- d around the current mean (not the paper's)")
     p.add_argument("--trials", type=int, default=1, help="trials per task, each at a novel pose")
     p.add_argument("--seed", type=int, default=0, help="seeds poses, demos and CEM sampling (default 0)")
-    p.add_argument("--init", choices=["gt", "demo", "model"], default="gt",
-                   help="gt: true axis perturbed by --init-noise-*; demo: fit_screw on a simulated "
-                        "noisy human demo; model: a trained predictor (--checkpoint)")
+    p.add_argument("--init", choices=["gt", "demo", "model"], default="demo",
+                   help="demo (default, the paper's Table I): fit_screw on a simulated noisy human "
+                        "demo; gt: true axis perturbed by --init-noise-*; model: a trained predictor "
+                        "(--checkpoint)")
     p.add_argument("--init-noise-deg", type=float, default=10.0,
                    help="--init gt: tilt of the initial axis from the truth, deg (default 10)")
     p.add_argument("--init-noise-cm", type=float, default=2.0,
