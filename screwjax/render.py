@@ -12,14 +12,16 @@ the MJCF camera sees of the object *at its sampled pose* (``frame="world"``, the
 Rendering needs an OpenGL backend. On a machine without a display that is OSMesa
 (``apt-get install -y libosmesa6``, then ``MUJOCO_GL=osmesa PYOPENGL_PLATFORM=osmesa``) or
 EGL on a GPU (``MUJOCO_GL=egl``). Importing this module sets ``MUJOCO_GL=osmesa`` (and
-``PYOPENGL_PLATFORM=osmesa``) when ``MUJOCO_GL`` is unset and there is no ``DISPLAY``.
-Without a working backend, the functions raise :class:`RenderUnavailable` saying so.
+``PYOPENGL_PLATFORM=osmesa``) when ``MUJOCO_GL`` is unset, there is no ``DISPLAY`` and
+libOSMesa is installed; importing it never fails for want of a backend. Without a working
+backend, the rendering functions raise :class:`RenderUnavailable` saying so.
 
 Videos are written with imageio: ``.mp4`` needs its ffmpeg plugin (``pip install
 imageio-ffmpeg``); without it the video is written as a ``.gif`` next to the requested path.
 """
 from __future__ import annotations
 
+import ctypes.util
 import importlib
 import os
 import pathlib
@@ -29,7 +31,11 @@ from typing import Iterator, NamedTuple
 import numpy as np
 
 _NO_DISPLAY = not (os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY"))
-if "MUJOCO_GL" not in os.environ and _NO_DISPLAY and sys.platform.startswith("linux"):
+# Only where libOSMesa exists: with MUJOCO_GL=osmesa and no library, `import mujoco` itself
+# fails (inside PyOpenGL), which would stop scripts that never render (rollout.py's tables).
+_CHOSE_OSMESA = ("MUJOCO_GL" not in os.environ and _NO_DISPLAY and sys.platform.startswith("linux")
+                 and ctypes.util.find_library("OSMesa") is not None)
+if _CHOSE_OSMESA:
     os.environ["MUJOCO_GL"] = "osmesa"
     os.environ.setdefault("PYOPENGL_PLATFORM", "osmesa")
 

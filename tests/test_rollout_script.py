@@ -82,6 +82,24 @@ def test_help_lists_flags(script, capsys):
         assert flag in out
 
 
+def test_starts_in_a_fresh_process_without_display():
+    """``rollout.py`` imports ``screwjax.render`` before mujoco (to pick the GL backend): on a
+    headless machine without libOSMesa that choice once made ``import mujoco`` itself fail,
+    so the script could not even print its help. In-process tests cannot see this (mujoco
+    is already imported), hence the subprocess."""
+    import os
+    import pathlib
+    import subprocess
+    import sys
+    root = pathlib.Path(__file__).resolve().parents[1]
+    env = {k: v for k, v in os.environ.items() if k not in ("DISPLAY", "WAYLAND_DISPLAY", "MUJOCO_GL",
+                                                            "PYOPENGL_PLATFORM")}
+    r = subprocess.run([sys.executable, str(root / "scripts" / "rollout.py"), "--help"], env=env, cwd=root,
+                       capture_output=True, text=True, timeout=120)
+    assert r.returncode == 0, r.stderr[-2000:]
+    assert "--perturb-deg" in r.stdout
+
+
 def test_render_replays_the_c_engine_and_draws(tmp_path):
     from screwjax import render
     from screwjax.execute import make_plans, rollout_plans
