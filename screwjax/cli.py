@@ -30,6 +30,28 @@ def start_distributed(parser) -> None:
         parser.error(str(e))
 
 
+_BOUNDS = {">= 0": (0.0, False), "> 0": (0.0, True), ">= 1": (1.0, False)}
+
+
+def require(parser, args, **rules: str) -> None:
+    """Refuse out-of-range numeric flags with ``parser.error`` (exit 2, before any compile).
+
+    ``rules``: attribute name -> ``">= 0"``, ``"> 0"`` or ``">= 1"``; the flag is
+    ``--name-with-dashes``. Unset (``None``) flags are skipped; NaN and inf are refused
+    (``float("nan") < 0`` is False, so a plain comparison would let NaN through).
+    """
+    import math
+    for name, rule in rules.items():
+        v = getattr(args, name)
+        if v is None:
+            continue
+        low, strict = _BOUNDS[rule]
+        ok = math.isfinite(v) and (v > low if strict else v >= low)
+        if not ok:
+            what = "an integer" if isinstance(v, int) else "a finite number"
+            parser.error(f"--{name.replace('_', '-')} must be {what} {rule}, got {v}")
+
+
 def add_cem_search_args(p) -> None:
     """The CEM search flags that finetune.py and sweep.py share (defaults of
     :class:`screwjax.cem.CEMConfig`'s paper settings)."""

@@ -74,6 +74,9 @@ def make_renderer(model, width: int = 480, height: int = 360):
     """A ``mujoco.Renderer`` or :class:`RenderUnavailable` with what to install. Close it."""
     _sync_gl_context()
     gl = os.environ.get("MUJOCO_GL", "(unset)")
+    if gl == "(unset)" and _NO_DISPLAY and sys.platform.startswith("linux"):
+        # MuJoCo would try GLFW, which needs a display: say so instead of GLFW's warnings.
+        raise RenderUnavailable(f"no display and no MUJOCO_GL backend (libOSMesa not found); {HINT}")
     if width > model.vis.global_.offwidth or height > model.vis.global_.offheight:
         model.vis.global_.offwidth = max(width, model.vis.global_.offwidth)
         model.vis.global_.offheight = max(height, model.vis.global_.offheight)

@@ -28,7 +28,7 @@ import pathlib
 import sys
 import time
 
-from screwjax.cli import device_info, setup_jax, task_names, write_json
+from screwjax.cli import device_info, require, setup_jax, task_names, write_json
 
 # The paper's numbers (Tables III and IV): (success, episodes, dense metric in %; None = not reported).
 PAPER = {
@@ -76,11 +76,8 @@ def parse(argv=None):
     if not any(t in TABLE_TASKS[tb] for tb in a.tables for t in a.tasks):
         p.error(f"--tasks {','.join(a.tasks)}: none is used by table(s) {','.join(a.tables)} "
                 f"(III: {', '.join(TABLE_TASKS['III'])}; IV: {', '.join(TABLE_TASKS['IV'])})")
-    if a.seeds < 1:
-        p.error(f"--seeds must be >= 1, got {a.seeds}")
-    for k in ("axis_noise_deg", "axis_noise_cm"):
-        if getattr(a, k) < 0:
-            p.error(f"--{k.replace('_', '-')} must be >= 0, got {getattr(a, k)}")
+    require(p, a, seeds=">= 1", seed0=">= 0", population=">= 1", epochs=">= 1", elites=">= 1",
+            axis_noise_deg=">= 0", axis_noise_cm=">= 0")
     return p, a
 
 

@@ -27,7 +27,7 @@ sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))  # scripts/train.
 
 import numpy as np  # noqa: E402
 
-from screwjax.cli import add_tta_arg  # noqa: E402
+from screwjax.cli import add_tta_arg, require  # noqa: E402
 
 
 def label_at_poses(label_object_frame: dict, poses) -> tuple[np.ndarray, np.ndarray]:
@@ -129,8 +129,7 @@ def main(argv=None) -> int:
     p.add_argument("--label", default=None, help="column name in the printed table (default: the checkpoint)")
     p.add_argument("--out", required=True, help="JSON file for the results")
     args = p.parse_args(argv)
-    if args.poses < 1:
-        p.error(f"--poses must be >= 1, got {args.poses}")
+    require(p, args, poses=">= 1", points=">= 1", grasp_radius="> 0")
 
     import jax
     from screwjax import learn

@@ -21,7 +21,7 @@ import pathlib
 import sys
 import time
 
-from screwjax.cli import add_cem_search_args, add_tta_arg, device_info, start_distributed, write_json
+from screwjax.cli import add_cem_search_args, add_tta_arg, device_info, require, start_distributed, write_json
 
 
 def parse(argv=None):
@@ -76,21 +76,11 @@ def parse(argv=None):
     a.elites = a.elites if a.elites is not None else T
     if a.task != "all" and a.task not in TASKS:
         p.error(f"--task: unknown task {a.task!r}; accepted: {', '.join(TASKS)}, all")
-    if a.trials < 1:
-        p.error(f"--trials must be >= 1, got {a.trials}")
-    if a.population < 1:
-        p.error(f"--population must be >= 1, got {a.population}")
-    if a.epochs < 1:
-        p.error(f"--epochs must be >= 1, got {a.epochs}")
+    require(p, a, trials=">= 1", population=">= 1", epochs=">= 1", devices=">= 1", sigma_s=">= 0",
+            sigma_q=">= 0", init_noise_deg=">= 0", init_noise_cm=">= 0", demo_sigma_scale="> 0",
+            instance=">= 0")
     if not 1 <= a.elites <= a.population:
         p.error(f"--elites must be between 1 and --population ({a.population}), got {a.elites}")
-    for k in ("sigma_s", "sigma_q", "init_noise_deg", "init_noise_cm"):
-        if getattr(a, k) < 0:
-            p.error(f"--{k.replace('_', '-')} must be >= 0, got {getattr(a, k)}")
-    if a.devices is not None and a.devices < 1:
-        p.error(f"--devices must be >= 1, got {a.devices}")
-    if not a.demo_sigma_scale > 0:
-        p.error(f"--demo-sigma-scale must be > 0, got {a.demo_sigma_scale}")
     if a.init == "model" and a.checkpoint is None:
         p.error("--init model needs --checkpoint DIR (from scripts/train.py)")
     return p, a

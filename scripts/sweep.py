@@ -44,7 +44,7 @@ import traceback
 from types import SimpleNamespace
 from typing import Any, Optional
 
-from screwjax.cli import add_cem_search_args, device_info, start_distributed, task_names, write_json
+from screwjax.cli import add_cem_search_args, device_info, require, start_distributed, task_names, write_json
 
 _HERE = pathlib.Path(__file__).resolve().parent
 SUMMARY_FIELDS = ("task", "noise_level", "population", "trials", "successes", "success_rate",
@@ -121,17 +121,10 @@ def parse(argv: Optional[list[str]] = None) -> tuple[argparse.ArgumentParser, ar
         p.error(f"--populations must be >= 1, got {bad}")
     if any(s < 0 for s in a.seeds):
         p.error(f"--seeds must be >= 0, got {a.seeds}")
-    if a.epochs < 1:
-        p.error(f"--epochs must be >= 1, got {a.epochs}")
+    require(p, a, epochs=">= 1", devices=">= 1", demo_sigma_scale="> 0", sigma_s=">= 0", sigma_q=">= 0",
+            instance=">= 0")
     if a.elites is not None and not 1 <= a.elites <= min(a.populations):
         p.error(f"--elites must be between 1 and the smallest population ({min(a.populations)}), got {a.elites}")
-    if a.devices is not None and a.devices < 1:
-        p.error(f"--devices must be >= 1, got {a.devices}")
-    if not a.demo_sigma_scale > 0:
-        p.error(f"--demo-sigma-scale must be > 0, got {a.demo_sigma_scale}")
-    for k in ("sigma_s", "sigma_q"):
-        if getattr(a, k) < 0:
-            p.error(f"--{k.replace('_', '-')} must be >= 0, got {getattr(a, k)}")
     return p, a
 
 

@@ -23,6 +23,8 @@ sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), ".."
 
 import numpy as np  # noqa: E402
 
+from screwjax.cli import require  # noqa: E402
+
 
 def load_training_example(args) -> tuple[list, dict]:
     """The training set (list of :class:`screwjax.learn.Example`, world frame) and its source.
@@ -206,6 +208,8 @@ def main(argv=None) -> int:
     p.add_argument("--grasp-radius", type=float, default=0.03, help="m, contact labels from g_l/g_r")
     p.add_argument("--no-progress", action="store_true", help="no progress bar (logs, batch jobs)")
     args = p.parse_args(argv)
+    require(p, args, steps=">= 1", batch=">= 1", points=">= 1", steps_per_call=">= 1", save_every=">= 1",
+            lr="> 0", lr_halve_every=">= 1", width_scale="> 0", grasp_radius="> 0", pretrain_views=">= 1")
 
     from tqdm import tqdm
 
@@ -229,8 +233,6 @@ def main(argv=None) -> int:
             source = dict(source="procedural primitives", classes=list(learn.PRIMITIVES))
         else:
             from tasks import TASKS
-            if args.pretrain_views < 1:
-                raise SystemExit(f"--pretrain-views must be >= 1, got {args.pretrain_views}")
             holdout = None if args.pretrain_holdout == "none" else args.pretrain_holdout
             if holdout is not None and holdout not in TASKS:
                 raise SystemExit(f"--pretrain-holdout {holdout!r}: not a task ({', '.join(TASKS)}) or 'none'")

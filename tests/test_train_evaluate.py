@@ -105,7 +105,7 @@ def test_resume_continues_to_the_new_step_count(trained, tmp_path):
 
 @pytest.mark.parametrize("args, msg", [
     (["--checkpoint", "/nonexistent/ckpt", "--task", "open_bottle"], "--checkpoint /nonexistent/ckpt: no checkpoint"),
-    (["--checkpoint", "x", "--task", "open_bottle", "--poses", "0"], "--poses must be >= 1"),
+    (["--checkpoint", "x", "--task", "open_bottle", "--poses", "0"], "--poses must be an integer >= 1"),
     (["--checkpoint", "x", "--task", "open_bottle", "--tta", "0"], "argument --tta: must be an integer >= 1"),
 ])
 def test_evaluate_bad_arguments(args, msg, tmp_path, capsys):
@@ -137,8 +137,9 @@ def test_pretrain_on_task_suite_views(tmp_path):
 
 @pytest.mark.parametrize("args, msg", [
     (["--pretrain-holdout", "open_jar"], "--pretrain-holdout 'open_jar': not a task"),
-    (["--pretrain-views", "0"], "--pretrain-views must be >= 1"),
+    (["--pretrain-views", "0"], "--pretrain-views must be an integer >= 1"),
 ])
-def test_pretrain_bad_arguments(args, msg, tmp_path):
-    with pytest.raises(SystemExit, match=msg):
+def test_pretrain_bad_arguments(args, msg, tmp_path, capsys):
+    with pytest.raises(SystemExit) as e:
         train.main(["--pretrain", "--pretrain-data", "tasks", "--out", str(tmp_path / "p")] + args)
+    assert msg in str(e.value.code) + capsys.readouterr().err  # SystemExit(msg) or parser.error

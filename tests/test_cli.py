@@ -1,0 +1,67 @@
+"""Numeric flags of the scripts: one range check (``screwjax.cli.require``) that refuses
+negative, zero, NaN and infinite values with exit code 2 and the flag's name, before any
+import of the heavy parts or any compile."""
+from __future__ import annotations
+
+import argparse
+
+import pytest
+
+from scripts_util import load_script
+from screwjax.cli import require
+
+
+def _parser():
+    p = argparse.ArgumentParser(prog="t")
+    p.add_argument("--steps", type=int, default=1)
+    p.add_argument("--lr", type=float, default=1e-3)
+    p.add_argument("--noise-deg", type=float, default=0.0)
+    p.add_argument("--devices", type=int, default=None)
+    return p
+
+
+@pytest.mark.parametrize("argv, msg", [
+    (["--steps", "0"], "--steps must be an integer >= 1, got 0"),
+    (["--lr", "0"], "--lr must be a finite number > 0, got 0.0"),
+    (["--lr", "inf"], "--lr must be a finite number > 0, got inf"),
+    (["--noise-deg", "nan"], "--noise-deg must be a finite number >= 0, got nan"),
+    (["--noise-deg", "-1"], "--noise-deg must be a finite number >= 0, got -1.0"),
+    (["--devices", "0"], "--devices must be an integer >= 1, got 0"),
+])
+def test_require_refuses(argv, msg, capsys):
+    p = _parser()
+    a = p.parse_args(argv)
+    with pytest.raises(SystemExit) as e:
+        require(p, a, steps=">= 1", lr="> 0", noise_deg=">= 0", devices=">= 1")
+    assert e.value.code == 2
+    assert msg in capsys.readouterr().err
+
+
+def test_require_accepts_bounds_and_skips_unset():
+    p = _parser()
+    a = p.parse_args(["--steps", "1", "--noise-deg", "0", "--lr", "1e-9"])  # --devices unset: None
+    require(p, a, steps=">= 1", lr="> 0", noise_deg=">= 0", devices=">= 1")  # no exit
+
+
+@pytest.mark.parametrize("script, call, argv, flag", [
+    ("finetune", "parse", ["--init", "gt", "--init-noise-deg", "nan"], "--init-noise-deg"),
+    ("finetune", "parse", ["--init-noise-cm", "-2"], "--init-noise-cm"),
+    ("finetune", "parse", ["--sigma-q", "nan"], "--sigma-q"),
+    ("train", "main", ["--task", "open_bottle", "--steps", "-3", "--out", "{tmp}"], "--steps"),
+    ("train", "main", ["--task", "open_bottle", "--lr", "0", "--out", "{tmp}"], "--lr"),
+    ("evaluate", "main", ["--checkpoint", "{tmp}", "--task", "open_bottle", "--points", "0", "--out", "{tmp}/e.json"],
+     "--points"),
+    ("self_improve", "parse", ["--steps", "0"], "--steps"),
+    ("self_improve", "parse", ["--population", "3", "--elites", "4"], "--elites"),
+    ("ablate", "parse", ["--axis-noise-deg", "nan"], "--axis-noise-deg"),
+    ("sweep", "parse", ["--sigma-s", "nan"], "--sigma-s"),
+])
+def test_scripts_refuse_bad_numbers(script, call, argv, flag, tmp_path, capsys):
+    mod = load_script(script)
+    argv = [x.replace("{tmp}", str(tmp_path / "out")) for x in argv]
+    with pytest.raises(SystemExit) as e:
+        getattr(mod, call)(argv)
+    assert e.value.code == 2
+    err = capsys.readouterr().err
+    assert flag in err and "Traceback" not in err
+    assert not (tmp_path / "out").exists()  # refused before writing anything
