@@ -88,17 +88,19 @@ def _epoch_fns(task: Task, instance: int, cfg: cem.CEMConfig, kind: str, backend
             return cem.tell(cfg, st, eps, sig.waypoints, sig.mean_wrench, sig.failure), eps, sig
         return jax.jit(fused)
 
-    def split(st, init, consts):
+    def split(st, init, consts, relabel=None):
         st, eps = ask(st)
         sig = score(*eng.rollout(plans(init, eps, consts)))
-        return tell(st, eps, sig), eps, sig
+        ranked = sig if relabel is None else relabel(eps, sig)
+        return tell(st, eps, ranked), eps, sig
     return split
 
 
 def run_trial(task: Task, init: ScrewAction, pose: Pose, cfg: cem.CEMConfig, key: jax.Array,
               backend: str = "auto", instance: int = 0, use_grasp: bool = True,
               on_epoch: Optional[Callable[[dict], None]] = None,
-              mesh: Optional[Mesh | int] = None, sigma0: Optional[np.ndarray] = None) -> dict:
+              mesh: Optional[Mesh | int] = None, sigma0: Optional[np.ndarray] = None,
+              relabel: Optional[Callable] = None) -> dict:
     """Fine-tune ``init`` (world frame) with CEM until the first success or ``cfg.epochs``.
 
     Returns a JSON-friendly dict: success, epochs (refits before the success, the paper's
@@ -111,6 +113,10 @@ def run_trial(task: Task, init: ScrewAction, pose: Pose, cfg: cem.CEMConfig, key
     ignored by the C engine). ``None`` or a single device keeps the unsharded path.
     ``sigma0``: initial spreads ``(D,)`` (default ``cfg.sigma0()``), e.g.
     :func:`sigma_from_uncertainty`; not compiled in, so trials share one compile.
+    ``relabel``: diagnostics only, C engine only: ``(eps (P, D), signals) -> signals`` that
+    CEM ranks by instead of the sensed ones (success, history and the result still use
+    the sensed signals). ``benchmarks/ranking_bound.py`` uses it for oracle rankings; the
+    method itself never passes it.
     """
     cfg.validate()
     backend = resolve_backend(backend)
@@ -118,8 +124,12 @@ def run_trial(task: Task, init: ScrewAction, pose: Pose, cfg: cem.CEMConfig, key
         mesh = shard.make_mesh(mesh)
     if backend != "mjx" or (mesh is not None and mesh.devices.size == 1):
         mesh = None
+    if relabel is not None and backend != "c":
+        raise ValueError(f"relabel needs the C engine (MJX fuses ranking into its jitted epoch), got backend {backend!r}")
     step = (_epoch_fns(task, instance, cfg, init.kind, backend, use_grasp) if mesh is None else
             _epoch_fns(task, instance, cfg, init.kind, backend, use_grasp, mesh))
+    if relabel is not None:
+        step = functools.partial(step, relabel=relabel)
     R_l, R_r = task.grasp_rotations(pose, instance)
     consts = tuple(jnp.asarray(x, jnp.float32) for x in (R_l, R_r, world_to_sim(pose)))
     ini = cem.Init(s_hat=jnp.asarray(init.s_hat, jnp.float32), q=jnp.asarray(init.q, jnp.float32),

@@ -1,0 +1,72 @@
+"""``run_trial``'s ``relabel`` hook (what CEM ranks by, diagnostics only) and
+``benchmarks/ranking_bound.py``, which must replay ``scripts/finetune.py``'s trials exactly
+(MuJoCo C engine, paper budget, one trial)."""
+from __future__ import annotations
+
+import json
+
+import jax
+import numpy as np
+import pytest
+
+from screwjax import cem
+from screwjax.finetune import run_trial
+from screwjax.screw import ScrewAction, perturb_axis
+from scripts_util import load_script
+from tasks import get_task
+
+
+def _bottle_trial(**kw):
+    task = get_task("open_bottle")
+    pose = task.sample_pose(np.random.default_rng(4))
+    t = task.true_action(pose)
+    s, q = perturb_axis(t.s_hat, t.q, 12.0, 2.0, np.random.default_rng(5))
+    init = ScrewAction(g_l=t.g_l, g_r=t.g_r, s_hat=np.float32(s), q=np.float32(q), kind=t.kind)
+    cfg = cem.CEMConfig(population=4, elites=2, epochs=2)
+    return run_trial(task, init, pose, cfg, jax.random.PRNGKey(3), backend="c", **kw)
+
+
+def test_relabel_changes_only_the_ranking():
+    calls = []
+
+    def reverse(eps, sig):  # rank the shortest episodes best: the opposite of the method
+        calls.append(np.asarray(eps).shape)
+        return sig._replace(waypoints=-np.asarray(sig.waypoints))
+
+    plain, flipped = _bottle_trial(), _bottle_trial(relabel=reverse)
+    assert calls and all(c == (4, 6) for c in calls)  # once per epoch run, the whole population
+    # Epoch 1 draws the same candidates either way, and its history shows the sensed signals.
+    assert plain["history"][0]["best_waypoints"] == flipped["history"][0]["best_waypoints"]
+    # 12 deg off is outside the bottle's success region: both run both epochs, and the refit
+    # after epoch 1 followed the other ranking.
+    assert len(plain["history"]) == len(flipped["history"]) == 2
+    assert plain["history"][0]["sigma"] != flipped["history"][0]["sigma"]
+
+
+def test_relabel_needs_the_c_engine():
+    task = get_task("open_bottle")
+    with pytest.raises(ValueError, match="relabel needs the C engine"):
+        run_trial(task, task.true_action(), task.sample_pose(np.random.default_rng(0)), cem.CEMConfig(),
+                  jax.random.PRNGKey(0), backend="mjx", relabel=lambda e, s: s)
+
+
+def test_bound_replays_finetune_trials(tmp_path):
+    bound = load_script("ranking_bound", "benchmarks")
+    out = bound.main(["--tasks", "insert_roll", "--trials", "1", "--seeds", "3", "--rankings", "sensed,truth",
+                      "--out", str(tmp_path / "rb")])
+    js = json.loads((tmp_path / "rb" / "ranking_bound.json").read_text())
+    assert [r["ranking"] for r in js["runs"]] == ["sensed", "truth"] and "| truth |" in js["table"]
+    ft = load_script("finetune")
+    ft.main(["--task", "insert_roll", "--trials", "1", "--seed", "3", "--budget", "paper", "--init", "demo",
+             "--demo-noise-level", "3", "--backend", "c", "--no-plot", "--out", str(tmp_path / "ft")])
+    (ref,) = json.loads((tmp_path / "ft" / "finetune.json").read_text())["trials"]
+    (mine,) = out["runs"][0]["trials"]
+    for k in ("success", "episodes", "axis_error_deg", "axis_error_cm"):
+        assert mine[k] == ref[k], k
+
+
+def test_bound_refuses_unknown_ranking(capsys):
+    bound = load_script("ranking_bound", "benchmarks")
+    with pytest.raises(SystemExit) as e:
+        bound.main(["--rankings", "sensed,luck"])
+    assert e.value.code == 2 and "--rankings" in capsys.readouterr().err
