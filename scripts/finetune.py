@@ -157,6 +157,10 @@ def main(argv=None):
             tasks.append(get_task(n))
         except ModuleNotFoundError as e:
             parser.error(f"--task {n}: its module is missing in this checkout ({e})")
+        try:
+            tasks[-1].params(a.instance)
+        except ValueError as e:
+            parser.error(f"--instance: {e}")
     rng = np.random.default_rng(a.seed)
     key = jax.random.PRNGKey(a.seed)
     t0 = time.time()

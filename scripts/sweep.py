@@ -276,9 +276,11 @@ def main(argv: Optional[list[str]] = None) -> Optional[dict]:
 
     for t in a.tasks:
         try:
-            get_task(t)
+            get_task(t).params(a.instance)
         except ModuleNotFoundError as e:
             parser.error(f"--tasks {t}: its module is missing in this checkout ({e})")
+        except ValueError as e:
+            parser.error(f"--instance: {e}")
     main_proc = shard.is_main_process()
     backend = resolve_backend(a.backend)
     mesh = None

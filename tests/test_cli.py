@@ -55,6 +55,8 @@ def test_require_accepts_bounds_and_skips_unset():
     ("self_improve", "parse", ["--population", "3", "--elites", "4"], "--elites"),
     ("ablate", "parse", ["--axis-noise-deg", "nan"], "--axis-noise-deg"),
     ("sweep", "parse", ["--sigma-s", "nan"], "--sigma-s"),
+    ("finetune", "main", ["--instance", "9", "--out", "{tmp}"], "--instance"),
+    ("sweep", "main", ["--instance", "9", "--tasks", "stir", "--out", "{tmp}"], "--instance"),
 ])
 def test_scripts_refuse_bad_numbers(script, call, argv, flag, tmp_path, capsys):
     mod = load_script(script)
