@@ -12,7 +12,6 @@ from __future__ import annotations
 
 import argparse
 import json
-import os
 import pathlib
 import subprocess
 import time
@@ -116,7 +115,7 @@ def main(argv=None):
                 eng = CEngine(task.model(0), task.timing, gripper.FINGER_OPEN)
                 eng.rollout(plans)  # warm-up: jit of the control sequence for this batch shape
                 t0 = time.perf_counter()
-                tr = eng.rollout(plans)
+                eng.rollout(plans)
                 dt = time.perf_counter() - t0
                 row.update(c_threads=eng.nthread, c_batch_s=dt, c_rollouts_per_s=P / dt, c_steps_per_s=P * nstep / dt)
             if "mjx_rollouts_per_s" in row and "c_rollouts_per_s" in row:

@@ -58,7 +58,6 @@ def relabel_fn(ranking: str, task, pose, cfg, init):
 
 def run(a) -> dict:
     import jax
-    import jax.numpy as jnp
     from screwjax import cem
     from screwjax.finetune import run_trial
     from tasks import get_task
@@ -68,8 +67,7 @@ def run(a) -> dict:
     for seed in a.seeds:
         _, fa = ft.parse(["--budget", "paper", "--init", "demo", "--demo-noise-level", str(a.noise_level),
                        "--backend", "c", "--seed", str(seed), "--trials", str(a.trials)])
-        cfg = cem.CEMConfig(population=fa.population, elites=fa.elites, epochs=fa.epochs, sigma_s=fa.sigma_s,
-                            sigma_q=fa.sigma_q).validate()
+        cfg = ft.cem_config(fa)
         for ranking in a.rankings:
             rng, key = np.random.default_rng(seed), jax.random.PRNGKey(seed)  # finetune.py's stream
             t0, trials = time.time(), []
@@ -80,11 +78,8 @@ def run(a) -> dict:
                     init, unc = ft.initial_action(task, pose, fa, rng)
                     sigma0 = ft.initial_sigma(cfg, unc, fa)
                     key, k = jax.random.split(key)
-                    ini = cem.Init(s_hat=jnp.asarray(init.s_hat, jnp.float32), q=jnp.asarray(init.q, jnp.float32),
-                                   h=jnp.asarray(init.h, jnp.float32), g_l=jnp.asarray(init.g_l, jnp.float32),
-                                   g_r=jnp.asarray(init.g_r, jnp.float32))
                     r = run_trial(task, init, pose, cfg, k, backend="c", sigma0=sigma0,
-                                  relabel=relabel_fn(ranking, task, pose, cfg, ini))
+                                  relabel=relabel_fn(ranking, task, pose, cfg, cem.Init.of(init)))
                     trials.append({k2: r[k2] for k2 in ("task", "success", "epochs", "episodes",
                                                         "axis_error_deg", "axis_error_cm")} | {"trial": trial + 1})
             res = {"seed": seed, "ranking": ranking, "wall_s": time.time() - t0, "trials": trials,
@@ -129,8 +124,10 @@ def main(argv=None):
     except ValueError:
         p.error(f"--seeds: expected comma-separated integers, got {a.seeds!r}")
     a.rankings = [r.strip() for r in a.rankings.split(",") if r.strip()]
+    if not a.seeds:
+        p.error("--seeds: give at least one seed")
     bad = [r for r in a.rankings if r not in RANKINGS]
-    if bad or not a.rankings or not a.seeds:
+    if bad or not a.rankings:
         p.error(f"--rankings: expected a comma list of {', '.join(RANKINGS)}, got {bad or a.rankings}")
     setup_jax()
     out = run(a)

@@ -52,7 +52,7 @@ from screwjax.episode import FAILURES, Plan, interp_pose, make_plan
 from screwjax.execute import _plans, rollout_plans, score
 from screwjax.metrics import axis_angle_error_deg, line_distance
 from screwjax.reward import WRENCH_LENGTH, rank_key
-from screwjax.screw import ScrewAction, screw_waypoints, KIND_CODES, transform_axis
+from screwjax.screw import ScrewAction, transform_axis
 from tasks.base import Pose, Task, world_to_sim
 
 # Method names as in the paper's tables.

@@ -115,6 +115,11 @@ class Init:
     g_l: Array  # (3,) m
     g_r: Array  # (3,) m
 
+    @staticmethod
+    def of(action) -> "Init":
+        """From a :class:`screwjax.screw.ScrewAction` (world frame), as float32."""
+        return Init(*(jnp.asarray(getattr(action, k), jnp.float32) for k in ("s_hat", "q", "h", "g_l", "g_r")))
+
 
 def init_state(cfg: CEMConfig, key: Array, sigma: Optional[Array] = None) -> CEMState:
     """Empty archive, ``mu = 0`` and ``sigma = cfg.sigma0()`` or the given ``sigma (D,)``.

@@ -20,7 +20,7 @@ from screwjax import cem, shard
 from screwjax.engines import make_engine, resolve_backend
 from screwjax.episode import FAILURES
 from screwjax.execute import _plans, _scorer
-from screwjax.metrics import axis_angle_error_deg, line_distance, offset_at_point
+from screwjax.metrics import axis_angle_error_deg, line_distance
 from screwjax.screw import ScrewAction
 from tasks import gripper
 from tasks.base import Pose, Task, world_to_sim
@@ -132,9 +132,7 @@ def run_trial(task: Task, init: ScrewAction, pose: Pose, cfg: cem.CEMConfig, key
         step = functools.partial(step, relabel=relabel)
     R_l, R_r = task.grasp_rotations(pose, instance)
     consts = tuple(jnp.asarray(x, jnp.float32) for x in (R_l, R_r, world_to_sim(pose)))
-    ini = cem.Init(s_hat=jnp.asarray(init.s_hat, jnp.float32), q=jnp.asarray(init.q, jnp.float32),
-                   h=jnp.asarray(init.h, jnp.float32), g_l=jnp.asarray(init.g_l, jnp.float32),
-                   g_r=jnp.asarray(init.g_r, jnp.float32))
+    ini = cem.Init.of(init)
     st = cem.init_state(cfg, key, sigma0)
     if mesh is not None:
         st, ini, consts = shard.replicate((st, ini, consts), mesh)

@@ -22,7 +22,6 @@ the same parameters and loss curve as an uninterrupted run with the same seed an
 from __future__ import annotations
 
 import dataclasses
-import json
 import math
 import os
 from functools import partial
@@ -35,8 +34,8 @@ import optax
 from flax import nnx
 from jax import Array
 
-from nets.pointnet import (NUM_CONTACT_CLASSES, PointNetConfig, build_model, canonical_axis_point,
-                           classification_config, denormalize_axis, normalize_cloud,
+from nets.pointnet import (NUM_CONTACT_CLASSES, PointNetConfig, build_model, classification_config,
+                           denormalize_axis, normalize_cloud,
                            to_normalized_axis)
 from screwjax import augment as aug
 

@@ -100,7 +100,6 @@ def jobs(a):
 def main(argv=None):
     parser, a = parse(argv)
     setup_jax()
-    import numpy as np
     from tqdm import tqdm
     from screwjax import baselines as B
     from tasks import get_task

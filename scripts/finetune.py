@@ -112,6 +112,14 @@ def initial_action(task, pose, a, rng):
                        q=jnp.asarray(q, jnp.float32), kind=kind), unc
 
 
+def cem_config(a):
+    """The :class:`screwjax.cem.CEMConfig` of parsed arguments ``a``."""
+    from screwjax import cem
+    return cem.CEMConfig(population=a.population, elites=a.elites, epochs=a.epochs, sigma_s=a.sigma_s,
+                         sigma_q=a.sigma_q, elite_pool=a.elite_pool, param=a.param,
+                         antithetic=a.antithetic).validate()
+
+
 def initial_sigma(cfg, unc, a):
     """The trial's first CEM spreads: the config's, or widened to the demo fit's uncertainty."""
     from screwjax.finetune import sigma_from_uncertainty
@@ -127,7 +135,6 @@ def main(argv=None):
     import jax
     import numpy as np
     from tqdm import tqdm
-    from screwjax import cem
     from screwjax.engines import resolve_backend
     from screwjax.finetune import axis_errors, run_trial
     from tasks import TASKS, get_task
@@ -148,9 +155,7 @@ def main(argv=None):
               f"(use --backend mjx to shard over devices)", flush=True)
 
     names = list(TASKS) if a.task == "all" else [a.task]
-    cfg = cem.CEMConfig(population=a.population, elites=a.elites, epochs=a.epochs, sigma_s=a.sigma_s,
-                        sigma_q=a.sigma_q, elite_pool=a.elite_pool, param=a.param,
-                        antithetic=a.antithetic).validate()
+    cfg = cem_config(a)
     tasks = []
     for n in names:
         try:

@@ -131,7 +131,7 @@ def build_actions(a, task, p):
     """Per-rollout poses and world-frame actions (object-frame inputs carried to each pose)."""
     import jax.numpy as jnp
     import numpy as np
-    from screwjax.screw import ScrewAction, perturb_axis
+    from screwjax.screw import perturb_axis
     from tasks.base import Pose, transform_action
     rng = np.random.default_rng(a.seed)
     try:

@@ -181,7 +181,7 @@ def main(argv=None) -> int:
     print(f"{'':14s} | {'Same object':^21s} | {'New object':^21s}")
     print(f"{'':14s} | {'M1':^10s} {'M2':^10s} | {'M2':^10s} {'M3':^10s}")
     print(f"{a.task:14s} | {cell(r1):^10s} {cell(r2):^10s} | {cell(r3):^10s} {cell(r4):^10s}")
-    print(f"initial axis error (deg/cm): " + ", ".join(
+    print("initial axis error (deg/cm): " + ", ".join(
         f"{s['model']}@{s['stage']}: {s['init_axis_error_deg']:.1f}/{s['init_axis_error_cm']:.1f}" for s in stages))
     print(f"wrote {os.path.join(a.out, 'self_improve.json')} ({wall:.0f} s)")
     return 0

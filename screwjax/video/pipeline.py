@@ -20,7 +20,7 @@ import numpy as np
 from screwjax.video import contact as C
 from screwjax.video import lifting as L
 from screwjax.video.recording import Recording, load_recording
-from screwjax.video.tracking import HandAssignment, HandDetection, HandDetector, assign_hands
+from screwjax.video.tracking import HandAssignment, HandDetector, assign_hands
 
 N_CLOUD = 2048
 MIN_FRAMES = 3  # frames with both hands needed to fit a screw
