@@ -52,6 +52,13 @@ def require(parser, args, **rules: str) -> None:
             parser.error(f"--{name.replace('_', '-')} must be {what} {rule}, got {v}")
 
 
+def require_elites(parser, elites, population: int, bound: str = "--population") -> None:
+    """Refuse an elite set outside ``1 .. population`` (``None``: unset, skipped); ``bound``
+    names what ``population`` is in the message."""
+    if elites is not None and not 1 <= elites <= population:
+        parser.error(f"--elites must be between 1 and {bound} ({population}), got {elites}")
+
+
 def add_cem_search_args(p) -> None:
     """The CEM search flags that finetune.py and sweep.py share (defaults of
     :class:`screwjax.cem.CEMConfig`'s paper settings)."""

@@ -33,9 +33,8 @@ import numpy as np
 _NO_DISPLAY = not (os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY"))
 # Only where libOSMesa exists: with MUJOCO_GL=osmesa and no library, `import mujoco` itself
 # fails (inside PyOpenGL), which would stop scripts that never render (rollout.py's tables).
-_CHOSE_OSMESA = ("MUJOCO_GL" not in os.environ and _NO_DISPLAY and sys.platform.startswith("linux")
-                 and ctypes.util.find_library("OSMesa") is not None)
-if _CHOSE_OSMESA:
+if ("MUJOCO_GL" not in os.environ and _NO_DISPLAY and sys.platform.startswith("linux")
+        and ctypes.util.find_library("OSMesa") is not None):
     os.environ["MUJOCO_GL"] = "osmesa"
     os.environ.setdefault("PYOPENGL_PLATFORM", "osmesa")
 

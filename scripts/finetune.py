@@ -21,7 +21,8 @@ import pathlib
 import sys
 import time
 
-from screwjax.cli import add_cem_search_args, add_tta_arg, device_info, require, start_distributed, write_json
+from screwjax.cli import (add_cem_search_args, add_tta_arg, device_info, require, require_elites, start_distributed,
+                          write_json)
 
 
 def parse(argv=None):
@@ -79,8 +80,7 @@ def parse(argv=None):
     require(p, a, trials=">= 1", population=">= 1", epochs=">= 1", devices=">= 1", sigma_s=">= 0",
             sigma_q=">= 0", init_noise_deg=">= 0", init_noise_cm=">= 0", demo_sigma_scale="> 0",
             instance=">= 0")
-    if not 1 <= a.elites <= a.population:
-        p.error(f"--elites must be between 1 and --population ({a.population}), got {a.elites}")
+    require_elites(p, a.elites, a.population)
     if a.init == "model" and a.checkpoint is None:
         p.error("--init model needs --checkpoint DIR (from scripts/train.py)")
     return p, a

@@ -35,7 +35,7 @@ sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))  # scripts/train.
 
 import numpy as np  # noqa: E402
 
-from screwjax.cli import add_tta_arg, require  # noqa: E402
+from screwjax.cli import add_tta_arg, require, require_elites  # noqa: E402
 
 
 def parse(argv=None):
@@ -77,8 +77,7 @@ def parse(argv=None):
     a = p.parse_args(argv)
     require(p, a, steps=">= 1", width_scale="> 0", points=">= 1", batch=">= 1", lr="> 0", lr_halve_every=">= 1",
             steps_per_call=">= 1", population=">= 1", epochs=">= 1", elites=">= 1", grasp_radius="> 0")
-    if a.elites > a.population:
-        p.error(f"--elites must be between 1 and --population ({a.population}), got {a.elites}")
+    require_elites(p, a.elites, a.population)
     if a.new_instance < 1:
         p.error("--new-instance must be >= 1 (0 is the training object)")
     return a

@@ -37,10 +37,13 @@ def test_require_refuses(argv, msg, capsys):
     assert msg in capsys.readouterr().err
 
 
-def test_require_accepts_bounds_and_skips_unset():
+def test_require_accepts_bounds_and_skips_unset(capsys):
     p = _parser()
     a = p.parse_args(["--steps", "1", "--noise-deg", "0", "--lr", "1e-9"])  # --devices unset: None
-    require(p, a, steps=">= 1", lr="> 0", noise_deg=">= 0", devices=">= 1")  # no exit
+    # Each value sits exactly on (or just inside) its bound: a strict '>' for '>=' would exit 2.
+    assert require(p, a, steps=">= 1", lr="> 0", noise_deg=">= 0", devices=">= 1") is None
+    assert capsys.readouterr().err == ""
+    assert (a.steps, a.noise_deg, a.lr, a.devices) == (1, 0.0, 1e-9, None)  # arguments left as they were
 
 
 @pytest.mark.parametrize("script, call, argv, flag", [
