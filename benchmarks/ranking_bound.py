@@ -12,7 +12,9 @@ Every trial is exactly a ``scripts/finetune.py --task all --budget paper --init 
   sensed reward can, and the limit is the sampling budget against the success region).
 
 The oracles go in through ``run_trial(..., relabel=...)`` (C engine only); the method never
-reads the truth. Prints a table per ranking, writes JSON.
+reads the truth. ``--high-force-scale`` multiplies every task's ``high_force`` threshold (a
+what-if on how much the force limit decides; 1 = the tasks' own). Prints a table per ranking,
+writes JSON.
 
   python benchmarks/ranking_bound.py --trials 10 --seeds 7 --out runs/ranking_bound
 """
@@ -72,7 +74,7 @@ def run(a) -> dict:
             rng, key = np.random.default_rng(seed), jax.random.PRNGKey(seed)  # finetune.py's stream
             t0, trials = time.time(), []
             for name in a.tasks:
-                task = get_task(name)
+                task = get_task(name).with_high_force_scale(a.high_force_scale)
                 for trial in range(a.trials):
                     pose = task.sample_pose(rng)
                     init, unc = ft.initial_action(task, pose, fa, rng)
@@ -114,10 +116,12 @@ def main(argv=None):
     p.add_argument("--seeds", default="7", help="comma list of finetune.py --seed values (default 7)")
     p.add_argument("--noise-level", type=int, default=3, choices=range(6), help="demo noise level (default 3)")
     p.add_argument("--rankings", default=",".join(RANKINGS), help=f"comma list of {', '.join(RANKINGS)}")
+    p.add_argument("--high-force-scale", type=float, default=1.0,
+                   help="multiply each task's high_force threshold (a what-if; default 1 = the task's own)")
     p.add_argument("--out", type=pathlib.Path, default=pathlib.Path("runs/ranking_bound"),
                    help="output folder: ranking_bound.json (default runs/ranking_bound)")
     a = p.parse_args(argv)
-    require(p, a, trials=">= 1")
+    require(p, a, trials=">= 1", high_force_scale="> 0")
     a.tasks = task_names(p, a.tasks)
     try:
         a.seeds = [int(s) for s in a.seeds.split(",") if s.strip()]

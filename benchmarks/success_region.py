@@ -50,12 +50,8 @@ def main(argv=None):
     names = task_names(p, a.tasks)
     angles = parse_floats(p, "--angles-deg", a.angles_deg)
     offsets = parse_floats(p, "--offsets-cm", a.offsets_cm)
-    if a.directions < 1:
-        p.error(f"--directions must be >= 1, got {a.directions}")
-    if not a.high_force_scale > 0:
-        p.error(f"--high-force-scale must be > 0, got {a.high_force_scale}")
-
-    from screwjax.cli import device_info, setup_jax, write_json
+    from screwjax.cli import device_info, require, setup_jax, write_json
+    require(p, a, directions=">= 1", high_force_scale="> 0")
     setup_jax()
     import jax
     import jax.numpy as jnp
@@ -68,12 +64,7 @@ def main(argv=None):
     res = {"config": {**vars(a), "out": str(a.out)}, "device": device_info(), "tasks": {}}
     t_start = time.perf_counter()
     for name in names:
-        task = get_task(name)
-        if a.high_force_scale != 1.0:
-            # A per-run copy of the task, so the cached scorer of the original is not reused.
-            task = type(task)()
-            task.thresholds = dataclasses.replace(
-                task.thresholds, high_force=task.thresholds.high_force * a.high_force_scale)
+        task = get_task(name).with_high_force_scale(a.high_force_scale)
         pose = task.sample_pose(rng)
         true = task.true_action(pose)
         offs = [0.0] if task.kind == "prismatic" else offsets

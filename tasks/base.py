@@ -139,6 +139,18 @@ class Task:
         Rz = pose.matrix()[:3, :3]
         return Rz @ R_l, Rz @ R_r
 
+    def with_high_force_scale(self, scale: float) -> "Task":
+        """A fresh instance of this task whose ``high_force`` threshold (N) is ``scale`` times
+        this one's (a what-if for the benchmarks; the cached scorer of ``self`` is not reused).
+        ``scale == 1`` returns ``self``."""
+        if not (np.isfinite(scale) and scale > 0):
+            raise ValueError(f"high-force scale must be a finite number > 0, got {scale}")
+        if scale == 1.0:
+            return self
+        t = type(self)()
+        t.thresholds = dataclasses.replace(self.thresholds, high_force=self.thresholds.high_force * scale)
+        return t
+
     def describe(self) -> dict[str, Any]:
         return {"name": self.name, "kind": self.kind, "theta_total": self.theta_total,
                 "thresholds": dataclasses.asdict(self.thresholds),

@@ -96,3 +96,21 @@ def test_cem_improves_a_wrong_axis(trial_runs):
 def test_cem_is_deterministic(trial_runs):
     a, b, _ = trial_runs
     assert a["episodes"] == b["episodes"] and a["final_axis"] == b["final_axis"]
+
+
+def test_high_force_scale_copy_scores_with_its_own_threshold():
+    task = get_task("open_bottle")
+    assert task.with_high_force_scale(1.0) is task
+    low = task.with_high_force_scale(0.01)
+    assert low is not task and type(low) is type(task)
+    assert low.thresholds.high_force == pytest.approx(0.01 * task.thresholds.high_force)
+    assert task.thresholds.high_force == type(task).thresholds.high_force  # the original is untouched
+    pose = task.sample_pose(np.random.default_rng(3))
+    t = task.true_action(pose)
+    # 0.08 N is below what holding the cap takes: the true axis now stops on the force limit,
+    # so the copy's scorer is not the original's (cached per task object).
+    sig = jax.tree.map(np.asarray, execute(low, stack([t]), [pose], backend="c"))
+    assert not sig.success[0] and sig.failure[0] == 2 and sig.waypoints[0] < K
+    for bad in (0.0, -1.0, float("nan"), float("inf")):
+        with pytest.raises(ValueError, match="finite number > 0"):
+            task.with_high_force_scale(bad)

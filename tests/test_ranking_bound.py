@@ -70,3 +70,10 @@ def test_bound_refuses_unknown_ranking(capsys):
     with pytest.raises(SystemExit) as e:
         bound.main(["--rankings", "sensed,luck"])
     assert e.value.code == 2 and "--rankings" in capsys.readouterr().err
+
+
+def test_bound_refuses_non_positive_high_force_scale(capsys):
+    bound = load_script("ranking_bound", "benchmarks")
+    with pytest.raises(SystemExit) as e:
+        bound.main(["--high-force-scale", "0"])
+    assert e.value.code == 2 and "--high-force-scale must be a finite number > 0" in capsys.readouterr().err

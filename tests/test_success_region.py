@@ -26,8 +26,8 @@ def test_true_axis_succeeds_and_a_12_degree_tilt_fails(tmp_path):
     (["--tasks", "open_jar"], "unknown task 'open_jar'"),
     (["--angles-deg", "2,x"], "--angles-deg: expected comma-separated numbers"),
     (["--offsets-cm", "-1"], "--offsets-cm: values must be finite and >= 0"),
-    (["--directions", "0"], "--directions must be >= 1"),
-    (["--high-force-scale", "0"], "--high-force-scale must be > 0"),
+    (["--directions", "0"], "--directions must be an integer >= 1"),
+    (["--high-force-scale", "0"], "--high-force-scale must be a finite number > 0"),
 ])
 def test_bad_arguments_name_the_flag(args, msg, capsys):
     with pytest.raises(SystemExit):
