@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
 # The GPU benchmarks, as run through the device tool (see ../shared/docs/DEVICE.md).
 # Usage on the device machine, from the repository root, with .whl carried:
-#   bash benchmarks/device_session.sh PHASE      (PHASE: cem_bottle | tasks | final | sweep | s3a | s3b | s3c | s3d | s4a | s5 | s6b | s6c | s7 | s7m | s7n | s7b)
+#   bash benchmarks/device_session.sh PHASE      (PHASE: cem_bottle | tasks | final | sweep | s3a | s3b | s3c | s3d | s4a | s5 | s6b | s6c | s7 | s7m | s7n | s7b | s9a | s9b)
 # Results go to $OUT (or runs/device when OUT is unset). Each step has its own time limit
 # so that a slow compile costs one step, not the whole call; bench_cem writes its JSON after
 # every row.
@@ -284,6 +284,38 @@ case "${1:-cem_bottle}" in
     phase_dirs
     for r in "insert_roll 64" "insert_roll 4096" "close_zipper 64" "stir 64"; do set -- $r
       compile_row $1 $2 150; timed 60 --tasks $1 --populations $2 --out $R/bench_cem_$1_$2.json; done
+    ;;
+  s9a)
+    # Session 9, call 1 (~8 min), side by side: paper-size M1 from scratch and from the
+    # primitives-pretrained encoder (the arm that hinted a gain at mid size, session 8),
+    # seeds 0-3 then 4-5, all evaluated with 8-turn TTA (eval.json keeps the plain errors as
+    # no_tta); Table II on open_bottle with TTA beside the first wave. The waits run in
+    # subshells: the packer is a child of this shell and never ends by itself.
+    phase_dirs
+    export EVAL_FLAGS="--tta 8" XLA_PYTHON_CLIENT_PREALLOCATE=false; start_packer
+    log "A: pretraining, wave 1 (seeds 0-3), Table II"
+    (table2_tta 300
+     for s in 0 1 2 3; do train_eval scratch_$s 150 60 --seed $s --nets regression --save-every 2000 & done
+     pretrain 150
+     for s in 0 1 2 3; do train_eval pre_$s 150 60 --seed $s --nets regression --save-every 2000 \
+       --pretrained $R/pre/classification & done
+     wait)
+    log "B: wave 2 (seeds 4-5)"
+    (for s in 4 5; do
+       train_eval scratch_$s 110 50 --seed $s --nets regression --save-every 2000 &
+       train_eval pre_$s 110 50 --seed $s --nets regression --save-every 2000 --pretrained $R/pre/classification &
+     done
+     wait)
+    kill $packer; tail -n 2 $R/pre.log; tail -n 6 $R/scratch_*.log $R/pre_*.log; tail -n 8 $R/self_improve_tta8.log; pack
+    ;;
+  s9b)
+    # Session 9, call 2 on the warm machine: the CEM rows never measured (each compiled alone
+    # first), then open_bottle at 32768 beside C at 8192, to see whether MJX keeps
+    # scaling past 16384.
+    phase_dirs; R=runs/dev9b; mkdir -p $R
+    for r in "insert_roll 64" "insert_roll 4096" "close_zipper 64" "stir 64"; do set -- $r
+      compile_row $1 $2 90; timed 45 --tasks $1 --populations $2 --out $R/bench_cem_$1_$2.json; done
+    timed 150 --tasks open_bottle --populations 32768 --c-populations 8192 --out $R/bench_cem_bottle_32k.json
     ;;
   sweep)
     log sweep open_bottle on one GPU
