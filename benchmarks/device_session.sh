@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
 # The GPU benchmarks, as run through the device tool (see ../shared/docs/DEVICE.md).
 # Usage on the device machine, from the repository root, with .whl carried:
-#   bash benchmarks/device_session.sh PHASE      (PHASE: cem_bottle | tasks | final | sweep | s3a | s3b | s3c | s3d | s4a | s5 | s6b | s6c | s7 | s7m | s7n | s7b | s9a | s9b)
+#   bash benchmarks/device_session.sh PHASE      (PHASE: cem_bottle | tasks | final | sweep | s3a | s3b | s3c | s3d | s4a | s5 | s6b | s6c | s7 | s7m | s7n | s7b | s9a | s9b | s9c)
 # Results go to $OUT (or runs/device when OUT is unset). Each step has its own time limit
 # so that a slow compile costs one step, not the whole call; bench_cem writes its JSON after
 # every row.
@@ -316,6 +316,25 @@ case "${1:-cem_bottle}" in
     for r in "insert_roll 64" "insert_roll 4096" "close_zipper 64" "stir 64"; do set -- $r
       compile_row $1 $2 90; timed 45 --tasks $1 --populations $2 --out $R/bench_cem_$1_$2.json; done
     timed 150 --tasks open_bottle --populations 32768 --c-populations 8192 --out $R/bench_cem_bottle_32k.json
+    ;;
+  s9c)
+    # s9a and s9b cut to one call (~9 min) for when only one machine start is left: (A) side
+    # by side, M1 scratch and primitives-pretrained seeds 0-3 with TTA and the compiles of the
+    # CEM rows never measured; (B) those rows timed alone on the card.
+    phase_dirs
+    export EVAL_FLAGS="--tta 8"; start_packer
+    log "A: M1 scratch vs pretrained seeds 0-3, compiles"
+    (export XLA_PYTHON_CLIENT_PREALLOCATE=false
+     for r in "insert_roll 64" "insert_roll 4096" "close_zipper 64" "stir 64"; do compile_row $r 240 & done
+     for s in 0 1 2 3; do train_eval scratch_$s 150 60 --seed $s --nets regression --save-every 2000 & done
+     pretrain 150
+     for s in 0 1 2 3; do train_eval pre_$s 150 60 --seed $s --nets regression --save-every 2000 \
+       --pretrained $R/pre/classification & done
+     wait)
+    kill $packer; grep -h mjx_compile_s $R/compile_*.log; tail -n 6 $R/scratch_*.log $R/pre_*.log; pack
+    log "B: timed"
+    for r in "insert_roll 64" "insert_roll 4096" "close_zipper 64" "stir 64"; do set -- $r
+      timed 45 --tasks $1 --populations $2 --out $R/bench_cem_$1_$2.json; done
     ;;
   sweep)
     log sweep open_bottle on one GPU
