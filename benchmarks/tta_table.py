@@ -7,12 +7,20 @@ Reads every ``RUN/eval.json`` under the folder (written by ``scripts/evaluate.py
 with K > 1, which keeps the unturned prediction's errors as ``no_tta``) and prints, per run,
 the training object's and the unseen instances' mean angle (deg) and line distance (cm)
 against the true axis, without and with TTA, plus the mean over runs.
+
+    python benchmarks/tta_table.py SCRATCH --paired PRETRAINED
+
+pairs the runs of two folders by the seed their names end in (``m1_3`` with ``prim_3``) and
+prints, per error, both means, the mean paired difference (second minus first) with its
+standard error, in how many pairs the second folder's run is better, and a one-sided sign
+test's p-value: whether a gain is beyond the seed-to-seed spread.
 """
 from __future__ import annotations
 
 import argparse
 import glob
 import json
+import math
 import os
 import sys
 
@@ -42,13 +50,49 @@ def rows_of(root: str) -> list[tuple]:
     return out
 
 
+COLUMNS = ("training plain deg", "training plain cm", "training TTA deg", "training TTA cm",
+           "unseen plain deg", "unseen plain cm", "unseen TTA deg", "unseen TTA cm")
+
+
+def _seed_of(run: str) -> str:
+    return run.rsplit("_", 1)[-1]
+
+
+def paired(first: list[tuple], second: list[tuple]) -> str:
+    """Markdown: per error column, the paired comparison of ``second`` against ``first``
+    (rows of :func:`rows_of`, matched by the seed their run names end in)."""
+    a = {_seed_of(r[0]): np.asarray(r[3:], float) for r in first}
+    b = {_seed_of(r[0]): np.asarray(r[3:], float) for r in second}
+    seeds = sorted(set(a) & set(b))
+    if len(seeds) < 2:
+        raise SystemExit(f"--paired: need at least 2 seeds present in both folders, found {seeds}")
+    A, B = np.stack([a[k] for k in seeds]), np.stack([b[k] for k in seeds])
+    n, d = len(seeds), B - A
+    lines = [f"paired over seeds {', '.join(seeds)} (n = {n}); difference = second - first",
+             "| error | first | second | difference (+- s.e.) | second better | sign test p (one-sided) |",
+             "| --- | --- | --- | --- | --- | --- |"]
+    for j, name in enumerate(COLUMNS):
+        wins = int(np.sum(d[:, j] < 0))
+        p = sum(math.comb(n, k) for k in range(wins, n + 1)) / 2 ** n
+        lines.append(f"| {name} | {A[:, j].mean():.2f} | {B[:, j].mean():.2f} | {d[:, j].mean():+.2f} "
+                     f"(+- {d[:, j].std(ddof=1) / math.sqrt(n):.2f}) | {wins}/{n} | {p:.2f} |")
+    return "\n".join(lines)
+
+
 def main(argv=None) -> int:
     p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("folder", help="folder holding RUN/eval.json files")
+    p.add_argument("--paired", metavar="FOLDER", help="a second folder to compare with, seed by seed")
     args = p.parse_args(argv)
     rows = rows_of(args.folder)
     if not rows:
         raise SystemExit(f"{args.folder}: no */eval.json found")
+    if args.paired:
+        other = rows_of(args.paired)
+        if not other:
+            raise SystemExit(f"{args.paired}: no */eval.json found")
+        print(paired(rows, other))
+        return 0
     k = json.load(open(glob.glob(os.path.join(args.folder, "*", "eval.json"))[0]))["tta"]
     cell = "{:.2f} deg, {:.2f} cm".format
     lab = lambda x: "-" if x is None else f"{x:.2f}"  # noqa: E731

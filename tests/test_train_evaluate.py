@@ -143,3 +143,17 @@ def test_pretrain_bad_arguments(args, msg, tmp_path, capsys):
     with pytest.raises(SystemExit) as e:
         train.main(["--pretrain", "--pretrain-data", "tasks", "--out", str(tmp_path / "p")] + args)
     assert msg in str(e.value.code) + capsys.readouterr().err  # SystemExit(msg) or parser.error
+
+
+def test_tta_table_pairs_runs_by_seed():
+    tt = load_script("tta_table", "benchmarks")
+    err = lambda x: (x,) * 8  # noqa: E731
+    first = [("m1_0", 1000, 1.7, *err(3.0)), ("m1_1", 1000, 1.7, *err(2.0)), ("m1_9", 1000, 1.7, *err(9.0))]
+    second = [("prim_1", 1000, 1.7, *err(1.0)), ("prim_0", 1000, 1.7, *err(3.5))]  # seed 9 unpaired
+    table = tt.paired(first, second)
+    assert "seeds 0, 1 (n = 2)" in table
+    row = next(line for line in table.splitlines() if line.startswith("| unseen TTA deg |"))
+    # means 2.50 vs 2.25; differences +0.5 and -1.0: mean -0.25, s.e. 0.75; one win of two
+    assert row == "| unseen TTA deg | 2.50 | 2.25 | -0.25 (+- 0.75) | 1/2 | 0.75 |"
+    with pytest.raises(SystemExit, match="at least 2 seeds"):
+        tt.paired(first[:1], second)
