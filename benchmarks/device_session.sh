@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
 # The GPU benchmarks, as run through the device tool (see ../shared/docs/DEVICE.md).
 # Usage on the device machine, from the repository root, with .whl carried:
-#   bash benchmarks/device_session.sh PHASE      (PHASE: cem_bottle | tasks | final | sweep | s3a | s3b | s3c | s3d | s4a | s5 | s6b | s6c | s7 | s7m | s7n | s7b | s9a | s9b | s9c | s9d)
+#   bash benchmarks/device_session.sh PHASE      (PHASE: cem_bottle | tasks | final | sweep | s3a | s3b | s3c | s3d | s4a | s5 | s6b | s6c | s7 | s7m | s7n | s7b | s9a | s9b | s9c | s9d | s9e)
 # Results go to $OUT (or runs/device when OUT is unset). Each step has its own time limit
 # so that a slow compile costs one step, not the whole call; bench_cem writes its JSON after
 # every row.
@@ -344,6 +344,18 @@ case "${1:-cem_bottle}" in
      for s in 0 1 2 3; do train_eval scratch_$s 150 60 --seed $s --nets regression --save-every 2000 & done
      pretrain 120
      for s in 0 1 2 3; do train_eval pre_$s 130 50 --seed $s --nets regression --save-every 2000 \
+       --pretrained $R/pre/classification & done
+     wait)
+    kill $packer; tail -n 6 $R/scratch_*.log $R/pre_*.log; pack
+    ;;
+  s9e)
+    # s9d with tighter limits (~4.5 min), for the last few minutes of device time.
+    phase_dirs
+    export EVAL_FLAGS="--tta 8"; start_packer
+    (export XLA_PYTHON_CLIENT_PREALLOCATE=false
+     for s in 0 1 2 3; do train_eval scratch_$s 120 45 --seed $s --nets regression --save-every 2000 & done
+     pretrain 90
+     for s in 0 1 2 3; do train_eval pre_$s 110 45 --seed $s --nets regression --save-every 2000 \
        --pretrained $R/pre/classification & done
      wait)
     kill $packer; tail -n 6 $R/scratch_*.log $R/pre_*.log; pack
