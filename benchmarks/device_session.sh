@@ -44,8 +44,16 @@ table2_tta() { timeout $1 python3 scripts/self_improve.py --task open_bottle --s
   --steps-per-call 200 --width-scale 1 --points 2048 --backend c --tta 8 --out $R/self_improve_tta8 \
   > $R/self_improve_tta8.log 2>&1 & }
 start_packer() { (while sleep 30; do pack; done) & packer=$!; }
+# Session 9: paper-size M1 regression nets, scratch and primitives-pretrained, seeds 0-3, in the
+# background (the caller waits): SCRATCH_TRAIN_S SCRATCH_EVAL_S PRETRAIN_S PRE_TRAIN_S PRE_EVAL_S
+m1_arms() { for s in 0 1 2 3; do train_eval scratch_$s $1 $2 --seed $s --nets regression --save-every 2000 & done
+  pretrain $3
+  for s in 0 1 2 3; do train_eval pre_$s $4 $5 --seed $s --nets regression --save-every 2000 \
+    --pretrained $R/pre/classification & done; }
 # one timed bench_cem call alone on the GPU, then pack: LIMIT_S bench_cem.py-args...
 timed() { local lim=$1; shift; timeout $lim python3 benchmarks/bench_cem.py "$@"; pack; }
+# The CEM rows of docs/benchmarks.md never measured (TASK POPULATION).
+UNMEASURED_ROWS=("insert_roll 64" "insert_roll 4096" "close_zipper 64" "stir 64")
 case "${1:-cem_bottle}" in
   cem_bottle)
     log bench_cem open_bottle
@@ -282,7 +290,7 @@ case "${1:-cem_bottle}" in
   s7b)
     # Session 7, if device time is left: the CEM rows never measured (each compiles first).
     phase_dirs
-    for r in "insert_roll 64" "insert_roll 4096" "close_zipper 64" "stir 64"; do set -- $r
+    for r in "${UNMEASURED_ROWS[@]}"; do set -- $r
       compile_row $1 $2 150; timed 60 --tasks $1 --populations $2 --out $R/bench_cem_$1_$2.json; done
     ;;
   s9a)
@@ -295,10 +303,7 @@ case "${1:-cem_bottle}" in
     export EVAL_FLAGS="--tta 8" XLA_PYTHON_CLIENT_PREALLOCATE=false; start_packer
     log "A: pretraining, wave 1 (seeds 0-3), Table II"
     (table2_tta 300
-     for s in 0 1 2 3; do train_eval scratch_$s 150 60 --seed $s --nets regression --save-every 2000 & done
-     pretrain 150
-     for s in 0 1 2 3; do train_eval pre_$s 150 60 --seed $s --nets regression --save-every 2000 \
-       --pretrained $R/pre/classification & done
+     m1_arms 150 60 150 150 60
      wait)
     log "B: wave 2 (seeds 4-5)"
     (for s in 4 5; do
@@ -313,7 +318,7 @@ case "${1:-cem_bottle}" in
     # first), then open_bottle at 32768 beside C at 8192, to see whether MJX keeps
     # scaling past 16384.
     phase_dirs; R=runs/dev9b; mkdir -p $R
-    for r in "insert_roll 64" "insert_roll 4096" "close_zipper 64" "stir 64"; do set -- $r
+    for r in "${UNMEASURED_ROWS[@]}"; do set -- $r
       compile_row $1 $2 90; timed 45 --tasks $1 --populations $2 --out $R/bench_cem_$1_$2.json; done
     timed 150 --tasks open_bottle --populations 32768 --c-populations 8192 --out $R/bench_cem_bottle_32k.json
     ;;
@@ -325,38 +330,22 @@ case "${1:-cem_bottle}" in
     export EVAL_FLAGS="--tta 8"; start_packer
     log "A: M1 scratch vs pretrained seeds 0-3, compiles"
     (export XLA_PYTHON_CLIENT_PREALLOCATE=false
-     for r in "insert_roll 64" "insert_roll 4096" "close_zipper 64" "stir 64"; do compile_row $r 240 & done
-     for s in 0 1 2 3; do train_eval scratch_$s 150 60 --seed $s --nets regression --save-every 2000 & done
-     pretrain 150
-     for s in 0 1 2 3; do train_eval pre_$s 150 60 --seed $s --nets regression --save-every 2000 \
-       --pretrained $R/pre/classification & done
+     for r in "${UNMEASURED_ROWS[@]}"; do compile_row $r 240 & done
+     m1_arms 150 60 150 150 60
      wait)
     kill $packer; grep -h mjx_compile_s $R/compile_*.log; tail -n 6 $R/scratch_*.log $R/pre_*.log; pack
     log "B: timed"
-    for r in "insert_roll 64" "insert_roll 4096" "close_zipper 64" "stir 64"; do set -- $r
+    for r in "${UNMEASURED_ROWS[@]}"; do set -- $r
       timed 45 --tasks $1 --populations $2 --out $R/bench_cem_$1_$2.json; done
     ;;
-  s9d)
-    # The smallest of session 9 (~5.5 min): s9c's part A without the compiles.
+  s9d|s9e)
+    # The smallest of session 9: s9c's part A without the compiles (s9d ~5.5 min; s9e ~4.5 min
+    # with tighter limits, for the last few minutes of device time).
     phase_dirs
     export EVAL_FLAGS="--tta 8"; start_packer
+    limits="150 60 120 130 50"; [ "$1" = s9e ] && limits="120 45 90 110 45"
     (export XLA_PYTHON_CLIENT_PREALLOCATE=false
-     for s in 0 1 2 3; do train_eval scratch_$s 150 60 --seed $s --nets regression --save-every 2000 & done
-     pretrain 120
-     for s in 0 1 2 3; do train_eval pre_$s 130 50 --seed $s --nets regression --save-every 2000 \
-       --pretrained $R/pre/classification & done
-     wait)
-    kill $packer; tail -n 6 $R/scratch_*.log $R/pre_*.log; pack
-    ;;
-  s9e)
-    # s9d with tighter limits (~4.5 min), for the last few minutes of device time.
-    phase_dirs
-    export EVAL_FLAGS="--tta 8"; start_packer
-    (export XLA_PYTHON_CLIENT_PREALLOCATE=false
-     for s in 0 1 2 3; do train_eval scratch_$s 120 45 --seed $s --nets regression --save-every 2000 & done
-     pretrain 90
-     for s in 0 1 2 3; do train_eval pre_$s 110 45 --seed $s --nets regression --save-every 2000 \
-       --pretrained $R/pre/classification & done
+     m1_arms $limits
      wait)
     kill $packer; tail -n 6 $R/scratch_*.log $R/pre_*.log; pack
     ;;

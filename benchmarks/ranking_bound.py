@@ -66,6 +66,9 @@ def run(a) -> dict:
 
     ft = _finetune_script()
     out = {"config": vars(a).copy(), "runs": []}
+    # Once per run: a scaled copy is a new task object, with its own model, engine and scorer
+    # to compile.
+    tasks = {name: get_task(name).with_high_force_scale(a.high_force_scale) for name in a.tasks}
     for seed in a.seeds:
         _, fa = ft.parse(["--budget", "paper", "--init", "demo", "--demo-noise-level", str(a.noise_level),
                        "--backend", "c", "--seed", str(seed), "--trials", str(a.trials)])
@@ -74,7 +77,7 @@ def run(a) -> dict:
             rng, key = np.random.default_rng(seed), jax.random.PRNGKey(seed)  # finetune.py's stream
             t0, trials = time.time(), []
             for name in a.tasks:
-                task = get_task(name).with_high_force_scale(a.high_force_scale)
+                task = tasks[name]
                 for trial in range(a.trials):
                     pose = task.sample_pose(rng)
                     init, unc = ft.initial_action(task, pose, fa, rng)
