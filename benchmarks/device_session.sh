@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
 # The GPU benchmarks, as run through the device tool (see ../shared/docs/DEVICE.md).
 # Usage on the device machine, from the repository root, with .whl carried:
-#   bash benchmarks/device_session.sh PHASE      (PHASE: cem_bottle | tasks | final | sweep | s3a | s3b | s3c | s3d | s4a | s5 | s6b | s6c | s7 | s7m | s7n | s7b | s9a | s9b | s9c | s9d | s9e)
+#   bash benchmarks/device_session.sh PHASE      (PHASE: cem_bottle | tasks | final | sweep | s3a | s3b | s3c | s3d | s4a | s5 | s6b | s6c | s7 | s7m | s7n | s7b | s9a | s9b | s9c | s9d | s9e | s10)
 # Results go to $OUT (or runs/device when OUT is unset). Each step has its own time limit
 # so that a slow compile costs one step, not the whole call; bench_cem writes its JSON after
 # every row.
@@ -348,6 +348,13 @@ case "${1:-cem_bottle}" in
      m1_arms $limits
      wait)
     kill $packer; tail -n 6 $R/scratch_*.log $R/pre_*.log; pack
+    ;;
+  s10)
+    # The last ~2.5 min of device time (session 10): the never-measured 64-candidate rows,
+    # each compiled then timed alone, a tarball after each.
+    phase_dirs
+    for r in "${UNMEASURED_ROWS[@]}"; do set -- $r; [ $2 = 64 ] || continue
+      compile_row $1 $2 50; timed 25 --tasks $1 --populations $2 --out $R/bench_cem_$1_$2.json; done
     ;;
   sweep)
     log sweep open_bottle on one GPU
