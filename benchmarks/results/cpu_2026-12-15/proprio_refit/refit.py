@@ -4,7 +4,7 @@ failed episode land nearer the true axis than the commanded one?"""
 import sys, numpy as np, jax, jax.numpy as jnp
 from tasks import get_task
 from tasks.base import world_to_sim
-from screwjax import execute as ex, extract, screw
+from screwjax import execute as ex, extract
 from screwjax.engines import valid_until_diverged
 from screwjax.finetune import axis_errors
 from screwjax.lie import rot_axis_angle
