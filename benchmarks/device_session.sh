@@ -54,6 +54,11 @@ m1_arms() { for s in 0 1 2 3; do train_eval scratch_$s $1 $2 --seed $s --nets re
 timed() { local lim=$1; shift; timeout $lim python3 benchmarks/bench_cem.py "$@"; pack; }
 # The CEM rows of docs/benchmarks.md never measured (TASK POPULATION).
 UNMEASURED_ROWS=("insert_roll 64" "insert_roll 4096" "close_zipper 64" "stir 64")
+# each of those rows compiled, then timed alone, a tarball after each: COMPILE_S TIMED_S [POPULATION]
+# (with POPULATION, only the rows of that population)
+measure_rows() { local cl=$1 tl=$2 only=${3:-} r
+  for r in "${UNMEASURED_ROWS[@]}"; do set -- $r; [ -z "$only" ] || [ "$2" = "$only" ] || continue
+    compile_row $1 $2 $cl; timed $tl --tasks $1 --populations $2 --out $R/bench_cem_$1_$2.json; done; }
 case "${1:-cem_bottle}" in
   cem_bottle)
     log bench_cem open_bottle
@@ -289,9 +294,7 @@ case "${1:-cem_bottle}" in
     ;;
   s7b)
     # Session 7, if device time is left: the CEM rows never measured (each compiles first).
-    phase_dirs
-    for r in "${UNMEASURED_ROWS[@]}"; do set -- $r
-      compile_row $1 $2 150; timed 60 --tasks $1 --populations $2 --out $R/bench_cem_$1_$2.json; done
+    phase_dirs; measure_rows 150 60
     ;;
   s9a)
     # Session 9, call 1 (~8 min), side by side: paper-size M1 from scratch and from the
@@ -318,8 +321,7 @@ case "${1:-cem_bottle}" in
     # first), then open_bottle at 32768 beside C at 8192, to see whether MJX keeps
     # scaling past 16384.
     phase_dirs; R=runs/dev9b; mkdir -p $R
-    for r in "${UNMEASURED_ROWS[@]}"; do set -- $r
-      compile_row $1 $2 90; timed 45 --tasks $1 --populations $2 --out $R/bench_cem_$1_$2.json; done
+    measure_rows 90 45
     timed 150 --tasks open_bottle --populations 32768 --c-populations 8192 --out $R/bench_cem_bottle_32k.json
     ;;
   s9c)
@@ -352,9 +354,7 @@ case "${1:-cem_bottle}" in
   s10)
     # The last ~2.5 min of device time (session 10): the never-measured 64-candidate rows,
     # each compiled then timed alone, a tarball after each.
-    phase_dirs
-    for r in "${UNMEASURED_ROWS[@]}"; do set -- $r; [ $2 = 64 ] || continue
-      compile_row $1 $2 50; timed 25 --tasks $1 --populations $2 --out $R/bench_cem_$1_$2.json; done
+    phase_dirs; measure_rows 50 25 64
     ;;
   sweep)
     log sweep open_bottle on one GPU

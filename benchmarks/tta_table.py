@@ -63,7 +63,7 @@ def paired(first: list[tuple], second: list[tuple]) -> str:
     (rows of :func:`rows_of`, matched by the seed their run names end in)."""
     a = {_seed_of(r[0]): np.asarray(r[3:], float) for r in first}
     b = {_seed_of(r[0]): np.asarray(r[3:], float) for r in second}
-    seeds = sorted(set(a) & set(b))
+    seeds = sorted(set(a) & set(b), key=lambda k: (len(k), k))  # 2 before 10
     if len(seeds) < 2:
         raise SystemExit(f"--paired: need at least 2 seeds present in both folders, found {seeds}")
     A, B = np.stack([a[k] for k in seeds]), np.stack([b[k] for k in seeds])
@@ -79,19 +79,21 @@ def paired(first: list[tuple], second: list[tuple]) -> str:
     return "\n".join(lines)
 
 
+def _rows_or_exit(folder: str) -> list[tuple]:
+    rows = rows_of(folder)
+    if not rows:
+        raise SystemExit(f"{folder}: no */eval.json found")
+    return rows
+
+
 def main(argv=None) -> int:
     p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("folder", help="folder holding RUN/eval.json files")
     p.add_argument("--paired", metavar="FOLDER", help="a second folder to compare with, seed by seed")
     args = p.parse_args(argv)
-    rows = rows_of(args.folder)
-    if not rows:
-        raise SystemExit(f"{args.folder}: no */eval.json found")
+    rows = _rows_or_exit(args.folder)
     if args.paired:
-        other = rows_of(args.paired)
-        if not other:
-            raise SystemExit(f"{args.paired}: no */eval.json found")
-        print(paired(rows, other))
+        print(paired(rows, _rows_or_exit(args.paired)))
         return 0
     k = json.load(open(glob.glob(os.path.join(args.folder, "*", "eval.json"))[0]))["tta"]
     cell = "{:.2f} deg, {:.2f} cm".format

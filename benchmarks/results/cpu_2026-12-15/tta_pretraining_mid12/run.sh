@@ -1,12 +1,6 @@
-cd /work/main
-C="--width-scale 0.5 --points 1024 --lr-halve-every 250 --no-progress"
-date
-for s in 8 9 10 11; do
-  for arm in prim m1; do
-    P=""; [ $arm = prim ] && P="--pretrained /tmp/mid8/pre_prim/classification"
-    python scripts/train.py --task open_bottle --steps 1000 $C --nets regression --seed $s $P --out /tmp/mid10/${arm}_$s > /tmp/mid10/${arm}_$s.log 2>&1
-    python scripts/evaluate.py --checkpoint /tmp/mid10/${arm}_$s --task open_bottle --poses 10 --seed 1 --tta 8 --out /tmp/mid10/${arm}_$s/eval.json >> /tmp/mid10/${arm}_$s.log 2>&1
-    date
-  done
-done
-echo ALLDONE
+# What ran (session 10): the mid8 folder's run.sh with seeds 8-11 and /tmp/mid10 as the output folder
+# (the primitives checkpoint is the one that script names, /tmp/mid8/pre_prim).
+mkdir -p /tmp/mid10
+sed -e 's/for s in 4 5 6 7/for s in 8 9 10 11/' -e 's#/tmp/mid9#/tmp/mid10#g' \
+  benchmarks/results/cpu_2026-12-15/tta_pretraining_mid8/run.sh > /tmp/mid10/run.sh
+bash /tmp/mid10/run.sh > /tmp/mid10/run.log 2>&1
