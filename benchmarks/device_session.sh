@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
 # The GPU benchmarks, as run through the device tool (see ../shared/docs/DEVICE.md).
 # Usage on the device machine, from the repository root, with .whl carried:
-#   bash benchmarks/device_session.sh PHASE      (PHASE: cem_bottle | tasks | final | sweep | s3a | s3b | s3c | s3d | s4a | s5 | s6b | s6c | s7 | s7m | s7n | s7b | s9a | s9b | s9c | s9d | s9e | s10)
+#   bash benchmarks/device_session.sh PHASE      (PHASE: cem_bottle | tasks | final | sweep | s3a | s3b | s3c | s3d | s4a | s5 | s6b | s6c | s7 | s7m | s7n | s7b | s9a | s9b | s9c | s9d | s10)
 # Results go to $OUT (or runs/device when OUT is unset). Each step has its own time limit
 # so that a slow compile costs one step, not the whole call; bench_cem writes its JSON after
 # every row.
@@ -53,7 +53,8 @@ m1_arms() { for s in 0 1 2 3; do train_eval scratch_$s $1 $2 --seed $s --nets re
 # one timed bench_cem call alone on the GPU, then pack: LIMIT_S bench_cem.py-args...
 timed() { local lim=$1; shift; timeout $lim python3 benchmarks/bench_cem.py "$@"; pack; }
 # The CEM rows of docs/benchmarks.md never measured (TASK POPULATION).
-UNMEASURED_ROWS=("insert_roll 64" "insert_roll 4096" "close_zipper 64" "stir 64")
+# (close_zipper 64 was measured by s10 in session 11.)
+UNMEASURED_ROWS=("insert_roll 64" "insert_roll 4096" "stir 64")
 # each of those rows compiled, then timed alone, a tarball after each: COMPILE_S TIMED_S [POPULATION]
 # (with POPULATION, only the rows of that population)
 measure_rows() { local cl=$1 tl=$2 only=${3:-} r
@@ -340,21 +341,26 @@ case "${1:-cem_bottle}" in
     for r in "${UNMEASURED_ROWS[@]}"; do set -- $r
       timed 45 --tasks $1 --populations $2 --out $R/bench_cem_$1_$2.json; done
     ;;
-  s9d|s9e)
-    # The smallest of session 9: s9c's part A without the compiles (s9d ~5.5 min; s9e ~4.5 min
-    # with tighter limits, for the last few minutes of device time).
+  s9d)
+    # The smallest of session 9: s9c's part A without the compiles (~5.5 min). (Its sibling
+    # s9e, the same with limits 120 45 90 110 45, ran once on a freshly started H100 in
+    # session 11 and every step hit its limit: the four scratch trainings side by side did not
+    # finish 2000 steps in 120 s, nor the pretraining 4000 in 90 s (the pretrained trainings
+    # started from its last intermediate checkpoint and were stopped at 110 s); s9e was removed.)
     phase_dirs
     export EVAL_FLAGS="--tta 8"; start_packer
-    limits="150 60 120 130 50"; [ "$1" = s9e ] && limits="120 45 90 110 45"
     (export XLA_PYTHON_CLIENT_PREALLOCATE=false
-     m1_arms $limits
+     m1_arms 150 60 120 130 50
      wait)
     kill $packer; tail -n 6 $R/scratch_*.log $R/pre_*.log; pack
     ;;
   s10)
-    # The last ~2.5 min of device time (session 10): the never-measured 64-candidate rows,
-    # each compiled then timed alone, a tarball after each.
-    phase_dirs; measure_rows 50 25 64
+    # The last ~3 min of device time (session 10): the never-measured 64-candidate rows,
+    # each compiled then timed alone, a tarball after each. Run once in session 11 with limits
+    # 50 25 on a warm H100: close_zipper compiled in 38 s and its timed row (13 s to load the
+    # compile from the cache, 2.3 s of epochs) finished; insert_roll compiled in 40 s but its
+    # timed row did not finish in 25 s, and stir did not compile in 50 s. Now 70 45.
+    phase_dirs; measure_rows 70 45 64
     ;;
   sweep)
     log sweep open_bottle on one GPU
