@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
 # The GPU benchmarks, as run through the device tool (see ../shared/docs/DEVICE.md).
 # Usage on the device machine, from the repository root, with .whl carried:
-#   bash benchmarks/device_session.sh PHASE      (PHASE: cem_bottle | tasks | final | sweep | s3a | s3b | s3c | s3d | s4a | s5 | s6b | s6c | s7 | s7m | s7n | s7b | s9a | s9b | s9c | s9d | s10)
+#   bash benchmarks/device_session.sh PHASE      (PHASE: cem_bottle | tasks | final | sweep | s3a | s3b | s3c | s3d | s4a | s5 | s6b | s6c | s7 | s7m | s7n | s7b | s9a | s9b | s9c | s9d | s10 | s12a | s12b)
 # Results go to $OUT (or runs/device when OUT is unset). Each step has its own time limit
 # so that a slow compile costs one step, not the whole call; bench_cem writes its JSON after
 # every row.
@@ -29,11 +29,15 @@ sweep_task() { timeout $2 python3 scripts/sweep.py --tasks $1 --noise-levels 1 2
 compile_row() { timeout $3 python3 benchmarks/bench_cem.py --tasks $1 --populations $2 --compile-only \
   --out $R/c_$1_$2.json > $R/compile_$1_$2.log 2>&1; }
 # paper-size M1 on open_bottle and its evaluation: NAME TRAIN_LIMIT_S EVAL_LIMIT_S [train.py flags]
+# (The log gets the clock time before each step: train.py --no-progress logs its steps' times.)
 train_eval() { local n=$1 tl=$2 el=$3; shift 3
-  timeout $tl python3 scripts/train.py --task open_bottle --steps 2000 --no-progress "$@" --out $R/$n > $R/$n.log 2>&1
+  echo "== $(date +%T) train $n" > $R/$n.log
+  timeout $tl python3 scripts/train.py --task open_bottle --steps 2000 --no-progress "$@" --out $R/$n >> $R/$n.log 2>&1
+  echo "== $(date +%T) evaluate $n" >> $R/$n.log
   timeout $el python3 scripts/evaluate.py --task open_bottle --poses 10 --seed 1 --checkpoint $R/$n --label $n \
     ${EVAL_FLAGS:-} --out $R/$n/eval.json >> $R/$n.log 2>&1; }
-pretrain() { timeout $1 python3 scripts/train.py --pretrain --steps 4000 --no-progress --out $R/pre > $R/pre.log 2>&1; }
+pretrain() { echo "== $(date +%T) pretrain" > $R/pre.log
+  timeout $1 python3 scripts/train.py --pretrain --steps 4000 --no-progress --out $R/pre >> $R/pre.log 2>&1; }
 # the result folder and compilation cache of a pending phase
 phase_dirs() { R=runs/dev; mkdir -p $R; export SCREWJAX_CACHE=$PWD/runs/jaxcache; }
 # Session 7 building blocks: paper-size M1 scratch seeds 0-3 in the background (TRAIN_LIMIT_S
@@ -353,6 +357,35 @@ case "${1:-cem_bottle}" in
      m1_arms 150 60 120 130 50
      wait)
     kill $packer; tail -n 6 $R/scratch_*.log $R/pre_*.log; pack
+    ;;
+  s12a)
+    # Session 12, call 1 (<= 9 min): paper-size M1 scratch vs primitives-pretrained with
+    # 8-turn TTA, staged because s9e's five trainings side by side on a fresh machine hit every
+    # limit: (A) the pretraining beside one scratch net, which fill the compilation cache
+    # (camera, demo fit, train and eval steps); (B) three scratch and two pretrained nets side
+    # by side from the warm cache. s12b does the rest on the warm machine.
+    phase_dirs
+    export EVAL_FLAGS="--tta 8" XLA_PYTHON_CLIENT_PREALLOCATE=false; start_packer
+    log "A: pretraining + scratch_0"
+    (pretrain 240 & train_eval scratch_0 240 90 --seed 0 --nets regression --save-every 2000 & wait)
+    log "B: scratch 1-3, pre 0-1"
+    (for s in 1 2 3; do train_eval scratch_$s 150 60 --seed $s --nets regression --save-every 2000 & done
+     for s in 0 1; do train_eval pre_$s 150 60 --seed $s --nets regression --save-every 2000 \
+       --pretrained $R/pre/classification & done
+     wait)
+    kill $packer; grep -h -E "^==|step (500|2000)/" $R/*.log; pack
+    ;;
+  s12b)
+    # Session 12, call 2 on the warm machine after s12a (<= 5 min): pre 2-5 and scratch 4-5
+    # side by side, Table II on open_bottle with TTA beside them.
+    phase_dirs
+    export EVAL_FLAGS="--tta 8" XLA_PYTHON_CLIENT_PREALLOCATE=false; start_packer
+    (table2_tta 290
+     for s in 4 5; do train_eval scratch_$s 180 60 --seed $s --nets regression --save-every 2000 & done
+     for s in 2 3 4 5; do train_eval pre_$s 180 60 --seed $s --nets regression --save-every 2000 \
+       --pretrained $R/pre/classification & done
+     wait)
+    kill $packer; grep -h -E "^==|step (500|2000)/" $R/*.log; tail -n 8 $R/self_improve_tta8.log; pack
     ;;
   s10)
     # The last ~3 min of device time (session 10): the never-measured 64-candidate rows,

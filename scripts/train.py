@@ -276,10 +276,19 @@ def main(argv=None) -> int:
         start = int(state.step)
         bar = tqdm(total=args.steps, initial=start, desc=name, disable=args.no_progress, unit="step")
 
-        def progress(step, loss, bar=bar):
+        t0 = time.time()
+        # Without a bar (batch jobs, the GPU sessions) a line after the first chunk (its time
+        # is mostly the compile) and at every quarter tells where a run that hit a time limit was.
+        quarter = max(1, args.steps // 4)
+        logged = [start]
+
+        def progress(step, loss, bar=bar, name=name):
             bar.update(step - bar.n)
             bar.set_postfix(loss=f"{loss:.4g}")
-        t0 = time.time()
+            if args.no_progress and (logged[0] == start or step // quarter > logged[0] // quarter
+                                     or step == args.steps):
+                print(f"[{name}] step {step}/{args.steps} loss {loss:.4g} ({time.time() - t0:.1f} s)", flush=True)
+                logged[0] = step
         state = tr.train(state, args.steps, args.steps_per_call, checkpoint_dir=ckpt, save_every=args.save_every,
                          progress=progress, extra_meta=dict(source=source, pretrained=args.pretrained))
         bar.close()
