@@ -363,14 +363,15 @@ case "${1:-cem_bottle}" in
     # 8-turn TTA, staged because s9e's five trainings side by side on a fresh machine hit every
     # limit: (A) the pretraining beside one scratch net, which fill the compilation cache
     # (camera, demo fit, train and eval steps); (B) three scratch and two pretrained nets side
-    # by side from the warm cache. s12b does the rest on the warm machine.
+    # by side from the warm cache. s12b does the rest on the warm machine. The evaluations
+    # cover open_bottle's seven bottles (instances 4-6, other shapes, added in session 12).
     phase_dirs
     export EVAL_FLAGS="--tta 8" XLA_PYTHON_CLIENT_PREALLOCATE=false; start_packer
     log "A: pretraining + scratch_0"
-    (pretrain 240 & train_eval scratch_0 240 90 --seed 0 --nets regression --save-every 2000 & wait)
+    (pretrain 200 & train_eval scratch_0 200 110 --seed 0 --nets regression --save-every 2000 & wait)
     log "B: scratch 1-3, pre 0-1"
-    (for s in 1 2 3; do train_eval scratch_$s 150 60 --seed $s --nets regression --save-every 2000 & done
-     for s in 0 1; do train_eval pre_$s 150 60 --seed $s --nets regression --save-every 2000 \
+    (for s in 1 2 3; do train_eval scratch_$s 150 80 --seed $s --nets regression --save-every 2000 & done
+     for s in 0 1; do train_eval pre_$s 150 80 --seed $s --nets regression --save-every 2000 \
        --pretrained $R/pre/classification & done
      wait)
     kill $packer; grep -h -E "^==|step (500|2000)/" $R/*.log; pack
@@ -381,8 +382,8 @@ case "${1:-cem_bottle}" in
     phase_dirs
     export EVAL_FLAGS="--tta 8" XLA_PYTHON_CLIENT_PREALLOCATE=false; start_packer
     (table2_tta 290
-     for s in 4 5; do train_eval scratch_$s 180 60 --seed $s --nets regression --save-every 2000 & done
-     for s in 2 3 4 5; do train_eval pre_$s 180 60 --seed $s --nets regression --save-every 2000 \
+     for s in 4 5; do train_eval scratch_$s 180 80 --seed $s --nets regression --save-every 2000 & done
+     for s in 2 3 4 5; do train_eval pre_$s 180 80 --seed $s --nets regression --save-every 2000 \
        --pretrained $R/pre/classification & done
      wait)
     kill $packer; grep -h -E "^==|step (500|2000)/" $R/*.log; tail -n 8 $R/self_improve_tta8.log; pack

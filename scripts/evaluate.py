@@ -74,7 +74,8 @@ def test_instances(args) -> tuple[dict, dict]:
                 a = task.true_action(pose, inst)
                 exs.append(learn.Example(obs.points[i], obs.labels[i], np.asarray(a.s_hat, np.float32),
                                          np.asarray(a.q, np.float32), np.asarray(a.g_l), np.asarray(a.g_r)))
-            name = "training object" if inst == 0 else f"instance {inst}"
+            shape = task.instances[inst].get("shape")
+            name = "training object" if inst == 0 else f"instance {inst}" + (f" ({shape})" if shape else "")
             out[name], pose_lists[name] = exs, poses
         return out, pose_lists
     raise SystemExit("give a data source: --task NAME, --synthetic bottle or --demo-dir DIR")

@@ -49,13 +49,18 @@ class OpenBottle(Task):
         dict(radius=0.030, height=0.22, cap=0.014, thread_turn=3.4, friction=0.10),
         dict(radius=0.042, height=0.15, cap=0.019, thread_turn=3.2, friction=0.07),
         dict(radius=0.038, height=0.25, cap=0.015, thread_turn=3.6, friction=0.09),
+        # Unseen bottles of other shapes (session 12): instances 1-3 differ from the training
+        # bottle only in size, so they test little of what an encoder learned about shape.
+        dict(radius=0.030, height=0.20, cap=0.015, thread_turn=3.4, friction=0.08, shape="square"),
+        dict(radius=0.042, height=0.20, cap=0.013, thread_turn=3.4, friction=0.09, shape="shouldered"),
+        dict(radius=0.022, height=0.17, cap=0.017, thread_turn=3.3, friction=0.08, shape="flask"),
     )
 
     def object_parts(self, p):
         r, h, c = p["radius"], p["height"], p["cap"]
         body = f"""
     <body name="obj_base" mocap="true" pos="0.45 0 0">
-      <geom name="bottle" type="cylinder" size="{r} {h / 2}" pos="0 0 {h / 2}" rgba="0.2 0.45 0.8 1"/>
+      {_bottle_body(p.get("shape", "cylinder"), r, h)}
       <geom name="neck" type="cylinder" size="{0.8 * c} 0.012" pos="0 0 {h + 0.01}" rgba="0.2 0.45 0.8 1"/>
       <body name="cap" pos="0 0 {h + 0.02}">
         <joint name="cap_turn" type="hinge" axis="0 0 1" frictionloss="{p['friction']}" damping="0.02" armature="0.0005"/>
@@ -79,3 +84,26 @@ class OpenBottle(Task):
 
     def progress(self, obj, p):
         return obj[:, 0] / p["thread_turn"]
+
+
+def _bottle_body(shape: str, r: float, h: float) -> str:
+    """The bottle's MJCF geoms below the neck; ``bottle`` is the one the left pads hold.
+
+    ``cylinder``: radius ``r``. ``square``: a square prism of half-width ``r``. ``shouldered``:
+    a cylinder of radius ``r`` up to 0.6 ``h``, a rounded shoulder (ellipsoid) and a narrow upper
+    part (0.55 ``r``). ``flask``: a flat box, half-width ``r`` between the pads and 2.2 ``r``
+    across them. Only ``bottle`` has contact pairs; the other geoms are seen by the camera.
+    """
+    blue = 'rgba="0.2 0.45 0.8 1"'
+    if shape == "cylinder":
+        return f'<geom name="bottle" type="cylinder" size="{r} {h / 2}" pos="0 0 {h / 2}" {blue}/>'
+    if shape == "square":
+        return f'<geom name="bottle" type="box" size="{r} {r} {h / 2}" pos="0 0 {h / 2}" {blue}/>'
+    if shape == "shouldered":
+        lo = 0.6 * h
+        return (f'<geom name="bottle" type="cylinder" size="{r} {lo / 2}" pos="0 0 {lo / 2}" {blue}/>\n'
+                f'      <geom name="shoulder" type="ellipsoid" size="{r} {r} {0.5 * r}" pos="0 0 {lo}" {blue}/>\n'
+                f'      <geom name="upper" type="cylinder" size="{0.55 * r} {(h - lo) / 2}" pos="0 0 {(h + lo) / 2}" {blue}/>')
+    if shape == "flask":
+        return f'<geom name="bottle" type="box" size="{2.2 * r} {r} {h / 2}" pos="0 0 {h / 2}" {blue}/>'
+    raise ValueError(f"unknown bottle shape {shape!r}; accepted: cylinder, square, shouldered, flask")

@@ -49,6 +49,25 @@ def test_true_axis_succeeds_at_novel_poses(bottle_batch):
     assert s.success[:3].all() and (s.waypoints[:3] == K).all() and (s.failure[:3] == 0).all()
 
 
+def test_every_bottle_opens_with_its_true_axis():
+    # Instances 4-6 are bottles of other shapes (square, shouldered, flask): each must be a
+    # working task instance (true action opens it), not only a shape for the camera.
+    task = get_task("open_bottle")
+    pose = task.sample_pose(np.random.default_rng(5))
+    shapes = [task.instances[i].get("shape", "cylinder") for i in range(len(task.instances))]
+    assert {"square", "shouldered", "flask"} <= set(shapes)
+    for i in range(len(task.instances)):
+        sig = jax.tree.map(np.asarray, execute(task, stack([task.true_action(pose, i)]), [pose], instance=i,
+                                               backend="c"))
+        assert sig.success[0] and sig.waypoints[0] == K, (i, shapes[i], sig.failure[0])
+
+
+def test_unknown_bottle_shape_is_refused():
+    from tasks.open_bottle import _bottle_body
+    with pytest.raises(ValueError, match="accepted: cylinder, square, shouldered, flask"):
+        _bottle_body("cone", 0.03, 0.2)
+
+
 def test_wrong_axes_fail_physically(bottle_batch):
     s = bottle_batch
     # 25 deg tilt and 4 cm shift: the hinge refuses the motion -> force limit or slipped grasp.
