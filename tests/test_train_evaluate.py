@@ -64,7 +64,8 @@ def test_evaluate_reports_truth_and_label(trained, tmp_path, capsys):
                           "--camera-size", "48x48", "--tta", "1", "--out", str(out)]) == 0
     res = json.loads(out.read_text())
     rows = res["per_instance"]
-    assert list(rows) == ["training object", "instance 1", "instance 2", "instance 3"]
+    assert list(rows) == ["training object", "instance 1", "instance 2", "instance 3", "instance 4 (square)",
+                          "instance 5 (shouldered)", "instance 6 (flask)"]
     for v in rows.values():
         assert len(v["per_pose"]) == 2 and np.isfinite(v["axis_error_deg"]) and "contacts" in v
     train_row = rows["training object"]
