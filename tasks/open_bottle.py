@@ -92,7 +92,7 @@ def _bottle_body(shape: str, r: float, h: float) -> str:
     ``cylinder``: radius ``r``. ``square``: a square prism of half-width ``r``. ``shouldered``:
     a cylinder of radius ``r`` up to 0.6 ``h``, a rounded shoulder (ellipsoid) and a narrow upper
     part (0.55 ``r``). ``flask``: a flat box, half-width ``r`` between the pads and 2.2 ``r``
-    across them. Only ``bottle`` has contact pairs; the other geoms are seen by the camera.
+    along the left hand's approach. Only ``bottle`` has contact pairs; the other geoms are seen by the camera.
     """
     blue = 'rgba="0.2 0.45 0.8 1"'
     if shape == "cylinder":
