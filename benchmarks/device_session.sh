@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
 # The GPU benchmarks, as run through the device tool (see ../shared/docs/DEVICE.md).
 # Usage on the device machine, from the repository root, with .whl carried:
-#   bash benchmarks/device_session.sh PHASE      (PHASE: cem_bottle | tasks | final | sweep | s3a | s3b | s3c | s3d | s4a | s5 | s6b | s6c | s7 | s7m | s7n | s7b | s9a | s9b | s9c | s9d | s10 | s12a | s12b)
+#   bash benchmarks/device_session.sh PHASE      (PHASE: cem_bottle | tasks | final | sweep | s3a | s3b | s3c | s3d | s4a | s5 | s6b | s6c | s7 | s7m | s7n | s7b | s9a | s9b | s9c | s9d | s10 | s12a | s12n | s12b)
 # Results go to $OUT (or runs/device when OUT is unset). Each step has its own time limit
 # so that a slow compile costs one step, not the whole call; bench_cem writes its JSON after
 # every row.
@@ -374,6 +374,14 @@ case "${1:-cem_bottle}" in
      for s in 0 1; do train_eval pre_$s 150 80 --seed $s --nets regression --save-every 2000 \
        --pretrained $R/pre/classification & done
      wait)
+    kill $packer; grep -h -E "^==|step (500|2000)/" $R/*.log; pack
+    ;;
+  s12n)
+    # The smallest of session 12 (<= 5.5 min): paper-size M1 scratch seeds 0-1 side by side
+    # with 8-turn TTA on the seven bottles, nothing else on the card.
+    phase_dirs
+    export EVAL_FLAGS="--tta 8" XLA_PYTHON_CLIENT_PREALLOCATE=false; start_packer
+    (for s in 0 1; do train_eval scratch_$s 200 110 --seed $s --nets regression --save-every 2000 & done; wait)
     kill $packer; grep -h -E "^==|step (500|2000)/" $R/*.log; pack
     ;;
   s12b)
