@@ -29,7 +29,9 @@ sweep_task() { timeout $2 python3 scripts/sweep.py --tasks $1 --noise-levels 1 2
 compile_row() { timeout $3 python3 benchmarks/bench_cem.py --tasks $1 --populations $2 --compile-only \
   --out $R/c_$1_$2.json > $R/compile_$1_$2.log 2>&1; }
 # paper-size M1 on open_bottle and its evaluation: NAME TRAIN_LIMIT_S EVAL_LIMIT_S [train.py flags]
-# (The log gets the clock time before each step: train.py --no-progress logs its steps' times.)
+# (The log gets the clock time before each step: train.py --no-progress logs its steps' times.
+# Since session 12 the evaluation covers open_bottle's seven bottles; the eval limits of the
+# phases before s12a were set for four.)
 train_eval() { local n=$1 tl=$2 el=$3; shift 3
   echo "== $(date +%T) train $n" > $R/$n.log
   timeout $tl python3 scripts/train.py --task open_bottle --steps 2000 --no-progress "$@" --out $R/$n >> $R/$n.log 2>&1
@@ -359,6 +361,7 @@ case "${1:-cem_bottle}" in
     kill $packer; tail -n 6 $R/scratch_*.log $R/pre_*.log; pack
     ;;
   s12a)
+    # (s12a, s12n, s12b: prepared in session 12, not run yet: no machine could be started.)
     # Session 12, call 1 (<= 9 min): paper-size M1 scratch vs primitives-pretrained with
     # 8-turn TTA, staged because s9e's five trainings side by side on a fresh machine hit every
     # limit: (A) the pretraining beside one scratch net, which fill the compilation cache

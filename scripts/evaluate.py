@@ -9,6 +9,8 @@
 ``axis_error_cm`` (mean over N novel poses of the training object), the same for every
 instance (``per_instance``; for ``--synthetic bottle``: the training bottle and three
 unseen bottles of other radius / height), and contact IoU when a segmentation net exists.
+``unseen_axis_error_*`` is the mean over every unseen instance: for ``open_bottle`` the six
+bottles 1-6 since session 12 (1-3 other sizes, 4-6 other shapes), the three of 1-3 before.
 
 With ``--task`` and a net trained by ``train.py --task`` on the same task, the training
 object's row also says how far the predictions are from the net's own training label
