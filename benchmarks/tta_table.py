@@ -23,20 +23,24 @@ import json
 import math
 import os
 import sys
+from typing import Optional, Sequence
 
 import numpy as np
 
 
-def rows_of(root: str) -> list[tuple]:
-    """``(run, step, label_deg, 8 errors)`` per ``root/*/eval.json``; errors in the order
-    training plain (deg, cm), training TTA, unseen plain, unseen TTA."""
+def rows_of(root: str, runs: str = "*", unseen_instances: Optional[Sequence[int]] = None) -> list[tuple]:
+    """``(run, step, label_deg, 8 errors)`` per ``root/RUNS/eval.json``; errors in the order
+    training plain (deg, cm), training TTA, unseen plain, unseen TTA. ``unseen_instances``
+    (1-based, in evaluation order) restricts the unseen mean to those instances; default all."""
     out = []
-    for path in sorted(glob.glob(os.path.join(root, "*", "eval.json"))):
+    for path in sorted(glob.glob(os.path.join(root, runs, "eval.json"))):
         r = json.load(open(path))
         if r.get("tta", 1) < 2:
             raise SystemExit(f"{path}: evaluated without --tta K > 1, so it holds no plain/TTA pair")
         pi = r["per_instance"]
         first, *unseen = pi.values()
+        if unseen_instances is not None:
+            unseen = [unseen[i - 1] for i in unseen_instances]
 
         def pair(v, plain):
             x = v["no_tta"] if plain else v
