@@ -413,6 +413,9 @@ class TrainConfig:
     net always uses NLL, the classifier cross-entropy). ``lr_halve_every``: steps between
     learning-rate halvings (floor ``min_lr``). Weight decay is PyTorch-Adam-style L2 added
     to the gradient (``optax.add_decayed_weights`` before ``adam``), as in the authors' code.
+    ``encoder_lr_scale``: the encoder's steps are this fraction of the rest's (1: one learning
+    rate, the paper's; 0: a frozen encoder, whose BatchNorm statistics still follow the data),
+    for fine-tuning a pretrained encoder on one demonstration without overwriting it.
     """
 
     loss: str = "mse"
@@ -425,10 +428,13 @@ class TrainConfig:
     ft_reg_weight: float = 1e-3
     seed: int = 0
     augment: aug.AugmentConfig = aug.AugmentConfig()
+    encoder_lr_scale: float = 1.0
 
     def __post_init__(self):
         if self.loss not in ("mse", "geometric"):
             raise ValueError(f"loss must be 'mse' or 'geometric', got {self.loss!r}")
+        if not (math.isfinite(self.encoder_lr_scale) and self.encoder_lr_scale >= 0):
+            raise ValueError(f"encoder_lr_scale must be a finite number >= 0, got {self.encoder_lr_scale}")
 
     def to_dict(self) -> dict:
         d = dataclasses.asdict(self)
@@ -451,11 +457,26 @@ class TrainState(NamedTuple):
     opt_state: Any
 
 
+def _scale_encoder_updates(factor: float) -> optax.GradientTransformation:
+    """Multiply the updates of every parameter under the module's ``encoder`` by ``factor``."""
+    def is_encoder(path) -> bool:
+        return bool(path) and getattr(path[0], "key", None) == "encoder"
+
+    def update(updates, state, params=None):
+        del params
+        return jax.tree_util.tree_map_with_path(lambda p, u: u * factor if is_encoder(p) else u, updates), state
+    return optax.GradientTransformation(lambda params: optax.EmptyState(), update)
+
+
 def make_optimizer(cfg: TrainConfig) -> optax.GradientTransformation:
-    """Adam, L2 weight decay, learning rate halved every ``lr_halve_every`` steps."""
+    """Adam, L2 weight decay, learning rate halved every ``lr_halve_every`` steps; the
+    encoder's steps scaled by ``encoder_lr_scale`` when it is not 1."""
     sched = optax.exponential_decay(cfg.lr, transition_steps=max(1, cfg.lr_halve_every), decay_rate=0.5,
                                     staircase=True, end_value=cfg.min_lr)
-    return optax.chain(optax.add_decayed_weights(cfg.weight_decay), optax.adam(sched))
+    parts = [optax.add_decayed_weights(cfg.weight_decay), optax.adam(sched)]
+    if cfg.encoder_lr_scale != 1.0:  # the default chain stays as it was (same optimizer state)
+        parts.append(_scale_encoder_updates(cfg.encoder_lr_scale))
+    return optax.chain(*parts)
 
 
 def _task_loss(kind: str, loss: str, out, batch) -> Array:

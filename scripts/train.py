@@ -194,6 +194,9 @@ def main(argv=None) -> int:
                    help="mse: the paper's MSE on (s_hat, q); geometric: sign-invariant direction + "
                         "point-to-line distance (default mse)")
     p.add_argument("--pretrained", help="encoder checkpoint from --pretrain (regression net)")
+    p.add_argument("--encoder-lr-scale", type=float, default=1.0,
+                   help="--pretrained: the pretrained encoder learns at this fraction of --lr (default 1: "
+                        "one learning rate, the paper's; 0: frozen encoder)")
     p.add_argument("--nets", default="regression,segmentation", help="comma list: regression,segmentation")
     p.add_argument("--batch", type=int, default=16, help="clouds per step, each freshly augmented (default 16)")
     p.add_argument("--points", type=int, default=2048, help="points per cloud (default 2048, the paper's)")
@@ -209,7 +212,11 @@ def main(argv=None) -> int:
     p.add_argument("--no-progress", action="store_true", help="no progress bar (logs, batch jobs)")
     args = p.parse_args(argv)
     require(p, args, steps=">= 1", batch=">= 1", points=">= 1", steps_per_call=">= 1", save_every=">= 1",
-            lr="> 0", lr_halve_every=">= 1", width_scale="> 0", grasp_radius="> 0", pretrain_views=">= 1")
+            lr="> 0", lr_halve_every=">= 1", width_scale="> 0", grasp_radius="> 0", pretrain_views=">= 1",
+            encoder_lr_scale=">= 0")
+    if args.encoder_lr_scale != 1.0 and not args.pretrained:
+        p.error("--encoder-lr-scale needs --pretrained (it slows the pretrained encoder's learning; "
+                "a net trained from scratch has one learning rate)")
 
     from tqdm import tqdm
 
@@ -252,7 +259,8 @@ def main(argv=None) -> int:
         for n in nets:
             cfg = pn.regression_config(args.width_scale) if n == "regression" else pn.segmentation_config(args.width_scale)
             tcfg = learn.TrainConfig(loss=args.loss, batch=args.batch, points=args.points, seed=args.seed,
-                                     lr=args.lr, lr_halve_every=args.lr_halve_every)
+                                     lr=args.lr, lr_halve_every=args.lr_halve_every,
+                                     encoder_lr_scale=args.encoder_lr_scale if n == "regression" else 1.0)
             jobs.append((n, cfg, tcfg, learn.make_pool(examples, args.points, seed=args.seed,
                                                        need_contacts=(n == "segmentation"))))
 

@@ -133,6 +133,33 @@ def test_one_step_reduces_loss(pool):
     assert int(st2.step) == 1 and after < before
 
 
+def test_encoder_lr_scale_scales_only_the_encoder_steps(pool):
+    batch = jax.jit(learn.make_batch, static_argnums=(2, 3, 4))(jax.random.PRNGKey(5), pool, BATCH, POINTS,
+                                                                learn.aug.AugmentConfig())
+    k = jax.random.PRNGKey(6)
+
+    def step_of(scale):
+        tr = learn.Trainer(TINY, dataclasses.replace(TCFG, encoder_lr_scale=scale), pool)
+        st = tr.init_state()
+        st2, _ = tr.train_on_batch(st, batch, k)
+        d = jax.tree.map(lambda a, b: a - b, nnx.to_pure_dict(st2.params), nnx.to_pure_dict(st.params))
+        return d["encoder"], {n: v for n, v in d.items() if n != "encoder"}
+
+    enc1, head1 = step_of(1.0)
+    enc_half, head_half = step_of(0.5)
+    enc0, head0 = step_of(0.0)
+    assert max(float(jnp.max(jnp.abs(x))) for x in jax.tree.leaves(enc1)) > 0  # the encoder does learn at 1
+    assert all(bool(jnp.all(x == 0)) for x in jax.tree.leaves(enc0))  # frozen
+    # (steps of ~1e-3 read as differences of ~1-sized float32 weights: atol of a few ulp)
+    for a, b in zip(jax.tree.leaves(enc_half), jax.tree.leaves(enc1)):
+        np.testing.assert_allclose(a, 0.5 * b, rtol=1e-3, atol=3e-7)
+    for h in (head_half, head0):  # the head's step is the same whatever the encoder's scale
+        for a, b in zip(jax.tree.leaves(h), jax.tree.leaves(head1)):
+            np.testing.assert_allclose(a, b, rtol=1e-3, atol=3e-7)
+    with pytest.raises(ValueError, match="encoder_lr_scale must be a finite number >= 0"):
+        learn.TrainConfig(encoder_lr_scale=-0.1)
+
+
 def test_checkpoint_roundtrip_and_exact_resume(pool, tmp_path):
     full = learn.Trainer(TINY, TCFG, pool)
     s_full = full.train(full.init_state(), 4, SPC, checkpoint_dir=str(tmp_path / "full"))

@@ -134,6 +134,19 @@ def test_pretrain_on_task_suite_views(tmp_path):
     assert train.main(TINY + ["--steps", "2", "--nets", "regression", "--pretrained", str(out / "classification"),
                               "--out", str(ft)]) == 0
     assert json.loads((ft / "summary.json").read_text())["nets"]["regression"]["pretrained"] == str(out / "classification")
+    # ... also with a slower encoder, which the summary records
+    ft2 = tmp_path / "ft_slow"
+    assert train.main(TINY + ["--steps", "2", "--nets", "regression", "--pretrained", str(out / "classification"),
+                              "--encoder-lr-scale", "0.1", "--out", str(ft2)]) == 0
+    assert json.loads((ft2 / "summary.json").read_text())["nets"]["regression"]["train_config"]["encoder_lr_scale"] == 0.1
+
+
+def test_encoder_lr_scale_needs_a_pretrained_encoder(tmp_path, capsys):
+    for args, msg in ((["--encoder-lr-scale", "0.1"], "--encoder-lr-scale needs --pretrained"),
+                      (["--encoder-lr-scale", "-1", "--pretrained", "x"], "--encoder-lr-scale must be a finite number >= 0")):
+        with pytest.raises(SystemExit):
+            train.main(["--task", "open_bottle", "--out", str(tmp_path / "t")] + args)
+        assert msg in capsys.readouterr().err
 
 
 @pytest.mark.parametrize("args, msg", [
