@@ -649,7 +649,8 @@ class Trainer:
     def restore(self, directory: str, step: Optional[int] = None) -> TrainState:
         """Load the latest (or ``step``) checkpoint; sets :attr:`history` to its losses.
 
-        Raises ``ValueError`` if there is none or it was written for another architecture.
+        Raises ``ValueError`` if there is none, it was written for another architecture, or
+        it was trained with another ``encoder_lr_scale``.
         """
         meta = read_meta(directory, step)
         try:
@@ -659,6 +660,13 @@ class Trainer:
         if not same:
             raise ValueError(f"checkpoint in {directory} is for a different architecture:\n  saved "
                              f"{meta.get('model_config')}\n  requested {self.model_cfg.to_dict()}")
+        # Another scale would continue a different run (and a scale of 1 has one link fewer in
+        # the optimizer chain, whose state orbax would then refuse with a tree-structure error).
+        saved_scale = float(meta.get("train_config", {}).get("encoder_lr_scale", 1.0))
+        if saved_scale != self.cfg.encoder_lr_scale:
+            raise ValueError(f"checkpoint in {directory} was trained with encoder_lr_scale {saved_scale:g}, "
+                             f"this run asks for {self.cfg.encoder_lr_scale:g}: resume with the same "
+                             f"--encoder-lr-scale")
         state = _restore_state(directory, meta["step"], self.init_state())
         self.history = list(meta["losses"])
         return state

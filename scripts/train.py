@@ -273,7 +273,10 @@ def main(argv=None) -> int:
         if has_ckpt and not args.resume:
             raise SystemExit(f"{ckpt} already holds checkpoints: pass --resume or a new --out")
         if has_ckpt:
-            state = tr.restore(ckpt)
+            try:
+                state = tr.restore(ckpt)
+            except ValueError as e:  # another architecture or encoder rate than the run in --out
+                raise SystemExit(f"--resume: {e}")
             print(f"[{name}] resumed at step {int(state.step)}")
         else:
             state = tr.init_state()

@@ -160,6 +160,16 @@ def test_encoder_lr_scale_scales_only_the_encoder_steps(pool):
         learn.TrainConfig(encoder_lr_scale=-0.1)
 
 
+def test_resume_with_another_encoder_lr_scale_is_refused(pool, tmp_path):
+    tr = learn.Trainer(TINY, dataclasses.replace(TCFG, encoder_lr_scale=0.5), pool)
+    tr.train(tr.init_state(), 2, SPC, checkpoint_dir=str(tmp_path))
+    with pytest.raises(ValueError, match="trained with encoder_lr_scale 0.5, this run asks for 1"):
+        learn.Trainer(TINY, TCFG, pool).restore(str(tmp_path))
+    with pytest.raises(ValueError, match="trained with encoder_lr_scale 0.5, this run asks for 0.1"):
+        learn.Trainer(TINY, dataclasses.replace(TCFG, encoder_lr_scale=0.1), pool).restore(str(tmp_path))
+    assert int(learn.Trainer(TINY, tr.cfg, pool).restore(str(tmp_path)).step) == 2
+
+
 def test_checkpoint_roundtrip_and_exact_resume(pool, tmp_path):
     full = learn.Trainer(TINY, TCFG, pool)
     s_full = full.train(full.init_state(), 4, SPC, checkpoint_dir=str(tmp_path / "full"))

@@ -139,6 +139,9 @@ def test_pretrain_on_task_suite_views(tmp_path):
     assert train.main(TINY + ["--steps", "2", "--nets", "regression", "--pretrained", str(out / "classification"),
                               "--encoder-lr-scale", "0.1", "--out", str(ft2)]) == 0
     assert json.loads((ft2 / "summary.json").read_text())["nets"]["regression"]["train_config"]["encoder_lr_scale"] == 0.1
+    with pytest.raises(SystemExit, match="--resume: .* trained with encoder_lr_scale 0.1, this run asks for 1"):
+        train.main(TINY + ["--steps", "4", "--nets", "regression", "--pretrained", str(out / "classification"),
+                           "--resume", "--out", str(ft2)])
 
 
 def test_encoder_lr_scale_needs_a_pretrained_encoder(tmp_path, capsys):
