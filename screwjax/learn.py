@@ -457,15 +457,9 @@ class TrainState(NamedTuple):
     opt_state: Any
 
 
-def _scale_encoder_updates(factor: float) -> optax.GradientTransformation:
-    """Multiply the updates of every parameter under the module's ``encoder`` by ``factor``."""
-    def is_encoder(path) -> bool:
-        return bool(path) and getattr(path[0], "key", None) == "encoder"
-
-    def update(updates, state, params=None):
-        del params
-        return jax.tree_util.tree_map_with_path(lambda p, u: u * factor if is_encoder(p) else u, updates), state
-    return optax.GradientTransformation(lambda params: optax.EmptyState(), update)
+def _encoder_mask(params):
+    """True for every parameter under the module's ``encoder`` (an :func:`optax.masked` mask)."""
+    return jax.tree_util.tree_map_with_path(lambda p, _: getattr(p[0], "key", None) == "encoder", params)
 
 
 def make_optimizer(cfg: TrainConfig) -> optax.GradientTransformation:
@@ -475,7 +469,7 @@ def make_optimizer(cfg: TrainConfig) -> optax.GradientTransformation:
                                     staircase=True, end_value=cfg.min_lr)
     parts = [optax.add_decayed_weights(cfg.weight_decay), optax.adam(sched)]
     if cfg.encoder_lr_scale != 1.0:  # the default chain stays as it was (same optimizer state)
-        parts.append(_scale_encoder_updates(cfg.encoder_lr_scale))
+        parts.append(optax.masked(optax.scale(cfg.encoder_lr_scale), _encoder_mask))
     return optax.chain(*parts)
 
 
