@@ -54,6 +54,16 @@ def rows_of(root: str, runs: str = "*", unseen_instances: Optional[Sequence[int]
     return out
 
 
+def instance_means(root: str, runs: str = "*") -> tuple[list[str], np.ndarray, int]:
+    """Per evaluated instance, the TTA errors' mean over the runs ``root/RUNS/eval.json``:
+    ``(instance names, (I, 2) [deg, cm], number of runs)``; no runs: ``([], empty, 0)``."""
+    evals = [json.load(open(p))["per_instance"] for p in sorted(glob.glob(os.path.join(root, runs, "eval.json")))]
+    if not evals:
+        return [], np.zeros((0, 2)), 0
+    errs = [[(v["axis_error_deg"], v["axis_error_cm"]) for v in pi.values()] for pi in evals]
+    return list(evals[0]), np.mean(errs, 0), len(evals)
+
+
 COLUMNS = ("training plain deg", "training plain cm", "training TTA deg", "training TTA cm",
            "unseen plain deg", "unseen plain cm", "unseen TTA deg", "unseen TTA cm")
 
