@@ -82,6 +82,8 @@ class CameraConfig:
             raise ValueError(f"aim must be 'object' or 'fixed', got {self.aim!r}")
         if self.points < 1:
             raise ValueError(f"points must be >= 1, got {self.points}")
+        if not self.depth_noise >= 0:  # also refuses NaN
+            raise ValueError(f"depth_noise must be >= 0 m, got {self.depth_noise}")
 
 
 class Observation(NamedTuple):

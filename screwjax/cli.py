@@ -92,6 +92,16 @@ def add_tta_arg(p) -> None:
                         "default screwjax.predict.DEFAULT_TTA = 8; 1: the plain prediction)")
 
 
+def add_camera_args(p, what: str = "--task") -> None:
+    """``--camera-size WxH`` and ``--depth-noise M`` of the scripts that see an object through
+    the simulated depth camera (:class:`screwjax.camera.CameraConfig`; ``train.camera_config``
+    turns them into one). ``what`` says which clouds they are for, in the help."""
+    p.add_argument("--camera-size", default="160x160", help=f"{what}: depth-camera window WxH pixels (default 160x160)")
+    p.add_argument("--depth-noise", type=float, default=0.0, metavar="M",
+                   help=f"{what}: m, Gaussian noise along each camera ray (default 0: exact geometry; the paper's "
+                        "Orbbec Astra S reads about 0.001 at 0.5-1.2 m, docs/pointnet.md)")
+
+
 def device_info() -> dict:
     import jax
     import platform

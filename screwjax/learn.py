@@ -644,7 +644,8 @@ class Trainer:
         """Load the latest (or ``step``) checkpoint; sets :attr:`history` to its losses.
 
         Raises ``ValueError`` if there is none, it was written for another architecture, or
-        it was trained with another ``encoder_lr_scale``.
+        it was trained with another :class:`TrainConfig` (learning rate, schedule, batch, seed,
+        ... : each differing field is named).
         """
         meta = read_meta(directory, step)
         try:
@@ -654,16 +655,29 @@ class Trainer:
         if not same:
             raise ValueError(f"checkpoint in {directory} is for a different architecture:\n  saved "
                              f"{meta.get('model_config')}\n  requested {self.model_cfg.to_dict()}")
-        # Another scale would continue a different run (and a scale of 1 has one link fewer in
-        # the optimizer chain, whose state orbax would then refuse with a tree-structure error).
-        saved_scale = float(meta.get("train_config", {}).get("encoder_lr_scale", 1.0))
-        if saved_scale != self.cfg.encoder_lr_scale:
-            raise ValueError(f"checkpoint in {directory} was trained with encoder_lr_scale {saved_scale:g}, "
-                             f"this run asks for {self.cfg.encoder_lr_scale:g}: resume with the same "
-                             f"--encoder-lr-scale")
+        # Other optimisation or data settings would continue a different run under the old
+        # run's name (and another encoder scale to or from 1 changes the optimizer chain, whose
+        # state orbax would then refuse with a tree-structure error).
+        diff = _train_config_diff(meta.get("train_config", {}), self.cfg)
+        if diff:
+            raise ValueError(f"checkpoint in {directory} was trained with " + "; ".join(
+                f"{k} {a}, this run asks for {b}" for k, a, b in diff) + ": resume with the run's own settings")
         state = _restore_state(directory, meta["step"], self.init_state())
         self.history = list(meta["losses"])
         return state
+
+
+def _train_config_diff(saved: dict, cfg: TrainConfig) -> list[tuple[str, str, str]]:
+    """``(field, saved value, cfg's value)`` for every :class:`TrainConfig` field in which the
+    checkpoint's ``saved`` config (fields it lacks take their defaults: it predates them)
+    differs from ``cfg``; numbers shown with ``:g``."""
+    fmt = lambda v: f"{v:g}" if isinstance(v, float) else str(v)  # noqa: E731
+    try:
+        old = TrainConfig.from_dict(saved).to_dict()
+    except (TypeError, ValueError):  # a field this version does not know
+        return [("train_config", str(saved), str(cfg.to_dict()))]
+    new = cfg.to_dict()
+    return [(k, fmt(old[k]), fmt(new[k])) for k in new if old[k] != new[k]]
 
 
 def _orbax():

@@ -29,7 +29,7 @@ sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))  # scripts/train.
 
 import numpy as np  # noqa: E402
 
-from screwjax.cli import add_tta_arg, require  # noqa: E402
+from screwjax.cli import add_camera_args, add_tta_arg, require  # noqa: E402
 
 
 def label_at_poses(label_object_frame: dict, poses) -> tuple[np.ndarray, np.ndarray]:
@@ -127,12 +127,12 @@ def main(argv=None) -> int:
     p.add_argument("--points", type=int, default=None, help="default: the training --points")
     p.add_argument("--grasp-radius", type=float, default=0.03,
                    help="m, true contact labels: points within this of a grasp point (default 0.03)")
-    p.add_argument("--camera-size", default="160x160", help="--task: depth-camera window WxH pixels")
+    add_camera_args(p)
     add_tta_arg(p)  # with K > 1 the unturned prediction's errors are kept as 'no_tta'
     p.add_argument("--label", default=None, help="column name in the printed table (default: the checkpoint)")
     p.add_argument("--out", required=True, help="JSON file for the results")
     args = p.parse_args(argv)
-    require(p, args, poses=">= 1", points=">= 1", grasp_radius="> 0")
+    require(p, args, poses=">= 1", points=">= 1", grasp_radius="> 0", depth_noise=">= 0")
 
     import jax
     from screwjax import learn
@@ -165,7 +165,7 @@ def main(argv=None) -> int:
     key = jax.random.PRNGKey(args.seed)
     # The step says whether a run cut short by a time limit is being judged (latest checkpoint).
     result = dict(checkpoint=os.path.abspath(args.checkpoint), checkpoint_step=int(st.step), poses=args.poses,
-                  seed=args.seed, points=points, tta=args.tta,
+                  seed=args.seed, points=points, tta=args.tta, depth_noise=args.depth_noise,
                   source="synthetic bottle" if args.synthetic else ("demo_dir" if args.demo_dir else args.task),
                   per_instance={})
     for name, exs in insts.items():

@@ -35,7 +35,7 @@ sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))  # scripts/train.
 
 import numpy as np  # noqa: E402
 
-from screwjax.cli import add_tta_arg, require, require_elites  # noqa: E402
+from screwjax.cli import add_camera_args, add_tta_arg, require, require_elites  # noqa: E402
 
 
 def parse(argv=None):
@@ -70,13 +70,13 @@ def parse(argv=None):
     p.add_argument("--elites", type=int, default=3, help="CEM elite set size (default 3)")
     p.add_argument("--backend", choices=["auto", "mjx", "c"], default="c",
                    help="rollout engine: c (MuJoCo C, default), mjx, auto (MJX on a GPU/TPU, C on a CPU)")
-    p.add_argument("--camera-size", default="160x160",
-                   help="depth-camera window WxH pixels, for training and prediction (default 160x160)")
+    add_camera_args(p, "training and prediction")
     p.add_argument("--grasp-radius", type=float, default=0.03,
                    help="m, contact labels from g_l/g_r (default 0.03; the regression nets ignore them)")
     a = p.parse_args(argv)
     require(p, a, steps=">= 1", width_scale="> 0", points=">= 1", batch=">= 1", lr="> 0", lr_halve_every=">= 1",
-            steps_per_call=">= 1", population=">= 1", epochs=">= 1", elites=">= 1", grasp_radius="> 0")
+            steps_per_call=">= 1", population=">= 1", epochs=">= 1", elites=">= 1", grasp_radius="> 0",
+            depth_noise=">= 0")
     require_elites(p, a.elites, a.population)
     if a.new_instance < 1:
         p.error("--new-instance must be >= 1 (0 is the training object)")

@@ -23,7 +23,7 @@ sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), ".."
 
 import numpy as np  # noqa: E402
 
-from screwjax.cli import require  # noqa: E402
+from screwjax.cli import add_camera_args, require  # noqa: E402
 
 
 def load_training_example(args) -> tuple[list, dict]:
@@ -66,13 +66,15 @@ def load_training_example(args) -> tuple[list, dict]:
 
 
 def camera_config(args):
-    """The virtual depth camera of ``--camera-size WxH`` (Tiago intrinsics, see screwjax.camera)."""
+    """The virtual depth camera of ``--camera-size WxH`` and ``--depth-noise`` (Tiago intrinsics, see
+    screwjax.camera)."""
     from screwjax.camera import CameraConfig
     try:
         w, h = (int(v) for v in args.camera_size.lower().split("x"))
     except ValueError as e:
         raise SystemExit(f"--camera-size must look like 160x160, got {args.camera_size!r}") from e
-    return CameraConfig(width=w, height=h, points=max(args.points, 2048), grasp_radius=args.grasp_radius)
+    return CameraConfig(width=w, height=h, points=max(args.points, 2048), grasp_radius=args.grasp_radius,
+                        depth_noise=args.depth_noise)
 
 
 def task_demo_example(name: str, seed: int, noise_level: int, cam_cfg, instance: int = 0):
@@ -207,13 +209,13 @@ def main(argv=None) -> int:
     p.add_argument("--width-scale", type=float, default=1.0, help="shrink all layer widths (CPU runs)")
     p.add_argument("--demo-noise-level", type=int, default=3, choices=[0, 1, 2, 3, 4, 5],
                    help="--task: noise level of the simulated human demo (paper levels 1-5)")
-    p.add_argument("--camera-size", default="160x160", help="--task: depth-camera window WxH pixels")
+    add_camera_args(p)
     p.add_argument("--grasp-radius", type=float, default=0.03, help="m, contact labels from g_l/g_r")
     p.add_argument("--no-progress", action="store_true", help="no progress bar (logs, batch jobs)")
     args = p.parse_args(argv)
     require(p, args, steps=">= 1", batch=">= 1", points=">= 1", steps_per_call=">= 1", save_every=">= 1",
             lr="> 0", lr_halve_every=">= 1", width_scale="> 0", grasp_radius="> 0", pretrain_views=">= 1",
-            encoder_lr_scale=">= 0")
+            encoder_lr_scale=">= 0", depth_noise=">= 0")
     if args.encoder_lr_scale != 1.0 and not args.pretrained:
         p.error("--encoder-lr-scale needs --pretrained (it slows the pretrained encoder's learning; "
                 "a net trained from scratch has one learning rate)")

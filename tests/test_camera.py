@@ -140,3 +140,33 @@ def test_empty_segmentation_raises(bottle):
         cam.capture([Pose(x=6.0, y=0.0, yaw=0.0)])  # beyond max_depth: no object pixel
     obs = cam.capture([Pose(x=6.0)], allow_empty=True)
     assert obs.n_hits[0] == 0
+
+
+def test_depth_noise_moves_points_along_their_rays(bottle):
+    """``depth_noise`` moves each point along its own camera ray by N(0, sigma): the same
+    pixels are kept (same seed), the displacement is parallel to the ray, its rms is sigma."""
+    task, _, obs = bottle
+    sigma = 0.004
+    noisy = camera.DepthCamera(task, 0, camera.CameraConfig(**{**CFG.__dict__, "depth_noise": sigma})).capture(POSES, seed=0)
+    np.testing.assert_array_equal(noisy.geom, obs.geom)
+    m2 = mujoco.MjModel.from_xml_string(task.xml(0))
+    d = mujoco.MjData(m2)
+    mujoco.mj_forward(m2, d)
+    cam_pos = d.cam_xpos[mujoco.mj_name2id(m2, mujoco.mjtObj.mjOBJ_CAMERA, "head")]
+    along = []
+    for i, pose in enumerate(POSES):
+        p0, p1 = _to_sim(obs.points[i], pose), _to_sim(noisy.points[i], pose)
+        T = world_to_sim(pose)
+        ray = p0 - (T[:3, :3] @ cam_pos + T[:3, 3])
+        ray /= np.linalg.norm(ray, axis=1, keepdims=True)
+        delta = p1 - p0
+        a = np.sum(delta * ray, axis=1)
+        np.testing.assert_allclose(np.linalg.norm(delta - a[:, None] * ray, axis=1), 0, atol=2e-5)
+        # each pixel once (resampling may repeat pixels when there are fewer hits than points)
+        along.append(a[np.unique(obs.points[i], axis=0, return_index=True)[1]])
+    rms = np.sqrt(np.mean(np.concatenate(along) ** 2))
+    assert 0.85 * sigma < rms < 1.15 * sigma
+    with pytest.raises(ValueError, match="depth_noise"):
+        camera.CameraConfig(depth_noise=-0.001)
+    with pytest.raises(ValueError, match="depth_noise"):
+        camera.CameraConfig(depth_noise=float("nan"))

@@ -160,14 +160,24 @@ def test_encoder_lr_scale_scales_only_the_encoder_steps(pool):
         learn.TrainConfig(encoder_lr_scale=-0.1)
 
 
-def test_resume_with_another_encoder_lr_scale_is_refused(pool, tmp_path):
+def test_resume_with_other_train_settings_is_refused(pool, tmp_path):
     tr = learn.Trainer(TINY, dataclasses.replace(TCFG, encoder_lr_scale=0.5), pool)
     tr.train(tr.init_state(), 2, SPC, checkpoint_dir=str(tmp_path))
     with pytest.raises(ValueError, match="trained with encoder_lr_scale 0.5, this run asks for 1"):
         learn.Trainer(TINY, TCFG, pool).restore(str(tmp_path))
     with pytest.raises(ValueError, match="trained with encoder_lr_scale 0.5, this run asks for 0.1"):
         learn.Trainer(TINY, dataclasses.replace(TCFG, encoder_lr_scale=0.1), pool).restore(str(tmp_path))
+    # every other setting too, each differing field named
+    other = dataclasses.replace(tr.cfg, lr=2 * tr.cfg.lr, seed=tr.cfg.seed + 1)
+    with pytest.raises(ValueError, match=rf"lr {tr.cfg.lr:g}, this run asks for {2 * tr.cfg.lr:g}; "
+                                         rf"seed {tr.cfg.seed}, this run asks for {tr.cfg.seed + 1}: resume"):
+        learn.Trainer(TINY, other, pool).restore(str(tmp_path))
     assert int(learn.Trainer(TINY, tr.cfg, pool).restore(str(tmp_path)).step) == 2
+    # a checkpoint written before a field existed reads it as its default
+    meta = dict(tr.cfg.to_dict())
+    del meta["encoder_lr_scale"]
+    assert learn._train_config_diff(meta, TCFG) == []
+    assert learn._train_config_diff(meta, tr.cfg) == [("encoder_lr_scale", "1", "0.5")]
 
 
 def test_checkpoint_roundtrip_and_exact_resume(pool, tmp_path):

@@ -4,6 +4,7 @@ resumed, and evaluated on novel poses; the label carried to novel poses; argumen
 The nets are far too small and short to be accurate: nothing here checks accuracy."""
 from __future__ import annotations
 
+import argparse
 import json
 import shutil
 
@@ -74,7 +75,7 @@ def test_evaluate_reports_truth_and_label(trained, tmp_path, capsys):
     src = json.loads((trained / "summary.json").read_text())["source"]
     assert res["label_vs_truth"]["deg"] == pytest.approx(src["demo_axis_error_deg"])
     assert res["axis_error_deg"] == train_row["axis_error_deg"]
-    assert res["checkpoint_step"] == 2
+    assert res["checkpoint_step"] == 2 and res["depth_noise"] == 0.0
     assert "from the net's own training label" in capsys.readouterr().out
     # Test-time augmentation keeps the unturned prediction's errors beside its own.
     out3 = tmp_path / "runs" / "m1" / "eval.json"
@@ -174,3 +175,13 @@ def test_tta_table_pairs_runs_by_seed():
     assert row == "| unseen TTA deg | 2.50 | 2.25 | -0.25 (+- 0.75) | 1/2 | 0.75 |"
     with pytest.raises(SystemExit, match="at least 2 seeds"):
         tt.paired(first[:1], second)
+
+
+def test_depth_noise_flag_reaches_the_camera():
+    """--depth-noise of train.py / evaluate.py / self_improve.py goes into the CameraConfig
+    (whose effect on the clouds tests/test_camera.py checks); negative values are refused."""
+    args = argparse.Namespace(camera_size="48x40", points=64, grasp_radius=0.03, depth_noise=0.002)
+    cfg = train.camera_config(args)
+    assert (cfg.width, cfg.height, cfg.depth_noise) == (48, 40, 0.002)
+    with pytest.raises(SystemExit):
+        evaluate.main(["--checkpoint", "x", "--task", "open_bottle", "--depth-noise", "-0.001", "--out", "x.json"])
