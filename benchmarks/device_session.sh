@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
 # The GPU benchmarks, as run through the device tool (see ../shared/docs/DEVICE.md).
 # Usage on the device machine, from the repository root, with .whl carried:
-#   bash benchmarks/device_session.sh PHASE      (PHASE: cem_bottle | tasks | final | sweep | s3a | s3b | s3c | s3d | s4a | s5 | s6b | s6c | s7 | s7m | s7n | s7b | s9a | s9b | s9c | s9d | s10 | s12a | s12n | s12b)
+#   bash benchmarks/device_session.sh PHASE      (PHASE: cem_bottle | tasks | final | sweep | s3a | s3b | s3c | s3d | s4a | s5 | s6b | s6c | s7 | s7m | s7n | s7b | s9a | s9b | s9c | s9d | s10 | s12a | s12n | s12b | s14)
 # Results go to $OUT (or runs/device when OUT is unset). Each step has its own time limit
 # so that a slow compile costs one step, not the whole call; bench_cem writes its JSON after
 # every row.
@@ -386,6 +386,22 @@ case "${1:-cem_bottle}" in
     export EVAL_FLAGS="--tta 8" XLA_PYTHON_CLIENT_PREALLOCATE=false; start_packer
     (for s in 0 1; do train_eval scratch_$s 200 110 --seed $s --nets regression --save-every 2000 & done; wait)
     kill $packer; grep -h -E "^==|step (500|2000)/" $R/*.log; pack
+    ;;
+  s14)
+    # Session 14 (<= 7.5 min, one call: machines are scarce and an idle one goes back after
+    # 30 s): (A) s12n's paper-size M1 scratch seeds 0-1 with 8-turn TTA on the seven bottles,
+    # beside the compiles of the two 64-candidate CEM rows never measured (CPU-bound, they
+    # fill the cache); (B) those rows timed alone on the card.
+    phase_dirs
+    export EVAL_FLAGS="--tta 8" XLA_PYTHON_CLIENT_PREALLOCATE=false; start_packer
+    log "A: M1 scratch 0-1, compiles of the 64-candidate rows"
+    (for s in 0 1; do train_eval scratch_$s 200 110 --seed $s --nets regression --save-every 2000 & done
+     for r in "${UNMEASURED_ROWS[@]}"; do set -- $r; [ "$2" = 64 ] && compile_row $1 $2 240 & done
+     wait)
+    kill $packer; grep -h -E "^==|step (500|2000)/" $R/*.log; grep -h mjx_compile_s $R/compile_*.log; pack
+    log "B: timed"
+    for r in "${UNMEASURED_ROWS[@]}"; do set -- $r; [ "$2" = 64 ] || continue
+      timed 45 --tasks $1 --populations $2 --out $R/bench_cem_$1_$2.json; done
     ;;
   s12b)
     # Session 12, call 2 on the warm machine after s12a (<= 5 min): pre 2-5 and scratch 4-5
