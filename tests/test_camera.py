@@ -1,6 +1,8 @@
 """The batched virtual depth camera (screwjax/camera.py): geometry, frames, segmentation."""
 from __future__ import annotations
 
+import dataclasses
+
 import mujoco
 import numpy as np
 import pytest
@@ -147,7 +149,7 @@ def test_depth_noise_moves_points_along_their_rays(bottle):
     pixels are kept (same seed), the displacement is parallel to the ray, its rms is sigma."""
     task, _, obs = bottle
     sigma = 0.004
-    noisy = camera.DepthCamera(task, 0, camera.CameraConfig(**{**CFG.__dict__, "depth_noise": sigma})).capture(POSES, seed=0)
+    noisy = camera.DepthCamera(task, 0, dataclasses.replace(CFG, depth_noise=sigma)).capture(POSES, seed=0)
     np.testing.assert_array_equal(noisy.geom, obs.geom)
     m2 = mujoco.MjModel.from_xml_string(task.xml(0))
     d = mujoco.MjData(m2)
