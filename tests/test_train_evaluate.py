@@ -177,11 +177,18 @@ def test_tta_table_pairs_runs_by_seed():
         tt.paired(first[:1], second)
 
 
-def test_depth_noise_flag_reaches_the_camera():
-    """--depth-noise of train.py / evaluate.py / self_improve.py goes into the CameraConfig
-    (whose effect on the clouds tests/test_camera.py checks); negative values are refused."""
+def test_depth_noise_flag_reaches_the_camera(capsys):
+    """--depth-noise goes into the CameraConfig that train.py, evaluate.py and self_improve.py
+    build (whose effect on the clouds tests/test_camera.py checks); each script refuses a
+    negative value before any work."""
     args = argparse.Namespace(camera_size="48x40", points=64, grasp_radius=0.03, depth_noise=0.002)
     cfg = train.camera_config(args)
     assert (cfg.width, cfg.height, cfg.depth_noise) == (48, 40, 0.002)
-    with pytest.raises(SystemExit):
-        evaluate.main(["--checkpoint", "x", "--task", "open_bottle", "--depth-noise", "-0.001", "--out", "x.json"])
+    si = load_script("self_improve")
+    assert train.camera_config(si.parse(["--depth-noise", "0.003", "--camera-size", "48x40"])).depth_noise == 0.003
+    for run in (lambda a: train.main(["--task", "open_bottle", "--out", "x"] + a),
+                lambda a: evaluate.main(["--checkpoint", "x", "--task", "open_bottle", "--out", "x.json"] + a),
+                si.parse):
+        with pytest.raises(SystemExit):
+            run(["--depth-noise", "-0.001"])
+        assert "--depth-noise must be a finite number >= 0" in capsys.readouterr().err
