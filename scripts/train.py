@@ -277,7 +277,7 @@ def main(argv=None) -> int:
         if has_ckpt:
             try:
                 state = tr.restore(ckpt)
-            except ValueError as e:  # another architecture or encoder rate than the run in --out
+            except ValueError as e:  # another architecture or training settings than the run in --out
                 raise SystemExit(f"--resume: {e}")
             print(f"[{name}] resumed at step {int(state.step)}")
         else:
