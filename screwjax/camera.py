@@ -22,7 +22,9 @@ body with the table, both grippers; the hands are not in view before the grasp) 
 geoms. Invisible geoms (rgba alpha 0, e.g. a box-shaped contact proxy) are skipped by
 ``mjx.ray``. MJX 3.17's ``ray`` has no cylinder intersection (plane, sphere, capsule,
 ellipsoid, box, mesh only), so cylinders are intersected here (:func:`ray_cylinder`, local
-frame, side and caps) and merged with ``mjx.ray``'s hit by nearest distance.
+frame, side and caps) and merged with ``mjx.ray``'s hit by nearest distance. A detector's
+mask is not exact: ``CameraConfig.mask_bleed`` grows the silhouette by a few pixels, whose rays
+then see the table behind or below the object (a second ray pass against the world body only).
 
 Contact labels (training data). The task's true grasp points are pinch points (for a bottle
 held from the side, on its axis, inside the object), so distances are measured from their
@@ -59,6 +61,10 @@ class CameraConfig:
       points: cloud size after resampling (the paper's 2048).
       grasp_radius: m, contact-label radius around the grasp points' surface anchors.
       depth_noise: m, Gaussian noise along each ray (0: exact geometry).
+      mask_bleed: pixels; the segmentation mask grown by this many pixels (a square
+        neighbourhood) beyond the object's silhouette, as a detector's mask (the paper's MDETR)
+        spills over an object's edge: the rim's pixels see what is behind the object (the
+        table) and those points join the cloud. 0: the exact silhouette.
       max_depth: m, rays that hit nothing within this range are invalid.
     """
 
@@ -71,6 +77,7 @@ class CameraConfig:
     points: int = 2048
     grasp_radius: float = 0.03
     depth_noise: float = 0.0
+    mask_bleed: int = 0
     max_depth: float = 4.0
 
     def __post_init__(self):
@@ -84,6 +91,8 @@ class CameraConfig:
             raise ValueError(f"points must be >= 1, got {self.points}")
         if not self.depth_noise >= 0:  # also refuses NaN
             raise ValueError(f"depth_noise must be >= 0 m, got {self.depth_noise}")
+        if not isinstance(self.mask_bleed, (int, np.integer)) or self.mask_bleed < 0:
+            raise ValueError(f"mask_bleed must be an integer >= 0 (pixels), got {self.mask_bleed!r}")
 
 
 class Observation(NamedTuple):
@@ -91,7 +100,8 @@ class Observation(NamedTuple):
 
     points (B, n, 3) m; labels (B, n) int32 (0 none, 1 left, 2 right; zeros without
     grasps); geom (B, n) int32 geom id of each point; n_hits (B,) object pixels before
-    resampling (``< n`` means points were repeated); depth (B, H, W) m (-1: no object).
+    resampling (``< n`` means points were repeated); depth (B, H, W) m (-1: no object; with
+    ``mask_bleed``, the rim's pixels read the table's depth).
     """
 
     points: np.ndarray
@@ -226,6 +236,23 @@ class DepthCamera:
             hit = hit & obj_mask[jnp.maximum(gid, 0)]
             return jnp.where(hit, dist, -1.0), jnp.where(hit, gid, -1)
 
+        # The mask's rim sees what is behind the object: only the world body's geoms (the
+        # table), since a rim pixel missed every object geom and the hands are out of view.
+        behind_exclude = [b for b in range(1, m.nbody)]
+
+        def behind_ray(pnt, vec):
+            dist, gid = mjx.ray(mx, dx, pnt, vec, bodyexclude=behind_exclude)
+            hit = (gid >= 0) & jnp.isfinite(dist) & (dist <= cfg.max_depth)
+            return jnp.where(hit, dist, -1.0), jnp.where(hit, gid, -1)
+
+        def bleed(origin, dirs, dist, gid):
+            k = int(cfg.mask_bleed)
+            on = (dist > 0).reshape(H, W).astype(jnp.float32)
+            grown = jax.lax.reduce_window(on, 0.0, jax.lax.max, (2 * k + 1, 2 * k + 1), (1, 1), "SAME")
+            rim = (grown > 0).reshape(-1) & (dist <= 0)
+            bdist, bgid = jax.vmap(behind_ray, in_axes=(None, 0))(origin, dirs)
+            return jnp.where(rim, bdist, dist), jnp.where(rim, bgid, gid)
+
         def scene(key, w2s, g_l, g_r):
             s2w = jnp.linalg.inv(w2s)
             origin = w2s[:3, :3] @ cam_pos_w + w2s[:3, 3]  # camera in the sim frame
@@ -233,6 +260,8 @@ class DepthCamera:
             dirs = pix @ R.T
             dirs = dirs / jnp.linalg.norm(dirs, axis=-1, keepdims=True)
             dist, gid = jax.vmap(one_ray, in_axes=(None, 0))(origin, dirs)
+            if cfg.mask_bleed:
+                dist, gid = bleed(origin, dirs, dist, gid)
             k_noise, k_perm = jax.random.split(key)
             valid = dist > 0
             noisy = dist + cfg.depth_noise * jax.random.normal(k_noise, dist.shape)

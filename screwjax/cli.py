@@ -93,13 +93,17 @@ def add_tta_arg(p) -> None:
 
 
 def add_camera_args(p, what: str = "--task") -> None:
-    """``--camera-size WxH`` and ``--depth-noise M`` of the scripts that see an object through
+    """``--camera-size WxH``, ``--depth-noise M`` and ``--mask-bleed PX`` of the scripts that see an object through
     the simulated depth camera (:class:`screwjax.camera.CameraConfig`; ``train.camera_config``
     turns them into one). ``what`` says which clouds they are for, in the help."""
     p.add_argument("--camera-size", default="160x160", help=f"{what}: depth-camera window WxH pixels (default 160x160)")
     p.add_argument("--depth-noise", type=float, default=0.0, metavar="M",
                    help=f"{what}: m, Gaussian noise along each camera ray (default 0: exact geometry; the paper's "
                         "Orbbec Astra S reads about 0.001 at 0.5-1.2 m, docs/pointnet.md)")
+    p.add_argument("--mask-bleed", type=int, default=0, metavar="PX",
+                   help=f"{what}: grow the object's segmentation mask by PX pixels, so the cloud also holds "
+                        "the table just beside and behind the object, as a detector's mask spills over its edge "
+                        "(default 0: the exact silhouette)")
 
 
 def device_info() -> dict:

@@ -132,7 +132,7 @@ def main(argv=None) -> int:
     p.add_argument("--label", default=None, help="column name in the printed table (default: the checkpoint)")
     p.add_argument("--out", required=True, help="JSON file for the results")
     args = p.parse_args(argv)
-    require(p, args, poses=">= 1", points=">= 1", grasp_radius="> 0", depth_noise=">= 0")
+    require(p, args, poses=">= 1", points=">= 1", grasp_radius="> 0", depth_noise=">= 0", mask_bleed=">= 0")
 
     import jax
     from screwjax import learn
@@ -166,6 +166,7 @@ def main(argv=None) -> int:
     # The step says whether a run cut short by a time limit is being judged (latest checkpoint).
     result = dict(checkpoint=os.path.abspath(args.checkpoint), checkpoint_step=int(st.step), poses=args.poses,
                   seed=args.seed, points=points, tta=args.tta, depth_noise=args.depth_noise,
+                  mask_bleed=args.mask_bleed,
                   source="synthetic bottle" if args.synthetic else ("demo_dir" if args.demo_dir else args.task),
                   per_instance={})
     for name, exs in insts.items():

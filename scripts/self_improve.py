@@ -76,7 +76,7 @@ def parse(argv=None):
     a = p.parse_args(argv)
     require(p, a, steps=">= 1", width_scale="> 0", points=">= 1", batch=">= 1", lr="> 0", lr_halve_every=">= 1",
             steps_per_call=">= 1", population=">= 1", epochs=">= 1", elites=">= 1", grasp_radius="> 0",
-            depth_noise=">= 0")
+            depth_noise=">= 0", mask_bleed=">= 0")
     require_elites(p, a.elites, a.population)
     if a.new_instance < 1:
         p.error("--new-instance must be >= 1 (0 is the training object)")

@@ -66,15 +66,15 @@ def load_training_example(args) -> tuple[list, dict]:
 
 
 def camera_config(args):
-    """The virtual depth camera of ``--camera-size WxH`` and ``--depth-noise`` (Tiago intrinsics, see
-    screwjax.camera)."""
+    """The virtual depth camera of ``--camera-size WxH``, ``--depth-noise`` and ``--mask-bleed``
+    (Tiago intrinsics, see screwjax.camera)."""
     from screwjax.camera import CameraConfig
     try:
         w, h = (int(v) for v in args.camera_size.lower().split("x"))
     except ValueError as e:
         raise SystemExit(f"--camera-size must look like 160x160, got {args.camera_size!r}") from e
     return CameraConfig(width=w, height=h, points=max(args.points, 2048), grasp_radius=args.grasp_radius,
-                        depth_noise=args.depth_noise)
+                        depth_noise=args.depth_noise, mask_bleed=args.mask_bleed)
 
 
 def task_demo_example(name: str, seed: int, noise_level: int, cam_cfg, instance: int = 0):
@@ -215,7 +215,7 @@ def main(argv=None) -> int:
     args = p.parse_args(argv)
     require(p, args, steps=">= 1", batch=">= 1", points=">= 1", steps_per_call=">= 1", save_every=">= 1",
             lr="> 0", lr_halve_every=">= 1", width_scale="> 0", grasp_radius="> 0", pretrain_views=">= 1",
-            encoder_lr_scale=">= 0", depth_noise=">= 0")
+            encoder_lr_scale=">= 0", depth_noise=">= 0", mask_bleed=">= 0")
     if args.encoder_lr_scale != 1.0 and not args.pretrained:
         p.error("--encoder-lr-scale needs --pretrained (it slows the pretrained encoder's learning; "
                 "a net trained from scratch has one learning rate)")

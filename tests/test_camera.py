@@ -172,3 +172,35 @@ def test_depth_noise_moves_points_along_their_rays(bottle):
         camera.CameraConfig(depth_noise=-0.001)
     with pytest.raises(ValueError, match="depth_noise"):
         camera.CameraConfig(depth_noise=float("nan"))
+
+
+def _dilate(mask, k):
+    """Square (2k+1)^2 dilation of a boolean image, numpy (the test's own, not the camera's)."""
+    H, W = mask.shape
+    pad = np.pad(mask, k)
+    return np.any([pad[i:i + H, j:j + W] for i in range(2 * k + 1) for j in range(2 * k + 1)], axis=0)
+
+
+def test_mask_bleed_adds_the_table_around_the_silhouette(bottle):
+    """``mask_bleed=k``: the object's pixels read the same depth as without it, the pixels within
+    k of the silhouette (and only those) are added, and their points lie on the table (z = 0 in
+    the simulation frame, the table's geom id)."""
+    task, _, obs = bottle
+    k = 2
+    bled = camera.DepthCamera(task, 0, dataclasses.replace(CFG, mask_bleed=k)).capture(POSES, seed=0)
+    table = mujoco.mj_name2id(task.model(0), mujoco.mjtObj.mjOBJ_GEOM, "table")
+    for i, pose in enumerate(POSES):
+        on = obs.depth[i] > 0
+        np.testing.assert_allclose(bled.depth[i][on], obs.depth[i][on], atol=1e-6)
+        added = (bled.depth[i] > 0) & ~on
+        rim = _dilate(on, k) & ~on
+        assert added.sum() > 0.1 * on.sum()  # a bottle at this scale: about a third more pixels
+        np.testing.assert_array_equal(added, rim)  # the head looks down: every rim ray meets the table
+        assert bled.n_hits[i] == (bled.depth[i] > 0).sum()
+        g = bled.geom[i]
+        assert set(np.unique(g)) <= set(camera.object_geoms(task.model(0))) | {table}
+        assert (g == table).mean() > 0.05
+        np.testing.assert_allclose(_to_sim(bled.points[i][g == table], pose)[:, 2], 0.0, atol=1e-4)
+    for bad in (-1, 1.5):
+        with pytest.raises(ValueError, match="mask_bleed"):
+            camera.CameraConfig(mask_bleed=bad)

@@ -75,7 +75,7 @@ def test_evaluate_reports_truth_and_label(trained, tmp_path, capsys):
     src = json.loads((trained / "summary.json").read_text())["source"]
     assert res["label_vs_truth"]["deg"] == pytest.approx(src["demo_axis_error_deg"])
     assert res["axis_error_deg"] == train_row["axis_error_deg"]
-    assert res["checkpoint_step"] == 2 and res["depth_noise"] == 0.0
+    assert res["checkpoint_step"] == 2 and res["depth_noise"] == 0.0 and res["mask_bleed"] == 0
     assert "from the net's own training label" in capsys.readouterr().out
     # Test-time augmentation keeps the unturned prediction's errors beside its own.
     out3 = tmp_path / "runs" / "m1" / "eval.json"
@@ -177,18 +177,22 @@ def test_tta_table_pairs_runs_by_seed():
         tt.paired(first[:1], second)
 
 
-def test_depth_noise_flag_reaches_the_camera(capsys):
-    """--depth-noise goes into the CameraConfig that train.py, evaluate.py and self_improve.py
-    build (whose effect on the clouds tests/test_camera.py checks); each script refuses a
-    negative value before any work."""
-    args = argparse.Namespace(camera_size="48x40", points=64, grasp_radius=0.03, depth_noise=0.002)
+def test_camera_flags_reach_the_camera(capsys):
+    """--depth-noise and --mask-bleed go into the CameraConfig that train.py, evaluate.py and
+    self_improve.py build (whose effect on the clouds tests/test_camera.py checks); each script
+    refuses a negative value before any work."""
+    args = argparse.Namespace(camera_size="48x40", points=64, grasp_radius=0.03, depth_noise=0.002, mask_bleed=3)
     cfg = train.camera_config(args)
-    assert (cfg.width, cfg.height, cfg.depth_noise) == (48, 40, 0.002)
+    assert (cfg.width, cfg.height, cfg.depth_noise, cfg.mask_bleed) == (48, 40, 0.002, 3)
     si = load_script("self_improve")
-    assert train.camera_config(si.parse(["--depth-noise", "0.003", "--camera-size", "48x40"])).depth_noise == 0.003
+    cfg = train.camera_config(si.parse(["--depth-noise", "0.003", "--mask-bleed", "2", "--camera-size", "48x40"]))
+    assert (cfg.depth_noise, cfg.mask_bleed) == (0.003, 2)
     for run in (lambda a: train.main(["--task", "open_bottle", "--out", "x"] + a),
                 lambda a: evaluate.main(["--checkpoint", "x", "--task", "open_bottle", "--out", "x.json"] + a),
                 si.parse):
         with pytest.raises(SystemExit):
             run(["--depth-noise", "-0.001"])
         assert "--depth-noise must be a finite number >= 0" in capsys.readouterr().err
+        with pytest.raises(SystemExit):
+            run(["--mask-bleed", "-1"])
+        assert "--mask-bleed must be an integer >= 0" in capsys.readouterr().err
