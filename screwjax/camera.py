@@ -99,8 +99,8 @@ class Observation(NamedTuple):
     """One batch of camera observations (``B`` scenes), world frame of each scene's pose.
 
     points (B, n, 3) m; labels (B, n) int32 (0 none, 1 left, 2 right; zeros without
-    grasps); geom (B, n) int32 geom id of each point; n_hits (B,) object pixels before
-    resampling (``< n`` means points were repeated); depth (B, H, W) m (-1: no object; with
+    grasps); geom (B, n) int32 geom id of each point; n_hits (B,) object pixels (with
+    ``mask_bleed``, plus the rim's) before resampling (``< n`` means points were repeated); depth (B, H, W) m (-1: no object; with
     ``mask_bleed``, the rim's pixels read the table's depth).
     """
 
@@ -238,7 +238,7 @@ class DepthCamera:
 
         # The mask's rim sees what is behind the object: only the world body's geoms (the
         # table), since a rim pixel missed every object geom and the hands are out of view.
-        behind_exclude = [b for b in range(1, m.nbody)]
+        behind_exclude = list(range(1, m.nbody))
 
         def behind_ray(pnt, vec):
             dist, gid = mjx.ray(mx, dx, pnt, vec, bodyexclude=behind_exclude)

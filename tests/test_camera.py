@@ -194,7 +194,7 @@ def test_mask_bleed_adds_the_table_around_the_silhouette(bottle):
         np.testing.assert_allclose(bled.depth[i][on], obs.depth[i][on], atol=1e-6)
         added = (bled.depth[i] > 0) & ~on
         rim = _dilate(on, k) & ~on
-        assert added.sum() > 0.1 * on.sum()  # a bottle at this scale: about a third more pixels
+        assert added.sum() > 0.1 * on.sum()  # this small bottle image: about two thirds more pixels
         np.testing.assert_array_equal(added, rim)  # the head looks down: every rim ray meets the table
         assert bled.n_hits[i] == (bled.depth[i] > 0).sum()
         g = bled.geom[i]
