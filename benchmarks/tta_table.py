@@ -93,6 +93,34 @@ def paired(first: list[tuple], second: list[tuple]) -> str:
     return "\n".join(lines)
 
 
+ARMS = (("scratch", "m1_*"), ("primitives-pre", "prim_*"))
+
+
+def arm_tables(conditions: list[tuple[str, str]], arms=ARMS, first_col: str = "condition") -> str:
+    """Markdown for results scripts that compare arms under several conditions: per condition
+    ``(label, root folder)`` and arm ``(name, run pattern)`` the per-instance TTA means over the
+    runs (:func:`instance_means`, plus the unseen instances' mean), then per condition the
+    paired comparison of the second arm against the first (:func:`paired`)."""
+    lines = ["TTA 8, mean over seeds (deg, cm)"]
+    for label, root in conditions:
+        for arm, pat in arms:
+            names, a, n = instance_means(root, pat)
+            if not n:
+                continue
+            if len(lines) == 1:
+                lines.append(f"| {first_col} | arm | " + " | ".join(names) + " | unseen mean |\n|"
+                             + " --- |" * (len(names) + 3))
+            u = a[1:].mean(0)
+            lines.append(f"| {label} | {arm} ({n}) | " + " | ".join(f"{x:.2f}, {y:.2f}" for x, y in a)
+                         + f" | {u[0]:.2f}, {u[1]:.2f} |")
+    for label, root in conditions:
+        first, second = rows_of(root, arms[0][1]), rows_of(root, arms[1][1])
+        if len(first) >= 2 and len(second) >= 2:
+            lines.append(f"\n{label}: first = {arms[0][0]}, second = {arms[1][0]}")
+            lines.append(paired(first, second))
+    return "\n".join(lines)
+
+
 def _rows_or_exit(folder: str) -> list[tuple]:
     rows = rows_of(folder)
     if not rows:

@@ -848,8 +848,13 @@ class Predictor:
         return tuple(out)
 
 
-def _yaw_averaged_axes(fwd, clouds: Array, tta: int):
-    """:meth:`Predictor.axes` with ``tta`` yaw turns (see there). ``clouds (B, N, 3)`` m."""
+def yaw_turned_axes(fwd, clouds: Array, tta: int):
+    """Each of ``tta`` yaw turns' prediction, turned back: ``(s (K, B, 3), q (K, B, 3), c (B, 3))``.
+
+    Turn ``k`` rotates ``clouds (B, N, 3)`` (m) by ``2 pi k / tta`` about the world z axis
+    through each cloud's centroid ``c``; ``fwd`` is :class:`Predictor`'s forward pass. The
+    predicted axes are rotated back into the clouds' frame, directions sign-aligned to the
+    unturned one (k = 0). :meth:`Predictor.axes` averages them."""
     b = clouds.shape[0]
     c = jnp.mean(clouds, axis=-2)  # (B, 3)
     R = jax.vmap(aug.rot_z)(jnp.arange(tta, dtype=jnp.float32) * (2.0 * math.pi / tta))  # (K, 3, 3)
@@ -859,9 +864,15 @@ def _yaw_averaged_axes(fwd, clouds: Array, tta: int):
     s_back = jnp.einsum("kji,kbj->kbi", R, s_k)  # R^T s
     q_back = jnp.einsum("kji,kbj->kbi", R, q_k - c) + c
     sign = jnp.where(jnp.sum(s_back * s_back[:1], -1, keepdims=True) < 0, -1.0, 1.0)
-    s = jnp.sum(sign * s_back, 0)
+    return sign * s_back, q_back, c
+
+
+def _yaw_averaged_axes(fwd, clouds: Array, tta: int):
+    """:meth:`Predictor.axes` with ``tta`` yaw turns (see there). ``clouds (B, N, 3)`` m."""
+    s_k, q_k, c = yaw_turned_axes(fwd, clouds, tta)
+    s = jnp.sum(s_k, 0)
     s = s / jnp.linalg.norm(s, axis=-1, keepdims=True)
-    d = jnp.mean(q_back, 0) - c
+    d = jnp.mean(q_k, 0) - c
     return s, c + d - jnp.sum(d * s, -1, keepdims=True) * s
 
 

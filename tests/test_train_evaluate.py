@@ -177,6 +177,29 @@ def test_tta_table_pairs_runs_by_seed():
         tt.paired(first[:1], second)
 
 
+def test_tta_table_arm_tables(tmp_path):
+    """arm_tables: per condition and arm the per-instance TTA means over the runs, the unseen
+    instances' mean, and the paired comparison; a condition with one run an arm gets no pairing."""
+    tt = load_script("tta_table", "benchmarks")
+
+    def run(root, name, deg):
+        inst = lambda d: dict(axis_error_deg=d, axis_error_cm=d / 10, no_tta=dict(axis_error_deg=2 * d, axis_error_cm=d / 5))  # noqa: E731
+        (root / name).mkdir(parents=True)
+        (root / name / "eval.json").write_text(json.dumps(dict(
+            tta=8, checkpoint_step=10, per_instance={"training object": inst(deg), "instance 1": inst(deg + 1),
+                                                     "instance 2": inst(deg + 3)})))
+    for name, deg in (("m1_0", 1.0), ("m1_1", 3.0), ("prim_0", 2.0), ("prim_1", 2.0)):
+        run(tmp_path / "a", name, deg)
+    run(tmp_path / "b", "m1_0", 5.0)
+    out = tt.arm_tables([("A", str(tmp_path / "a")), ("B", str(tmp_path / "b"))], first_col="what").splitlines()
+    assert out[1] == "| what | arm | training object | instance 1 | instance 2 | unseen mean |"
+    # scratch: training (1 + 3) / 2 = 2; instances 1 and 2: 3 and 5; unseen mean 4
+    assert out[3] == "| A | scratch (2) | 2.00, 0.20 | 3.00, 0.30 | 5.00, 0.50 | 4.00, 0.40 |"
+    assert out[5] == "| B | scratch (1) | 5.00, 0.50 | 6.00, 0.60 | 8.00, 0.80 | 7.00, 0.70 |"
+    assert "A: first = scratch, second = primitives-pre" in out and not any(l.startswith("B:") for l in out)
+    assert "| unseen TTA deg | 4.00 | 4.00 | +0.00 (+- 1.00) | 1/2 | 0.75 |" in out
+
+
 def test_camera_flags_reach_the_camera(capsys):
     """--depth-noise and --mask-bleed go into the CameraConfig that train.py, evaluate.py and
     self_improve.py build (whose effect on the clouds tests/test_camera.py checks); each script

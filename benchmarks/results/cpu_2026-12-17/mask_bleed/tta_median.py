@@ -6,8 +6,6 @@ turns' coordinate-wise median (directions sign-aligned to the unturned one, then
 points as feet from the centroid), 8 turns. Prints per arm and clouds the mean over seeds of the
 training bottle and of the six unseen bottles (deg, cm).
 Usage (from the repository root): python benchmarks/results/cpu_2026-12-17/mask_bleed/tta_median.py"""
-import math
-
 import jax
 import jax.numpy as jnp
 import numpy as np
@@ -25,15 +23,8 @@ poses = [[task.sample_pose(rng) for _ in range(10)] for _ in task.instances]
 
 
 def median_axes(fwd, clouds):
-    c = jnp.mean(clouds, axis=-2)
-    R = jax.vmap(aug.rot_z)(jnp.arange(TTA, dtype=jnp.float32) * (2.0 * math.pi / TTA))
-    turned = jnp.einsum("kij,bnj->kbni", R, clouds - c[:, None]) + c[:, None]
-    out, cc, scale = fwd(turned.reshape(TTA * clouds.shape[0], *clouds.shape[1:]))
-    s_k, q_k = (x.reshape(TTA, clouds.shape[0], 3) for x in learn.denormalize_axis(out, cc, scale))
-    s_back = jnp.einsum("kji,kbj->kbi", R, s_k)
-    q_back = jnp.einsum("kji,kbj->kbi", R, q_k - c) + c
-    sign = jnp.where(jnp.sum(s_back * s_back[:1], -1, keepdims=True) < 0, -1.0, 1.0)
-    s = jnp.median(sign * s_back, 0)
+    s_back, q_back, c = learn.yaw_turned_axes(fwd, clouds, TTA)
+    s = jnp.median(s_back, 0)
     s = s / jnp.linalg.norm(s, axis=-1, keepdims=True)
     d = q_back - c
     feet = d - jnp.sum(d * s, -1, keepdims=True) * s  # each turn's foot on the median direction

@@ -1,8 +1,8 @@
 """Session 15: the eight TTA turns of one exact-trained net (session 12's scratch seed 5, /tmp/shape/m1_5)
-on one bled training-bottle cloud (pose: sample_pose(default_rng(5))): each turned-back direction and
+on one bled training-bottle cloud (pose: sample_pose(default_rng(5))): each turned-back direction (sign-aligned to the unturned one) and
 axis foot (from the cloud centroid), the unit-sphere scale, and the averaged result.
 Usage (from the repository root): python benchmarks/results/cpu_2026-12-17/mask_bleed/tta_turns.py CHECKPOINT BLEED_PX"""
-import sys, numpy as np, jax, jax.numpy as jnp, math, dataclasses
+import sys, numpy as np, jax, dataclasses
 from screwjax import learn, augment as aug
 from screwjax.camera import get_camera
 from screwjax.predict import load
@@ -18,13 +18,10 @@ true = task.true_action(pose)
 c = np.asarray(cl.mean(1))[0]
 print("true s", np.asarray(true.s_hat), "q", np.asarray(true.q), "centroid", c)
 tta = 8
-R = jax.vmap(aug.rot_z)(jnp.arange(tta, dtype=jnp.float32) * (2 * math.pi / tta))
-turned = jnp.einsum("kij,bnj->kbni", R, cl - c) + c
-out, cc, scale = pred._fwd(turned.reshape(tta, *cl.shape[1:]))
-s_k, q_k = learn.denormalize_axis(out, cc, scale)
-s_back = np.einsum("kji,kj->ki", R, s_k); q_back = np.einsum("kji,kj->ki", R, q_k - c) + c
+print("unit-sphere scale", float(learn.normalize_cloud(cl)[2][0]), "m (the same for every turn)")
+s_back, q_back, _ = (np.asarray(x) for x in learn.yaw_turned_axes(pred._fwd, cl, tta))
 for k in range(tta):
-    s = s_back[k]; d = q_back[k] - c; foot = d - np.dot(d, s) * s
-    print(k, np.round(s, 3), "foot-from-centroid", np.round(foot, 3), "scale", float(scale[k]))
+    s = s_back[k, 0]; d = q_back[k, 0] - c; foot = d - np.dot(d, s) * s
+    print(k, np.round(s, 3), "foot-from-centroid", np.round(foot, 3))
 s, q = pred.axes(cl, tta=tta); print("tta", np.asarray(s), np.asarray(q))
 print(learn.axis_errors(np.asarray(s), np.asarray(q), np.asarray(true.s_hat)[None], np.asarray(true.q)[None]))
