@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
 # The GPU benchmarks, as run through the device tool (see ../shared/docs/DEVICE.md).
 # Usage on the device machine, from the repository root, with .whl carried:
-#   bash benchmarks/device_session.sh PHASE      (PHASE: cem_bottle | tasks | final | sweep | s3a | s3b | s3c | s3d | s4a | s5 | s6b | s6c | s7 | s7m | s7n | s7b | s9a | s9b | s9c | s9d | s10 | s12a | s12n | s12b | s14)
+#   bash benchmarks/device_session.sh PHASE      (PHASE: cem_bottle | tasks | final | sweep | s3a | s3b | s3c | s3d | s4a | s5 | s6b | s6c | s7 | s7m | s7n | s7b | s9a | s9b | s9c | s9d | s10 | s12a | s12n | s12b | s14 | s16)
 # Results go to $OUT (or runs/device when OUT is unset). Each step has its own time limit
 # so that a slow compile costs one step, not the whole call; bench_cem writes its JSON after
 # every row.
@@ -400,6 +400,27 @@ case "${1:-cem_bottle}" in
      wait)
     kill $packer; grep -h -E "^==|step (500|2000)/" $R/*.log; grep -h mjx_compile_s $R/compile_*.log; pack
     log "B: timed"
+    for r in "${UNMEASURED_ROWS[@]}"; do set -- $r; [ "$2" = 64 ] || continue
+      timed 45 --tasks $1 --populations $2 --out $R/bench_cem_$1_$2.json; done
+    ;;
+  s16)
+    # Session 16, on a fresh machine after s12a (s12b needs s12a's pretrained net, lost when the
+    # machine was taken back; <= 8 min): (A) the pretraining again beside the compiles of the
+    # 64-candidate CEM rows never measured (CPU-bound); (B) pre 2-5 and scratch 4-5 side by side
+    # with 8-turn TTA; (C) the rows timed alone on the card.
+    phase_dirs
+    export EVAL_FLAGS="--tta 8" XLA_PYTHON_CLIENT_PREALLOCATE=false; start_packer
+    log "A: pretraining, compiles of the 64-candidate rows"
+    (pretrain 200 &
+     for r in "${UNMEASURED_ROWS[@]}"; do set -- $r; [ "$2" = 64 ] && compile_row $1 $2 240 & done
+     wait)
+    log "B: pre 2-5, scratch 4-5"
+    (for s in 4 5; do train_eval scratch_$s 180 80 --seed $s --nets regression --save-every 2000 & done
+     for s in 2 3 4 5; do train_eval pre_$s 180 80 --seed $s --nets regression --save-every 2000 \
+       --pretrained $R/pre/classification & done
+     wait)
+    kill $packer; grep -h -E "^==|step (500|2000)/" $R/*.log; grep -h mjx_compile_s $R/compile_*.log; pack
+    log "C: timed"
     for r in "${UNMEASURED_ROWS[@]}"; do set -- $r; [ "$2" = 64 ] || continue
       timed 45 --tasks $1 --populations $2 --out $R/bench_cem_$1_$2.json; done
     ;;
