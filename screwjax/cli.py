@@ -106,6 +106,35 @@ def add_camera_args(p, what: str = "--task") -> None:
                         "(default 0: the exact silhouette)")
 
 
+def add_pretrained_args(p) -> None:
+    """``--pretrained DIR`` and ``--encoder-lr-scale F`` of the scripts that train a regression
+    PointNet (train.py, self_improve.py); :func:`check_pretrained` checks them."""
+    p.add_argument("--pretrained", metavar="DIR",
+                   help="start the regression net's encoder from this classifier checkpoint "
+                        "(train.py --pretrain writes one in OUT/classification); default: from scratch")
+    p.add_argument("--encoder-lr-scale", type=float, default=1.0,
+                   help="--pretrained: the pretrained encoder learns at this fraction of --lr (default 1: "
+                        "one learning rate, the paper's; 0: frozen encoder)")
+
+
+def check_pretrained(parser, args, width_scale: float) -> None:
+    """Refuse (``parser.error``) a ``--pretrained`` checkpoint that is missing or whose encoder
+    does not fit a regression net of ``width_scale``, and ``--encoder-lr-scale`` without
+    ``--pretrained``: before any camera or training compile, not deep inside a run."""
+    require(parser, args, encoder_lr_scale=">= 0")
+    if args.encoder_lr_scale != 1.0 and not args.pretrained:
+        parser.error("--encoder-lr-scale needs --pretrained (it slows the pretrained encoder's learning; "
+                     "a net trained from scratch has one learning rate)")
+    if not args.pretrained:
+        return
+    from nets import pointnet as pn
+    from screwjax import learn
+    try:
+        learn.check_pretrained_encoder(args.pretrained, pn.regression_config(width_scale))
+    except ValueError as e:
+        parser.error(f"--pretrained {args.pretrained}: {e}")
+
+
 def device_info() -> dict:
     import jax
     import platform

@@ -764,16 +764,21 @@ def classification_accuracy(tr: Trainer, state: TrainState, n: int = 256, seed: 
     return float(jnp.mean(jnp.argmax(logits, -1) == b["y"]))
 
 
+def check_pretrained_encoder(directory: str, model_cfg: PointNetConfig) -> None:
+    """``ValueError`` unless ``directory`` holds a checkpoint whose encoder has ``model_cfg``'s
+    architecture (widths, points' features): what :func:`load_pretrained_encoder` copies."""
+    saved = PointNetConfig.from_dict(read_meta(directory)["model_config"])
+    if saved.encoder_dict() != model_cfg.encoder_dict():
+        raise ValueError(f"pretrained encoder in {directory} has a different architecture:\n  saved "
+                         f"{saved.encoder_dict()}\n  needed {model_cfg.encoder_dict()}")
+
+
 def load_pretrained_encoder(model: nnx.Module, directory: str, model_cfg: PointNetConfig) -> nnx.Module:
     """Copy the encoder weights of a pretrained classifier checkpoint into ``model``.
 
     Raises ``ValueError`` if the checkpoint's encoder differs from ``model_cfg``'s.
     """
-    meta = read_meta(directory)
-    saved = PointNetConfig.from_dict(meta["model_config"])
-    if saved.encoder_dict() != model_cfg.encoder_dict():
-        raise ValueError(f"pretrained encoder in {directory} has a different architecture:\n  saved "
-                         f"{saved.encoder_dict()}\n  needed {model_cfg.encoder_dict()}")
+    check_pretrained_encoder(directory, model_cfg)
     tr, st = load_trained(directory)
     nnx.update(model.encoder, nnx.state(tr.model(st).encoder))
     return model

@@ -16,7 +16,8 @@
 
 Prints the paper's Table II ((epochs, episodes) until success; epochs counted as refits
 before the success, the paper's convention, so (0, 1) is a first-episode success) and
-writes ``DIR/self_improve.json``. Each model is trained from scratch for ``--steps`` steps.
+writes ``DIR/self_improve.json``. Each model is trained for ``--steps`` steps, from scratch or,
+with ``--pretrained DIR``, from that classifier's encoder (``train.py --pretrain``).
 
 CPU defaults are small and stated: 300 steps, ``--width-scale 0.25`` (per-point widths
 16-32-256, FC 128-64), 512 points per training cloud, batch 16. The paper used full-size
@@ -35,7 +36,8 @@ sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))  # scripts/train.
 
 import numpy as np  # noqa: E402
 
-from screwjax.cli import add_camera_args, add_tta_arg, require, require_elites  # noqa: E402
+from screwjax.cli import (add_camera_args, add_pretrained_args, add_tta_arg, check_pretrained, require,  # noqa: E402
+                          require_elites)
 
 
 def parse(argv=None):
@@ -47,7 +49,7 @@ def parse(argv=None):
     p.add_argument("--out", default="runs/self_improve",
                    help="output folder: self_improve.json, M1/ M2/ M3/ regression checkpoints "
                         "(default runs/self_improve)")
-    p.add_argument("--steps", type=int, default=300, help="training steps per model (from scratch)")
+    p.add_argument("--steps", type=int, default=300, help="training steps per model (each model is trained anew on all the data so far; default 300)")
     p.add_argument("--width-scale", type=float, default=0.25,
                    help="multiply all PointNet layer widths (default 0.25: per-point 16-32-256, FC 128-64)")
     p.add_argument("--points", type=int, default=512,
@@ -58,6 +60,7 @@ def parse(argv=None):
                    help="halve the learning rate every this many steps (floor 1e-5; default 100)")
     p.add_argument("--steps-per-call", type=int, default=50,
                    help="training steps per jit call (lax.scan; default 50)")
+    add_pretrained_args(p)  # every model (M1, M2, M3) starts from the same pretrained encoder
     p.add_argument("--loss", choices=["mse", "geometric"], default="mse",
                    help="mse: the paper's MSE on (s_hat, q) (default); geometric: direction + point-to-line")
     p.add_argument("--demo-noise-level", type=int, default=3, choices=[0, 1, 2, 3, 4, 5],
@@ -78,25 +81,32 @@ def parse(argv=None):
             steps_per_call=">= 1", population=">= 1", epochs=">= 1", elites=">= 1", grasp_radius="> 0",
             depth_noise=">= 0", mask_bleed=">= 0")
     require_elites(p, a.elites, a.population)
+    check_pretrained(p, a, a.width_scale)
     if a.new_instance < 1:
         p.error("--new-instance must be >= 1 (0 is the training object)")
     return a
 
 
 def train_model(examples, a, out_dir, cam_cfg, seed):
-    """Train a regression PointNet from scratch on ``examples``; checkpoint in out_dir/regression."""
+    """Train a regression PointNet on ``examples``, from scratch or from ``--pretrained``'s
+    encoder; checkpoint in out_dir/regression."""
     from nets import pointnet as pn
     from screwjax import learn
     cfg = pn.regression_config(a.width_scale)
     tcfg = learn.TrainConfig(loss=a.loss, batch=a.batch, points=a.points, seed=seed, lr=a.lr,
-                             lr_halve_every=a.lr_halve_every)
+                             lr_halve_every=a.lr_halve_every, encoder_lr_scale=a.encoder_lr_scale)
     tr = learn.Trainer(cfg, tcfg, learn.make_pool(examples, a.points, seed=seed))
     t0 = time.time()
     ckpt = os.path.abspath(os.path.join(out_dir, "regression"))
-    st = tr.train(tr.init_state(), a.steps, a.steps_per_call, checkpoint_dir=ckpt, save_every=a.steps,
-                  extra_meta=dict(source=dict(source="self_improve", camera=dataclasses.asdict(cam_cfg))))
+    st = tr.init_state()
+    if a.pretrained:
+        st = tr.set_model(st, learn.load_pretrained_encoder(tr.model(st), a.pretrained, cfg))
+    st = tr.train(st, a.steps, a.steps_per_call, checkpoint_dir=ckpt, save_every=a.steps,
+                  extra_meta=dict(source=dict(source="self_improve", camera=dataclasses.asdict(cam_cfg)),
+                                  pretrained=a.pretrained))
     return dict(steps=int(st.step), examples=len(examples), wall_s=round(time.time() - t0, 1),
-                final_loss_mean_last_50=float(np.mean(tr.history[-50:])), checkpoint=os.path.dirname(ckpt))
+                final_loss_mean_last_50=float(np.mean(tr.history[-50:])), checkpoint=os.path.dirname(ckpt),
+                pretrained=a.pretrained)
 
 
 def main(argv=None) -> int:

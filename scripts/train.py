@@ -23,7 +23,7 @@ sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), ".."
 
 import numpy as np  # noqa: E402
 
-from screwjax.cli import add_camera_args, require  # noqa: E402
+from screwjax.cli import add_camera_args, add_pretrained_args, check_pretrained, require  # noqa: E402
 
 
 def load_training_example(args) -> tuple[list, dict]:
@@ -195,10 +195,7 @@ def main(argv=None) -> int:
     p.add_argument("--loss", choices=["mse", "geometric"], default="mse",
                    help="mse: the paper's MSE on (s_hat, q); geometric: sign-invariant direction + "
                         "point-to-line distance (default mse)")
-    p.add_argument("--pretrained", help="encoder checkpoint from --pretrain (regression net)")
-    p.add_argument("--encoder-lr-scale", type=float, default=1.0,
-                   help="--pretrained: the pretrained encoder learns at this fraction of --lr (default 1: "
-                        "one learning rate, the paper's; 0: frozen encoder)")
+    add_pretrained_args(p)
     p.add_argument("--nets", default="regression,segmentation", help="comma list: regression,segmentation")
     p.add_argument("--batch", type=int, default=16, help="clouds per step, each freshly augmented (default 16)")
     p.add_argument("--points", type=int, default=2048, help="points per cloud (default 2048, the paper's)")
@@ -215,10 +212,8 @@ def main(argv=None) -> int:
     args = p.parse_args(argv)
     require(p, args, steps=">= 1", batch=">= 1", points=">= 1", steps_per_call=">= 1", save_every=">= 1",
             lr="> 0", lr_halve_every=">= 1", width_scale="> 0", grasp_radius="> 0", pretrain_views=">= 1",
-            encoder_lr_scale=">= 0", depth_noise=">= 0", mask_bleed=">= 0")
-    if args.encoder_lr_scale != 1.0 and not args.pretrained:
-        p.error("--encoder-lr-scale needs --pretrained (it slows the pretrained encoder's learning; "
-                "a net trained from scratch has one learning rate)")
+            depth_noise=">= 0", mask_bleed=">= 0")
+    check_pretrained(p, args, args.width_scale)
 
     from tqdm import tqdm
 

@@ -1,6 +1,7 @@
 """``scripts/self_improve.py`` (Table II loop) end to end on the CPU with a tiny net, 2 training
-steps and a 1 x 2 CEM budget: the stages, the table and the bookkeeping of added data. The
-untrained predictor fails every stage, so this checks the loop's plumbing, not its success."""
+steps and a 1 x 2 CEM budget: the stages, the table, the bookkeeping of added data and a
+pretrained encoder reaching every model. The untrained predictor fails every stage, so this
+checks the loop's plumbing, not its success."""
 from __future__ import annotations
 
 import json
@@ -12,11 +13,31 @@ from scripts_util import load_script
 si = load_script("self_improve")
 
 
-def test_tiny_loop_writes_the_table(tmp_path, capsys):
+@pytest.fixture(scope="module")
+def pretrained(tmp_path_factory):
+    """A 2-step primitives classifier at width 0.1: an encoder for the tiny loop's nets."""
+    out = tmp_path_factory.mktemp("pre")
+    assert load_script("train").main(["--pretrain", "--steps", "2", "--width-scale", "0.1", "--points", "64",
+                                      "--batch", "2", "--steps-per-call", "2", "--save-every", "2",
+                                      "--no-progress", "--out", str(out)]) == 0
+    return str(out / "classification")
+
+
+def _encoder_params(directory):
+    from flax import nnx
+
+    from screwjax import learn
+    tr, st = learn.load_trained(directory)
+    return nnx.state(tr.model(st).encoder, nnx.Param)  # BatchNorm statistics move even when frozen
+
+
+def test_tiny_loop_writes_the_table(tmp_path, capsys, pretrained):
     out = tmp_path / "si"
+    # With a frozen pretrained encoder every model's encoder must be the classifier's, exactly.
     assert si.main(["--task", "insert_roll", "--steps", "2", "--width-scale", "0.1", "--points", "64",
                     "--batch", "2", "--steps-per-call", "2", "--population", "2", "--epochs", "1",
-                    "--elites", "1", "--camera-size", "48x48", "--out", str(out)]) == 0
+                    "--elites", "1", "--camera-size", "48x48", "--pretrained", pretrained,
+                    "--encoder-lr-scale", "0", "--out", str(out)]) == 0
     res = json.loads((out / "self_improve.json").read_text())
     from screwjax.predict import DEFAULT_TTA
     assert res["config"]["tta"] == DEFAULT_TTA > 1  # --tta left unset: the library's default
@@ -34,6 +55,23 @@ def test_tiny_loop_writes_the_table(tmp_path, capsys):
     assert m["M3"]["examples"] == m["M2"]["examples"] + int(res["data_added"]["M3"])
     assert res["demo"]["label_kind"] == "prismatic"
     assert "Table II (simulation, insert_roll)" in capsys.readouterr().out
+    import jax
+    import numpy as np
+    want = jax.tree.leaves(_encoder_params(pretrained))
+    for name in ("M1", "M2", "M3"):
+        assert m[name]["pretrained"] == pretrained
+        got = jax.tree.leaves(_encoder_params(f"{m[name]['checkpoint']}/regression"))
+        assert len(got) == len(want) > 0 and all(np.array_equal(g, w) for g, w in zip(got, want))
+
+
+def test_pretrained_encoder_is_checked_before_any_run(tmp_path, capsys, pretrained):
+    for args, msg in ((["--pretrained", str(tmp_path / "none")], f"--pretrained {tmp_path / 'none'}: no checkpoint"),
+                      (["--pretrained", pretrained], "has a different architecture"),  # width 0.1, not 0.25
+                      (["--encoder-lr-scale", "0.1"], "--encoder-lr-scale needs --pretrained")):
+        with pytest.raises(SystemExit):
+            si.main(args + ["--out", str(tmp_path / "x")])
+        assert msg in capsys.readouterr().err
+    assert not (tmp_path / "x").exists()  # refused in parse, before the demo or any compile
 
 
 @pytest.mark.parametrize("args, msg", [
