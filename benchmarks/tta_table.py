@@ -8,7 +8,7 @@ with K > 1, which keeps the unturned prediction's errors as ``no_tta``) and prin
 the training object's and the unseen instances' mean angle (deg) and line distance (cm)
 against the true axis, without and with TTA, plus the mean over runs.
 
-    python benchmarks/tta_table.py SCRATCH --paired PRETRAINED
+    python benchmarks/tta_table.py SCRATCH [SCRATCH2 ...] --paired PRETRAINED [PRETRAINED2 ...]
 
 pairs the runs of two folders by the seed their names end in (``m1_3`` with ``prim_3``) and
 prints, per error, both means, the mean paired difference (second minus first) with its
@@ -75,6 +75,11 @@ def _seed_of(run: str) -> str:
 def paired(first: list[tuple], second: list[tuple]) -> str:
     """Markdown: per error column, the paired comparison of ``second`` against ``first``
     (rows of :func:`rows_of`, matched by the seed their run names end in)."""
+    for rows in (first, second):  # folders of one arm from two sessions must not both hold a seed
+        names = [_seed_of(r[0]) for r in rows]
+        if len(set(names)) < len(names):
+            raise SystemExit(f"--paired: seed(s) {sorted({k for k in names if names.count(k) > 1})} "
+                             "appear in more than one run of an arm")
     a = {_seed_of(r[0]): np.asarray(r[3:], float) for r in first}
     b = {_seed_of(r[0]): np.asarray(r[3:], float) for r in second}
     seeds = sorted(set(a) & set(b), key=lambda k: (len(k), k))  # 2 before 10
@@ -121,23 +126,27 @@ def arm_tables(conditions: list[tuple[str, str]], arms=ARMS, first_col: str = "c
     return "\n".join(lines)
 
 
-def _rows_or_exit(folder: str) -> list[tuple]:
-    rows = rows_of(folder)
-    if not rows:
-        raise SystemExit(f"{folder}: no */eval.json found")
+def _rows_or_exit(folders: Sequence[str]) -> list[tuple]:
+    rows = []
+    for folder in folders:
+        found = rows_of(folder)
+        if not found:
+            raise SystemExit(f"{folder}: no */eval.json found")
+        rows += found
     return rows
 
 
 def main(argv=None) -> int:
     p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    p.add_argument("folder", help="folder holding RUN/eval.json files")
-    p.add_argument("--paired", metavar="FOLDER", help="a second folder to compare with, seed by seed")
+    p.add_argument("folder", nargs="+", help="folder(s) holding RUN/eval.json files (several: one arm's runs "
+                                             "split over sessions or machines)")
+    p.add_argument("--paired", metavar="FOLDER", nargs="+", help="second arm's folder(s), compared seed by seed")
     args = p.parse_args(argv)
     rows = _rows_or_exit(args.folder)
     if args.paired:
         print(paired(rows, _rows_or_exit(args.paired)))
         return 0
-    k = json.load(open(glob.glob(os.path.join(args.folder, "*", "eval.json"))[0]))["tta"]
+    k = json.load(open(glob.glob(os.path.join(args.folder[0], "*", "eval.json"))[0]))["tta"]
     cell = "{:.2f} deg, {:.2f} cm".format
     lab = lambda x: "-" if x is None else f"{x:.2f}"  # noqa: E731
     print(f"| run | step | label vs truth (deg) | training object, plain | training object, TTA {k} "

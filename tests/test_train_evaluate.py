@@ -91,6 +91,12 @@ def test_evaluate_reports_truth_and_label(trained, tmp_path, capsys):
     table = capsys.readouterr().out
     row = next(line for line in table.splitlines() if line.startswith("| m1 |"))
     assert f"{rows['training object']['axis_error_deg']:.2f} deg" in row
+    # several folders are one arm: their runs are listed together
+    (tmp_path / "runs2" / "m1_b").mkdir(parents=True)
+    (tmp_path / "runs2" / "m1_b" / "eval.json").write_text(out3.read_text())
+    assert load_script("tta_table", "benchmarks").main([str(tmp_path / "runs"), str(tmp_path / "runs2")]) == 0
+    table = capsys.readouterr().out
+    assert "| m1 |" in table and "| m1_b |" in table and "| mean of 2 |" in table
     (tmp_path / "plain" / "m1").mkdir(parents=True)
     (tmp_path / "plain" / "m1" / "eval.json").write_text(out.read_text())
     with pytest.raises(SystemExit, match="without --tta"):
@@ -175,6 +181,9 @@ def test_tta_table_pairs_runs_by_seed():
     assert row == "| unseen TTA deg | 2.50 | 2.25 | -0.25 (+- 0.75) | 1/2 | 0.75 |"
     with pytest.raises(SystemExit, match="at least 2 seeds"):
         tt.paired(first[:1], second)
+    # one arm's runs from two folders (sessions) may not both hold a seed
+    with pytest.raises(SystemExit, match=r"seed\(s\) \['0'\] appear in more than one run"):
+        tt.paired(first + [("m1_0", 2000, 1.7, *err(1.0))], second)
 
 
 def test_tta_table_arm_tables(tmp_path):
