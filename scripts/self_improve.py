@@ -49,7 +49,8 @@ def parse(argv=None):
     p.add_argument("--out", default="runs/self_improve",
                    help="output folder: self_improve.json, M1/ M2/ M3/ regression checkpoints "
                         "(default runs/self_improve)")
-    p.add_argument("--steps", type=int, default=300, help="training steps per model (each model is trained anew on all the data so far; default 300)")
+    p.add_argument("--steps", type=int, default=300,
+                   help="training steps per model (each model is trained anew on all the data so far; default 300)")
     p.add_argument("--width-scale", type=float, default=0.25,
                    help="multiply all PointNet layer widths (default 0.25: per-point 16-32-256, FC 128-64)")
     p.add_argument("--points", type=int, default=512,

@@ -151,9 +151,10 @@ def test_pretrain_on_task_suite_views(tmp_path):
                            "--resume", "--out", str(ft2)])
 
 
-def test_encoder_lr_scale_needs_a_pretrained_encoder(tmp_path, capsys):
+def test_pretrained_flags_are_checked_before_training(tmp_path, capsys):
     for args, msg in ((["--encoder-lr-scale", "0.1"], "--encoder-lr-scale needs --pretrained"),
-                      (["--encoder-lr-scale", "-1", "--pretrained", "x"], "--encoder-lr-scale must be a finite number >= 0")):
+                      (["--encoder-lr-scale", "-1", "--pretrained", "x"], "--encoder-lr-scale must be a finite number >= 0"),
+                      (["--pretrained", str(tmp_path / "none")], f"--pretrained {tmp_path / 'none'}: no checkpoint")):
         with pytest.raises(SystemExit):
             train.main(["--task", "open_bottle", "--out", str(tmp_path / "t")] + args)
         assert msg in capsys.readouterr().err
