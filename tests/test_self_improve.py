@@ -62,6 +62,13 @@ def test_tiny_loop_writes_the_table(tmp_path, capsys, pretrained):
         assert m[name]["pretrained"] == pretrained
         got = jax.tree.leaves(_encoder_params(f"{m[name]['checkpoint']}/regression"))
         assert len(got) == len(want) > 0 and all(np.array_equal(g, w) for g, w in zip(got, want))
+    # benchmarks/table2_pairs.py reads the arm from the config and charges a failed stage its budget
+    t2 = load_script("table2_pairs", "benchmarks")
+    text = t2.table(t2.load([str(out / "self_improve.json")]))
+    ok = [s["success"] for s in res["stages"]]
+    spent = sum(s["episodes"] if s["success"] else 2 for s in res["stages"])  # budget 1 x 2
+    assert f"pretrained: {sum(ok)} of 4 stages succeed, {spent} episodes" in text
+    assert "| insert_roll | 0 (" in text and "scratch:" not in text
 
 
 def test_pretrained_encoder_is_checked_before_any_run(tmp_path, capsys, pretrained):
