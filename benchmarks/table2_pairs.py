@@ -6,7 +6,8 @@
 Each file's own config says its task, seed and arm (``pretrained`` set or not), so the files
 may be named anything. Prints one row per run, (epochs, episodes) to success per stage and
 the predicted axis's angle error per stage, then per arm: stages that succeed and episodes
-spent (a failed stage counts its whole budget, epochs x population).
+spent (a failed stage counts its whole budget, epochs x population), and per stage its
+successes and mean predicted angle error.
 """
 from __future__ import annotations
 
@@ -21,6 +22,8 @@ def load(paths) -> list[dict]:
     runs = []
     for path in paths:
         r = json.load(open(path))
+        if not all(k in r for k in ("config", "stages", "table", "demo")):
+            raise SystemExit(f"{path}: not a self_improve.json (needs config, stages, table, demo)")
         c = r["config"]
         runs.append(dict(task=c["task"], seed=c["seed"], arm="pretrained" if c.get("pretrained") else "scratch",
                          label_deg=r["demo"]["demo_axis_error_deg"], table=r["table"], stages=r["stages"],
@@ -41,7 +44,13 @@ def table(runs: list[dict]) -> str:
             continue
         ok = [s["success"] for r in mine for s in r["stages"]]
         episodes = sum(s["episodes"] if s["success"] else r["budget"] for r in mine for s in r["stages"])
-        lines.append(f"{arm}: {sum(ok)} of {len(ok)} stages succeed, {episodes} episodes")
+        per = []
+        for i, c in enumerate(CELLS):
+            st = [r["stages"][i] for r in mine]
+            per.append(f"{c} {sum(s['success'] for s in st)}/{len(st)} "
+                       f"({sum(s['init_axis_error_deg'] for s in st) / len(st):.1f} deg)")
+        lines.append(f"{arm}: {sum(ok)} of {len(ok)} stages succeed, {episodes} episodes; per stage "
+                     f"(successes, mean predicted error): " + ", ".join(per))
     return "\n".join(lines)
 
 
