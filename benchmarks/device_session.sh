@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
 # The GPU benchmarks, as run through the device tool (see ../shared/docs/DEVICE.md).
 # Usage on the device machine, from the repository root, with .whl carried:
-#   bash benchmarks/device_session.sh PHASE      (PHASE: cem_bottle | tasks | final | sweep | s3a | s3b | s3c | s3d | s4a | s5 | s6b | s6c | s7 | s7m | s7n | s7b | s9a | s9b | s9c | s9d | s10 | s12a | s12n | s12b | s14 | s16)
+#   bash benchmarks/device_session.sh PHASE      (PHASE: cem_bottle | tasks | final | sweep | s3a | s3b | s3c | s3d | s4a | s5 | s6b | s6c | s7 | s7m | s7n | s7b | s9a | s9b | s9c | s9d | s10 | s12a | s12n | s12b | s14 | s16 | s17)
 # Results go to $OUT (or runs/device when OUT is unset). Each step has its own time limit
 # so that a slow compile costs one step, not the whole call; bench_cem writes its JSON after
 # every row.
@@ -423,6 +423,20 @@ case "${1:-cem_bottle}" in
     log "C: timed"
     for r in "${UNMEASURED_ROWS[@]}"; do set -- $r; [ "$2" = 64 ] || continue
       timed 45 --tasks $1 --populations $2 --out $R/bench_cem_$1_$2.json; done
+    ;;
+  s17)
+    # Prepared in session 16, for the next machine (<= 7 min): four more seeds (6-9) of both
+    # paper-size arms with 8-turn TTA, after the pretraining (each session's own, same command),
+    # eight nets side by side; then `tta_table.py` pairs all seeds with s12a's and s16's.
+    phase_dirs
+    export EVAL_FLAGS="--tta 8" XLA_PYTHON_CLIENT_PREALLOCATE=false; start_packer
+    log "A: pretraining"
+    pretrain 200
+    log "B: scratch 6-9, pre 6-9"
+    (for s in 6 7 8 9; do train_eval scratch_$s 240 100 --seed $s --nets regression --save-every 2000 &
+       train_eval pre_$s 240 100 --seed $s --nets regression --save-every 2000 --pretrained $R/pre/classification &
+     done; wait)
+    kill $packer; grep -h -E "^==|step (500|2000)/" $R/*.log; pack
     ;;
   s12b)
     # Session 12, call 2 on the warm machine after s12a (<= 5 min): pre 2-5 and scratch 4-5
