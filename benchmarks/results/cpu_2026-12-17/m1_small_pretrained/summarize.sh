@@ -1,0 +1,2 @@
+# From the repository root: bash benchmarks/results/cpu_2026-12-17/m1_small_pretrained/summarize.sh > .../summary.txt
+python benchmarks/tta_table.py benchmarks/results/cpu_2026-12-17/m1_small_pretrained/scratch; python benchmarks/tta_table.py benchmarks/results/cpu_2026-12-17/m1_small_pretrained/pre; python benchmarks/tta_table.py benchmarks/results/cpu_2026-12-17/m1_small_pretrained/scratch --paired benchmarks/results/cpu_2026-12-17/m1_small_pretrained/pre
