@@ -38,6 +38,12 @@ train_eval() { local n=$1 tl=$2 el=$3; shift 3
   echo "== $(date +%T) evaluate $n" >> $R/$n.log
   timeout $el python3 scripts/evaluate.py --task open_bottle --poses 10 --seed 1 --checkpoint $R/$n --label $n \
     ${EVAL_FLAGS:-} --out $R/$n/eval.json >> $R/$n.log 2>&1; }
+# One paper-size M1 net of an arm (scratch, or pre from $R/pre's classifier):
+# ARM SEED TRAIN_LIMIT_S EVAL_LIMIT_S
+m1_net() { local arm=$1 s=$2 tl=$3 el=$4
+  if [ "$arm" = pre ]; then
+    train_eval pre_$s $tl $el --seed $s --nets regression --save-every 2000 --pretrained $R/pre/classification
+  else train_eval scratch_$s $tl $el --seed $s --nets regression --save-every 2000; fi; }
 pretrain() { echo "== $(date +%T) pretrain" > $R/pre.log
   timeout $1 python3 scripts/train.py --pretrain --steps 4000 --no-progress --out $R/pre >> $R/pre.log 2>&1; }
 # the result folder and compilation cache of a pending phase
@@ -45,17 +51,16 @@ phase_dirs() { R=runs/dev; mkdir -p $R; export SCREWJAX_CACHE=$PWD/runs/jaxcache
 # Session 7 building blocks: paper-size M1 scratch seeds 0-3 in the background (TRAIN_LIMIT_S
 # EVAL_LIMIT_S), Table II on open_bottle at paper size with 8-turn TTA in the background
 # (LIMIT_S), and a packer every 30 s so that a call stopped at its limit returns what finished.
-m1_scratch_seeds() { for s in 0 1 2 3; do train_eval scratch_$s $1 $2 --seed $s --nets regression --save-every 2000 & done; }
+m1_scratch_seeds() { for s in 0 1 2 3; do m1_net scratch $s $1 $2 & done; }
 table2_tta() { timeout $1 python3 scripts/self_improve.py --task open_bottle --seed 0 --steps 2000 --lr-halve-every 500 \
   --steps-per-call 200 --width-scale 1 --points 2048 --backend c --tta 8 --out $R/self_improve_tta8 \
   > $R/self_improve_tta8.log 2>&1 & }
 start_packer() { (while sleep 30; do pack; done) & packer=$!; }
 # Session 9: paper-size M1 regression nets, scratch and primitives-pretrained, seeds 0-3, in the
 # background (the caller waits): SCRATCH_TRAIN_S SCRATCH_EVAL_S PRETRAIN_S PRE_TRAIN_S PRE_EVAL_S
-m1_arms() { for s in 0 1 2 3; do train_eval scratch_$s $1 $2 --seed $s --nets regression --save-every 2000 & done
+m1_arms() { for s in 0 1 2 3; do m1_net scratch $s $1 $2 & done
   pretrain $3
-  for s in 0 1 2 3; do train_eval pre_$s $4 $5 --seed $s --nets regression --save-every 2000 \
-    --pretrained $R/pre/classification & done; }
+  for s in 0 1 2 3; do m1_net pre $s $4 $5 & done; }
 # one timed bench_cem call alone on the GPU, then pack: LIMIT_S bench_cem.py-args...
 timed() { local lim=$1; shift; timeout $lim python3 benchmarks/bench_cem.py "$@"; pack; }
 # The CEM rows of docs/benchmarks.md never measured (TASK POPULATION).
@@ -66,6 +71,14 @@ UNMEASURED_ROWS=("insert_roll 64" "insert_roll 4096" "stir 64")
 measure_rows() { local cl=$1 tl=$2 only=${3:-} r
   for r in "${UNMEASURED_ROWS[@]}"; do set -- $r; [ -z "$only" ] || [ "$2" = "$only" ] || continue
     compile_row $1 $2 $cl; timed $tl --tasks $1 --populations $2 --out $R/bench_cem_$1_$2.json; done; }
+# the unmeasured rows of one population compiled in the background (the caller waits), or timed
+# one after the other, a tarball after each: POPULATION LIMIT_S
+compile_rows() { local only=$1 cl=$2 r; for r in "${UNMEASURED_ROWS[@]}"; do set -- $r
+  [ "$2" = "$only" ] && compile_row $1 $2 $cl & done; }
+time_rows() { local only=$1 tl=$2 r; for r in "${UNMEASURED_ROWS[@]}"; do set -- $r
+  [ "$2" = "$only" ] && timed $tl --tasks $1 --populations $2 --out $R/bench_cem_$1_$2.json; done; }
+# stop the packer, print each log's clock lines and training steps, pack
+m1_report() { kill $packer; grep -h -E "^==|step (500|2000)/" $R/*.log; pack; }
 case "${1:-cem_bottle}" in
   cem_bottle)
     log bench_cem open_bottle
@@ -317,8 +330,7 @@ case "${1:-cem_bottle}" in
      wait)
     log "B: wave 2 (seeds 4-5)"
     (for s in 4 5; do
-       train_eval scratch_$s 110 50 --seed $s --nets regression --save-every 2000 &
-       train_eval pre_$s 110 50 --seed $s --nets regression --save-every 2000 --pretrained $R/pre/classification &
+       m1_net scratch $s 110 50 & m1_net pre $s 110 50 &
      done
      wait)
     kill $packer; tail -n 2 $R/pre.log; tail -n 6 $R/scratch_*.log $R/pre_*.log; tail -n 8 $R/self_improve_tta8.log; pack
@@ -371,21 +383,18 @@ case "${1:-cem_bottle}" in
     phase_dirs
     export EVAL_FLAGS="--tta 8" XLA_PYTHON_CLIENT_PREALLOCATE=false; start_packer
     log "A: pretraining + scratch_0"
-    (pretrain 200 & train_eval scratch_0 200 110 --seed 0 --nets regression --save-every 2000 & wait)
+    (pretrain 200 & m1_net scratch 0 200 110 & wait)
     log "B: scratch 1-3, pre 0-1"
-    (for s in 1 2 3; do train_eval scratch_$s 150 80 --seed $s --nets regression --save-every 2000 & done
-     for s in 0 1; do train_eval pre_$s 150 80 --seed $s --nets regression --save-every 2000 \
-       --pretrained $R/pre/classification & done
-     wait)
-    kill $packer; grep -h -E "^==|step (500|2000)/" $R/*.log; pack
+    (for s in 1 2 3; do m1_net scratch $s 150 80 & done; for s in 0 1; do m1_net pre $s 150 80 & done; wait)
+    m1_report
     ;;
   s12n)
     # The smallest of session 12 (<= 5.5 min): paper-size M1 scratch seeds 0-1 side by side
     # with 8-turn TTA on the seven bottles, nothing else on the card.
     phase_dirs
     export EVAL_FLAGS="--tta 8" XLA_PYTHON_CLIENT_PREALLOCATE=false; start_packer
-    (for s in 0 1; do train_eval scratch_$s 200 110 --seed $s --nets regression --save-every 2000 & done; wait)
-    kill $packer; grep -h -E "^==|step (500|2000)/" $R/*.log; pack
+    (for s in 0 1; do m1_net scratch $s 200 110 & done; wait)
+    m1_report
     ;;
   s14)
     # Session 14 (<= 7.5 min, one call: machines are scarce and an idle one goes back after
@@ -395,13 +404,10 @@ case "${1:-cem_bottle}" in
     phase_dirs
     export EVAL_FLAGS="--tta 8" XLA_PYTHON_CLIENT_PREALLOCATE=false; start_packer
     log "A: M1 scratch 0-1, compiles of the 64-candidate rows"
-    (for s in 0 1; do train_eval scratch_$s 200 110 --seed $s --nets regression --save-every 2000 & done
-     for r in "${UNMEASURED_ROWS[@]}"; do set -- $r; [ "$2" = 64 ] && compile_row $1 $2 240 & done
-     wait)
-    kill $packer; grep -h -E "^==|step (500|2000)/" $R/*.log; grep -h mjx_compile_s $R/compile_*.log; pack
+    (for s in 0 1; do m1_net scratch $s 200 110 & done; compile_rows 64 240; wait)
+    grep -h mjx_compile_s $R/compile_*.log; m1_report
     log "B: timed"
-    for r in "${UNMEASURED_ROWS[@]}"; do set -- $r; [ "$2" = 64 ] || continue
-      timed 45 --tasks $1 --populations $2 --out $R/bench_cem_$1_$2.json; done
+    time_rows 64 45
     ;;
   s16)
     # Session 16, on a fresh machine after s12a (s12b needs s12a's pretrained net, lost when the
@@ -411,18 +417,12 @@ case "${1:-cem_bottle}" in
     phase_dirs
     export EVAL_FLAGS="--tta 8" XLA_PYTHON_CLIENT_PREALLOCATE=false; start_packer
     log "A: pretraining, compiles of the 64-candidate rows"
-    (pretrain 200 &
-     for r in "${UNMEASURED_ROWS[@]}"; do set -- $r; [ "$2" = 64 ] && compile_row $1 $2 240 & done
-     wait)
+    (pretrain 200 & compile_rows 64 240; wait)
     log "B: pre 2-5, scratch 4-5"
-    (for s in 4 5; do train_eval scratch_$s 180 80 --seed $s --nets regression --save-every 2000 & done
-     for s in 2 3 4 5; do train_eval pre_$s 180 80 --seed $s --nets regression --save-every 2000 \
-       --pretrained $R/pre/classification & done
-     wait)
-    kill $packer; grep -h -E "^==|step (500|2000)/" $R/*.log; grep -h mjx_compile_s $R/compile_*.log; pack
+    (for s in 4 5; do m1_net scratch $s 180 80 & done; for s in 2 3 4 5; do m1_net pre $s 180 80 & done; wait)
+    grep -h mjx_compile_s $R/compile_*.log; m1_report
     log "C: timed"
-    for r in "${UNMEASURED_ROWS[@]}"; do set -- $r; [ "$2" = 64 ] || continue
-      timed 45 --tasks $1 --populations $2 --out $R/bench_cem_$1_$2.json; done
+    time_rows 64 45
     ;;
   s17)
     # Prepared in session 16, for the next machine (<= 7 min): four more seeds (6-9) of both
@@ -433,10 +433,8 @@ case "${1:-cem_bottle}" in
     log "A: pretraining"
     pretrain 200
     log "B: scratch 6-9, pre 6-9"
-    (for s in 6 7 8 9; do train_eval scratch_$s 240 100 --seed $s --nets regression --save-every 2000 &
-       train_eval pre_$s 240 100 --seed $s --nets regression --save-every 2000 --pretrained $R/pre/classification &
-     done; wait)
-    kill $packer; grep -h -E "^==|step (500|2000)/" $R/*.log; pack
+    (for s in 6 7 8 9; do m1_net scratch $s 240 100 & m1_net pre $s 240 100 & done; wait)
+    m1_report
     ;;
   s12b)
     # Session 12, call 2 on the warm machine after s12a (<= 5 min): pre 2-5 and scratch 4-5
@@ -444,9 +442,7 @@ case "${1:-cem_bottle}" in
     phase_dirs
     export EVAL_FLAGS="--tta 8" XLA_PYTHON_CLIENT_PREALLOCATE=false; start_packer
     (table2_tta 290
-     for s in 4 5; do train_eval scratch_$s 180 80 --seed $s --nets regression --save-every 2000 & done
-     for s in 2 3 4 5; do train_eval pre_$s 180 80 --seed $s --nets regression --save-every 2000 \
-       --pretrained $R/pre/classification & done
+     for s in 4 5; do m1_net scratch $s 180 80 & done; for s in 2 3 4 5; do m1_net pre $s 180 80 & done
      wait)
     kill $packer; grep -h -E "^==|step (500|2000)/" $R/*.log; tail -n 8 $R/self_improve_tta8.log; pack
     ;;
