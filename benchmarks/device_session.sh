@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
 # The GPU benchmarks, as run through the device tool (see ../shared/docs/DEVICE.md).
 # Usage on the device machine, from the repository root, with .whl carried:
-#   bash benchmarks/device_session.sh PHASE      (PHASE: cem_bottle | tasks | final | sweep | s3a | s3b | s3c | s3d | s4a | s5 | s6b | s6c | s7 | s7m | s7n | s7b | s9a | s9b | s9c | s9d | s10 | s12a | s12n | s12b | s14 | s16 | s17)
+#   bash benchmarks/device_session.sh PHASE      (PHASE: cem_bottle | tasks | final | sweep | s3a | s3b | s3c | s3d | s4a | s5 | s6b | s6c | s7 | s7m | s7n | s7b | s9a | s9b | s9c | s9d | s10 | s12a | s12n | s12b | s14 | s16 | s17 | s18)
 # Results go to $OUT (or runs/device when OUT is unset). Each step has its own time limit
 # so that a slow compile costs one step, not the whole call; bench_cem writes its JSON after
 # every row.
@@ -425,15 +425,33 @@ case "${1:-cem_bottle}" in
     time_rows 64 45
     ;;
   s17)
-    # Prepared in session 16, for the next machine (<= 7 min): four more seeds (6-9) of both
+    # Prepared in session 16, run in session 17 (<= 8 min): four more seeds (6-9) of both
     # paper-size arms with 8-turn TTA, after the pretraining (each session's own, same command),
-    # eight nets side by side; then `tta_table.py` pairs all seeds with s12a's and s16's.
+    # eight nets side by side; beside them (CPU-bound) the compiles of open_bottle's CEM epoch at
+    # 16384 and 32768 candidates, for s18's timed rows (MJX's best population against C).
     phase_dirs
     export EVAL_FLAGS="--tta 8" XLA_PYTHON_CLIENT_PREALLOCATE=false; start_packer
-    log "A: pretraining"
-    pretrain 200
+    log "A: pretraining, compiles of open_bottle 16384 / 32768"
+    (compile_row open_bottle 16384 300 & compile_row open_bottle 32768 300 & pretrain 200; wait)
     log "B: scratch 6-9, pre 6-9"
     (for s in 6 7 8 9; do m1_net scratch $s 240 100 & m1_net pre $s 240 100 & done; wait)
+    grep -h mjx_compile_s $R/compile_*.log; m1_report
+    ;;
+  s18)
+    # Session 17, call 2 on the warm machine after s17 (<= 9 min): (A) open_bottle's CEM epoch
+    # at 16384 and 32768 alone on the card (compiled by s17; compiled here if the machine is
+    # new) against C at 16384 on all cores, then C alone twice more, to see how much the C rate
+    # of one machine varies; (B) seeds 10-13 of both paper-size arms (s17's pretraining, or a
+    # new one), eight nets side by side.
+    phase_dirs
+    export EVAL_FLAGS="--tta 8" XLA_PYTHON_CLIENT_PREALLOCATE=false
+    log "A: open_bottle 16384 / 32768 timed, C 16384 x 3"
+    timed 200 --tasks open_bottle --populations 16384,32768 --c-populations 16384 --out $R/bench_cem_bottle_big.json
+    for i in 2 3; do timed 60 --tasks open_bottle --populations 16384 --skip-mjx --out $R/bench_c_bottle_16384_$i.json; done
+    start_packer
+    log "B: scratch 10-13, pre 10-13"
+    [ -d $R/pre/classification ] || pretrain 200
+    (for s in 10 11 12 13; do m1_net scratch $s 240 100 & m1_net pre $s 240 100 & done; wait)
     m1_report
     ;;
   s12b)
