@@ -16,7 +16,7 @@ import pathlib
 import subprocess
 import time
 
-from screwjax.cli import device_info, setup_jax
+from screwjax.cli import add_solver_arg, device_info, setup_jax
 
 
 def gpu_name() -> str:
@@ -37,6 +37,7 @@ def main(argv=None):
                    help="MJX epochs timed after compiling, per population (default 5; --quick: 2)")
     p.add_argument("--c-populations", default=None,
                    help="populations for the C engine (default: same; 'none': no C rows)")
+    add_solver_arg(p)
     p.add_argument("--skip-mjx", action="store_true", help="no MJX compile or timing: MuJoCo C rows only")
     p.add_argument("--quick", action="store_true", help="tiny CPU smoke run")
     p.add_argument("--compile-only", action="store_true",
@@ -75,7 +76,7 @@ def main(argv=None):
     res = {"device": device_info(), "gpu": gpu_name(), "epochs": a.epochs, "rows": []}
     print(json.dumps({k: res[k] for k in ("device", "gpu")}), flush=True)
     for name in a.tasks.split(","):
-        task = get_task(name)
+        task = get_task(name) if a.solver is None else get_task(name).with_solver(*a.solver)
         pose = task.sample_pose(np.random.default_rng(0))
         true = task.true_action(pose)
         R_l, R_r = task.grasp_rotations(pose)
@@ -85,6 +86,8 @@ def main(argv=None):
         for P in sorted(set(pops) | set(cpops)):
             cfg = cem.CEMConfig(population=P, elites=max(1, P // 10), epochs=a.epochs)
             row = {"task": name, "population": P, "nstep": nstep}
+            if a.solver is not None:
+                row["solver_iterations"], row["ls_iterations"] = a.solver
             if P in pops and not a.skip_mjx:
                 step = _epoch_fns(task, 0, cfg, task.kind, "mjx", True)
                 st = cem.init_state(cfg, jax.random.PRNGKey(0))

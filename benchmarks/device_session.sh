@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
 # The GPU benchmarks, as run through the device tool (see ../shared/docs/DEVICE.md).
 # Usage on the device machine, from the repository root, with .whl carried:
-#   bash benchmarks/device_session.sh PHASE      (PHASE: cem_bottle | tasks | final | sweep | s3a | s3b | s3c | s3d | s4a | s5 | s6b | s6c | s7 | s7m | s7n | s7b | s9a | s9b | s9c | s9d | s10 | s12a | s12n | s12b | s14 | s16 | s17 | s18)
+#   bash benchmarks/device_session.sh PHASE      (PHASE: cem_bottle | tasks | final | sweep | s3a | s3b | s3c | s3d | s4a | s5 | s6b | s6c | s7 | s7m | s7n | s7b | s9a | s9b | s9c | s9d | s10 | s12a | s12n | s12b | s14 | s16 | s17 | s18 | s19)
 # Results go to $OUT (or runs/device when OUT is unset). Each step has its own time limit
 # so that a slow compile costs one step, not the whole call; bench_cem writes its JSON after
 # every row.
@@ -77,6 +77,17 @@ compile_rows() { local only=$1 cl=$2 r; for r in "${UNMEASURED_ROWS[@]}"; do set
   [ "$2" = "$only" ] && compile_row $1 $2 $cl & done; }
 time_rows() { local only=$1 tl=$2 r; for r in "${UNMEASURED_ROWS[@]}"; do set -- $r
   [ "$2" = "$only" ] && timed $tl --tasks $1 --populations $2 --out $R/bench_cem_$1_$2.json; done; }
+# Session 17: open_bottle at 16384 / 32768 against C at 16384, and at 16384 with the solver
+# caps 2,4 and 1,4 (a what-if, both engines), side by side when compiling (the first argument
+# --compile-only) or one after the other when timing (""): FLAG LIMIT_S
+big_rows() { local f=$1 lim=$2 n c
+  for c in "16384,32768 -" "16384 2,4" "16384 1,4"; do set -- $c
+    local n=big sv=""; [ "$2" = - ] || { n=big_${2/,/_}; sv="--solver $2"; }
+    if [ -n "$f" ]; then timeout $lim python3 benchmarks/bench_cem.py --tasks open_bottle --populations $1 $sv \
+        --compile-only --out $R/c_$n.json > $R/$n.log 2>&1 &
+    else timed $lim --tasks open_bottle --populations $1 --c-populations 16384 $sv --out $R/bench_cem_$n.json \
+        > $R/${n}_timed.log 2>&1; fi
+  done; wait; }
 # stop the packer, print each log's clock lines and training steps, pack
 m1_report() { kill $packer; grep -h -E "^==|step (500|2000)/" $R/*.log; pack; }
 case "${1:-cem_bottle}" in
@@ -427,29 +438,28 @@ case "${1:-cem_bottle}" in
   s17)
     # Prepared in session 16, run in session 17 (<= 8 min): four more seeds (6-9) of both
     # paper-size arms with 8-turn TTA, after the pretraining (each session's own, same command),
-    # eight nets side by side; beside them (CPU-bound) the compiles of open_bottle's CEM epoch at
-    # 16384 and 32768 candidates, for s18's timed rows (MJX's best population against C).
+    # eight nets side by side; beside them (CPU-bound) the compiles of s18's CEM rows.
     phase_dirs
     export EVAL_FLAGS="--tta 8" XLA_PYTHON_CLIENT_PREALLOCATE=false; start_packer
-    log "A: pretraining, compiles of open_bottle 16384 / 32768"
-    (compile_row open_bottle 16384 300 & compile_row open_bottle 32768 300 & pretrain 200; wait)
+    log "A: pretraining, compiles of s18's rows"
+    (big_rows --compile-only 420 & pretrain 200; wait)
     log "B: scratch 6-9, pre 6-9"
     (for s in 6 7 8 9; do m1_net scratch $s 240 100 & m1_net pre $s 240 100 & done; wait)
-    grep -h mjx_compile_s $R/compile_*.log; m1_report
+    grep -h mjx_compile_s $R/big_*.log; m1_report
     ;;
   s18)
-    # Session 17, call 2 on the warm machine after s17 (<= 9 min): (A) open_bottle's CEM epoch
-    # at 16384 and 32768 alone on the card (compiled by s17; compiled here if the machine is
-    # new) against C at 16384 on all cores, then C alone twice more, to see how much the C rate
-    # of one machine varies; (B) seeds 10-13 of both paper-size arms (s17's pretraining, or a
-    # new one), eight nets side by side.
+    # Session 17, call 2 on the warm machine after s17 (<= 6 min): open_bottle's CEM epoch at
+    # MJX's best populations, 16384 and 32768, alone on the card against C at 16384 on all
+    # cores; then the same at 16384 with the Newton solver capped lower in both engines (a
+    # what-if: batched MJX pays the caps at every step, C about one iteration a step). The
+    # compiles come from s17 (or happen here on a new machine).
+    phase_dirs; big_rows "" 200; grep -h -E "mjx_over_c|Error" $R/big_*_timed.log
+    ;;
+  s19)
+    # Session 17, call 3 (<= 7 min): seeds 10-13 of both paper-size arms, eight nets side by
+    # side (s17's pretraining, or a new one on a new machine).
     phase_dirs
-    export EVAL_FLAGS="--tta 8" XLA_PYTHON_CLIENT_PREALLOCATE=false
-    log "A: open_bottle 16384 / 32768 timed, C 16384 x 3"
-    timed 200 --tasks open_bottle --populations 16384,32768 --c-populations 16384 --out $R/bench_cem_bottle_big.json
-    for i in 2 3; do timed 60 --tasks open_bottle --populations 16384 --skip-mjx --out $R/bench_c_bottle_16384_$i.json; done
-    start_packer
-    log "B: scratch 10-13, pre 10-13"
+    export EVAL_FLAGS="--tta 8" XLA_PYTHON_CLIENT_PREALLOCATE=false; start_packer
     [ -d $R/pre/classification ] || pretrain 200
     (for s in 10 11 12 13; do m1_net scratch $s 240 100 & m1_net pre $s 240 100 & done; wait)
     m1_report

@@ -7,7 +7,8 @@ it, ``--directions`` random directions per grid cell; every such action is rolle
 (grasps at the true grasp points) and scored as CEM would score it. Prints per cell the
 success count and the failure modes, writes JSON and a PNG heat map (success fraction over
 angle x offset per task). This is the width of the target the paper's 25-episode CEM budget
-has to hit; ``--high-force-scale`` shows how much of it the force threshold decides.
+has to hit; ``--high-force-scale`` shows how much of it the force threshold decides, and
+``--solver ITERS,LS`` whether lower Newton solver caps (what batched MJX pays for) change it.
 
   python benchmarks/success_region.py --tasks all --out runs/success_region
 """
@@ -32,7 +33,7 @@ def parse_floats(p, name, text):
 
 
 def main(argv=None):
-    from screwjax.cli import task_names
+    from screwjax.cli import add_solver_arg, task_names
     from tasks import TASKS
     p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("--tasks", default="all", help=f"comma list or 'all' ({', '.join(TASKS)})")
@@ -42,6 +43,7 @@ def main(argv=None):
     p.add_argument("--seed", type=int, default=0, help="seeds the poses and perturbation directions (default 0)")
     p.add_argument("--high-force-scale", type=float, default=1.0,
                    help="multiply each task's high_force threshold (a what-if; 1 = the task's own)")
+    add_solver_arg(p)
     p.add_argument("--backend", default="c", choices=["c", "mjx", "auto"],
                    help="rollout engine: c (MuJoCo C, default), mjx, auto (MJX on a GPU/TPU, C on a CPU)")
     p.add_argument("--out", type=pathlib.Path, default=pathlib.Path("runs/success_region"),
@@ -65,6 +67,8 @@ def main(argv=None):
     t_start = time.perf_counter()
     for name in names:
         task = get_task(name).with_high_force_scale(a.high_force_scale)
+        if a.solver is not None:
+            task = task.with_solver(*a.solver)
         pose = task.sample_pose(rng)
         true = task.true_action(pose)
         offs = [0.0] if task.kind == "prismatic" else offsets
@@ -111,7 +115,9 @@ def plot(res, angles, offsets, path):
         ax.set_title(f"{name} ({t['kind']})", fontsize=9)
         ax.set_xlabel("axis tilt (deg)")
     axes[0][0].set_ylabel("axis shift (cm)")
-    fig.suptitle(f"success fraction vs axis error (high_force x {res['config']['high_force_scale']:g})", fontsize=10)
+    solver = res["config"].get("solver")
+    what = f"high_force x {res['config']['high_force_scale']:g}" + (f", solver caps {solver[0]},{solver[1]}" if solver else "")
+    fig.suptitle(f"success fraction vs axis error ({what})", fontsize=10)
     fig.tight_layout()
     fig.savefig(path, dpi=110)
     plt.close(fig)

@@ -92,6 +92,26 @@ def add_tta_arg(p) -> None:
                         "default screwjax.predict.DEFAULT_TTA = 8; 1: the plain prediction)")
 
 
+def _solver_caps(text: str) -> tuple[int, int]:
+    try:
+        caps = tuple(int(x) for x in text.split(","))
+    except ValueError:
+        caps = ()
+    if len(caps) != 2 or min(caps) < 1:
+        import argparse
+        raise argparse.ArgumentTypeError(
+            f"must be two integers >= 1, ITERATIONS,LS_ITERATIONS (the scenes' own: 4,8), got {text!r}")
+    return caps
+
+
+def add_solver_arg(p) -> None:
+    """``--solver ITERS,LS`` of the benchmarks: a what-if of the Newton solver's caps
+    (``tasks.base.Task.with_solver``); ``None`` keeps the scenes' own."""
+    p.add_argument("--solver", type=_solver_caps, default=None, metavar="ITERS,LS",
+                   help="what-if: cap the Newton solver at ITERS iterations and its line search at LS "
+                        "(both engines; default: the scenes' own 4,8)")
+
+
 def add_camera_args(p, what: str = "--task") -> None:
     """``--camera-size WxH``, ``--depth-noise M`` and ``--mask-bleed PX`` of the scripts that see an object through
     the simulated depth camera (:class:`screwjax.camera.CameraConfig`; ``train.camera_config``

@@ -108,10 +108,17 @@ class Task:
         parts = self.object_parts(self.params(instance))
         return gripper.scene_xml(self.name, parts.body, parts.pairs, parts.equality, parts.sensors)
 
+    # (Newton iterations, line-search iterations) replacing the scene's 4 and 8; None: the
+    # scene's own. Set only by :meth:`with_solver`, a what-if of the benchmarks.
+    solver_iterations: Optional[tuple[int, int]] = None
+
     @functools.lru_cache(maxsize=None)
     def model(self, instance: int = 0):
         import mujoco
-        return mujoco.MjModel.from_xml_string(self.xml(instance))
+        m = mujoco.MjModel.from_xml_string(self.xml(instance))
+        if self.solver_iterations is not None:
+            m.opt.iterations, m.opt.ls_iterations = self.solver_iterations
+        return m
 
     @functools.lru_cache(maxsize=None)
     def layout(self, instance: int = 0) -> SensorLayout:
@@ -149,6 +156,24 @@ class Task:
             return self
         t = type(self)()
         t.thresholds = dataclasses.replace(self.thresholds, high_force=self.thresholds.high_force * scale)
+        t.solver_iterations = self.solver_iterations
+        return t
+
+    def with_solver(self, iterations: int, ls_iterations: int) -> "Task":
+        """A fresh instance of this task whose model caps the Newton solver at ``iterations``
+        and its line search at ``ls_iterations`` (the scene's own: 4 and 8), in both engines.
+
+        A what-if for the benchmarks: batched MJX pays the cap at every step (a vmapped
+        while-loop runs until every rollout has converged), MuJoCo C only what each step needs.
+        The scene's own caps return ``self``."""
+        for flag, v in (("iterations", iterations), ("ls_iterations", ls_iterations)):
+            if isinstance(v, bool) or not isinstance(v, (int, np.integer)) or v < 1:
+                raise ValueError(f"solver {flag} must be an integer >= 1, got {v!r}")
+        if (iterations, ls_iterations) == gripper.SOLVER_ITERATIONS:
+            return self
+        t = type(self)()
+        t.thresholds = self.thresholds
+        t.solver_iterations = (int(iterations), int(ls_iterations))
         return t
 
     def describe(self) -> dict[str, Any]:

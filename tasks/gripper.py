@@ -113,6 +113,11 @@ def pad_pairs(p: str, geoms: list[str], friction: str = PAD_FRICTION, condim: in
         for g in geoms for s in ("a", "b"))
 
 
+# The scene's Newton solver caps (iterations, line-search iterations). MuJoCo C averages about
+# one iteration a step on these tasks; see Task.with_solver for the what-if of other caps.
+SOLVER_ITERATIONS = (4, 8)
+
+
 def scene_xml(name: str, object_body: str, pairs: str, extra_equality: str = "",
               extra_sensors: str = "", timestep: float = 0.004, extra_default: str = "") -> str:
     """Full MJCF: options, table, light, camera, the two hands, the task's object and pairs.
@@ -122,7 +127,7 @@ def scene_xml(name: str, object_body: str, pairs: str, extra_equality: str = "",
     """
     return f"""<mujoco model="{name}">
   <compiler angle="radian" autolimits="true"/>
-  <option timestep="{timestep}" integrator="implicitfast" solver="Newton" iterations="4" ls_iterations="8" cone="pyramidal">
+  <option timestep="{timestep}" integrator="implicitfast" solver="Newton" iterations="{SOLVER_ITERATIONS[0]}" ls_iterations="{SOLVER_ITERATIONS[1]}" cone="pyramidal">
     <flag warmstart="enable"/>
   </option>
   <visual><global offwidth="640" offheight="480"/><quality shadowsize="2048"/></visual>
