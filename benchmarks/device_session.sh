@@ -77,11 +77,12 @@ compile_rows() { local only=$1 cl=$2 r; for r in "${UNMEASURED_ROWS[@]}"; do set
   [ "$2" = "$only" ] && compile_row $1 $2 $cl & done; }
 time_rows() { local only=$1 tl=$2 r; for r in "${UNMEASURED_ROWS[@]}"; do set -- $r
   [ "$2" = "$only" ] && timed $tl --tasks $1 --populations $2 --out $R/bench_cem_$1_$2.json; done; }
-# Session 17: open_bottle at 16384 / 32768 against C at 16384, and at 16384 with the solver
-# caps 2,4 and 1,4 (a what-if, both engines), side by side when compiling (the first argument
+# Session 17: open_bottle at 16384 / 32768 against C at 16384, and at 16384 with the line search
+# capped at 4 (a what-if, both engines: the lowest caps that keep every task's true action
+# succeeding in success_region.py on the CPU), side by side when compiling (the first argument
 # --compile-only) or one after the other when timing (""): FLAG LIMIT_S
 big_rows() { local f=$1 lim=$2 n c
-  for c in "16384,32768 -" "16384 2,4" "16384 1,4"; do set -- $c
+  for c in "16384,32768 -" "16384 4,4"; do set -- $c
     local n=big sv=""; [ "$2" = - ] || { n=big_${2/,/_}; sv="--solver $2"; }
     if [ -n "$f" ]; then timeout $lim python3 benchmarks/bench_cem.py --tasks open_bottle --populations $1 $sv \
         --compile-only --out $R/c_$n.json > $R/$n.log 2>&1 &
@@ -450,7 +451,7 @@ case "${1:-cem_bottle}" in
   s18)
     # Session 17, call 2 on the warm machine after s17 (<= 6 min): open_bottle's CEM epoch at
     # MJX's best populations, 16384 and 32768, alone on the card against C at 16384 on all
-    # cores; then the same at 16384 with the Newton solver capped lower in both engines (a
+    # cores; then the same at 16384 with the line search capped at 4 in both engines (a
     # what-if: batched MJX pays the caps at every step, C about one iteration a step). The
     # compiles come from s17 (or happen here on a new machine).
     phase_dirs; big_rows "" 200; grep -h -E "mjx_over_c|Error" $R/big_*_timed.log
