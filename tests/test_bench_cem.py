@@ -19,6 +19,14 @@ def test_c_engine_rows(tmp_path):
     assert row["task"] == "open_bottle" and row["population"] == 4
     assert row["c_threads"] >= 1 and row["c_rollouts_per_s"] > 0
     assert not any(k.startswith("mjx_") for k in row)  # --skip-mjx: no MJX numbers, no ratio
+    assert "solver_iterations" not in row
+
+
+def test_solver_what_if_is_recorded_in_the_row(tmp_path):
+    out = tmp_path / "b.json"
+    bench.main(["--quick", "--skip-mjx", "--solver", "4,4", "--out", str(out)])
+    (row,) = json.loads(out.read_text())["rows"]
+    assert (row["solver_iterations"], row["ls_iterations"]) == (4, 4) and row["c_rollouts_per_s"] > 0
 
 
 @pytest.mark.parametrize("args, msg", [
@@ -26,6 +34,7 @@ def test_c_engine_rows(tmp_path):
     (["--populations", "0"], "--populations must be a comma-separated list of populations >= 1"),
     (["--c-populations", "0"], "--c-populations must be a comma-separated list of populations >= 1"),
     (["--epochs", "0"], "--epochs must be >= 1"),
+    (["--solver", "4,x"], "--solver: must be two integers >= 1"),
 ])
 def test_bad_arguments_name_the_flag(args, msg, capsys):
     with pytest.raises(SystemExit):

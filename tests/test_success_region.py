@@ -28,6 +28,8 @@ def test_true_axis_succeeds_and_a_12_degree_tilt_fails(tmp_path):
     (["--offsets-cm", "-1"], "--offsets-cm: values must be finite and >= 0"),
     (["--directions", "0"], "--directions must be an integer >= 1"),
     (["--high-force-scale", "0"], "--high-force-scale must be a finite number > 0"),
+    (["--solver", "0,4"], "--solver: must be two integers >= 1, ITERATIONS,LS_ITERATIONS"),
+    (["--solver", "4"], "--solver: must be two integers >= 1, ITERATIONS,LS_ITERATIONS"),
 ])
 def test_bad_arguments_name_the_flag(args, msg, capsys):
     with pytest.raises(SystemExit):
