@@ -162,9 +162,16 @@ class CEngine:
         ctrl = jnp.concatenate([c.ctrl, c.mocap_pos.reshape(T, -1), c.mocap_quat.reshape(T, -1)], -1)
         return _initial_qpos(self.m, plan, self.finger_open), ctrl
 
+    def controls(self, plans: Plan) -> tuple[np.ndarray, np.ndarray]:
+        """Initial joint positions ``(B, nq)`` and the control vector of every step
+        ``(B, nstep, nu + 7 nmocap)`` (actuator controls, mocap positions, mocap quaternions:
+        the layout of ``self.spec`` for ``mj_setState``), float64."""
+        qpos, ctrl = jax.tree.map(np.asarray, self._controls(plans))
+        return qpos.astype(np.float64), ctrl.astype(np.float64)
+
     def rollout(self, plans: Plan) -> Trace:
         mj, m, tm = self.mujoco, self.m, self.timing
-        qpos, ctrl = jax.tree.map(np.asarray, self._controls(plans))
+        qpos, ctrl = self.controls(plans)
         B = qpos.shape[0]
         nstate = mj.mj_stateSize(m, mj.mjtState.mjSTATE_FULLPHYSICS)
         d = mj.MjData(m)
@@ -174,7 +181,6 @@ class CEngine:
             d.qvel[:] = 0
             d.time = 0.0
             mj.mj_getState(m, d, state0[b], mj.mjtState.mjSTATE_FULLPHYSICS)
-        ctrl = ctrl.astype(np.float64)
         rec = np.arange(tm.nrecord) * tm.record_every + tm.record_every - 1
         sd_out = np.empty((B, tm.nrecord, m.nsensordata))
         ok_out = np.empty((B, tm.nrecord), bool)
