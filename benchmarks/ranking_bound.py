@@ -13,7 +13,8 @@ Every trial is exactly a ``scripts/finetune.py --task all --budget paper --init 
 
 The oracles go in through ``run_trial(..., relabel=...)`` (C engine only); the method never
 reads the truth. ``--high-force-scale`` multiplies every task's ``high_force`` threshold (a
-what-if on how much the force limit decides; 1 = the tasks' own). Prints a table per ranking,
+what-if on how much the force limit decides; 1 = the tasks' own); ``--solver ITERS,LS`` caps
+the Newton solver of both engines (a what-if of a cheaper MJX step). Prints a table per ranking,
 writes JSON.
 
   python benchmarks/ranking_bound.py --trials 10 --seeds 7 --out runs/ranking_bound
@@ -69,6 +70,8 @@ def run(a) -> dict:
     # Once per run: a scaled copy is a new task object, with its own model, engine and scorer
     # to compile.
     tasks = {name: get_task(name).with_high_force_scale(a.high_force_scale) for name in a.tasks}
+    if a.solver is not None:
+        tasks = {name: t.with_solver(*a.solver) for name, t in tasks.items()}
     for seed in a.seeds:
         _, fa = ft.parse(["--budget", "paper", "--init", "demo", "--demo-noise-level", str(a.noise_level),
                        "--backend", "c", "--seed", str(seed), "--trials", str(a.trials)])
@@ -110,7 +113,7 @@ def table(out: dict, tasks: list[str], trials: int) -> str:
 
 def main(argv=None):
     sys.path.insert(0, str(_ROOT))
-    from screwjax.cli import require, setup_jax, task_names, write_json
+    from screwjax.cli import add_solver_arg, require, setup_jax, task_names, write_json
     from tasks import TASKS
     p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("--tasks", default="all", help=f"comma list or 'all' ({', '.join(TASKS)}); 'all' "
@@ -121,6 +124,7 @@ def main(argv=None):
     p.add_argument("--rankings", default=",".join(RANKINGS), help=f"comma list of {', '.join(RANKINGS)}")
     p.add_argument("--high-force-scale", type=float, default=1.0,
                    help="multiply each task's high_force threshold (a what-if; default 1 = the task's own)")
+    add_solver_arg(p)
     p.add_argument("--out", type=pathlib.Path, default=pathlib.Path("runs/ranking_bound"),
                    help="output folder: ranking_bound.json (default runs/ranking_bound)")
     a = p.parse_args(argv)
