@@ -110,7 +110,7 @@ class Task:
 
     # (Newton iterations, line-search iterations) replacing the scene's 4 and 8; None: the
     # scene's own. Set only by :meth:`with_solver`, a what-if of the benchmarks.
-    solver_iterations: Optional[tuple[int, int]] = None
+    solver_iterations: tuple[int, int] | None = None
 
     @functools.lru_cache(maxsize=None)
     def model(self, instance: int = 0):
@@ -165,21 +165,25 @@ class Task:
 
         A what-if for the benchmarks: batched MJX pays the cap at every step (a vmapped
         while-loop runs until every rollout has converged), MuJoCo C only what each step needs.
-        The scene's own caps return ``self``."""
+        Asking for the caps this task already has returns ``self``."""
         for flag, v in (("iterations", iterations), ("ls_iterations", ls_iterations)):
             if isinstance(v, bool) or not isinstance(v, (int, np.integer)) or v < 1:
                 raise ValueError(f"solver {flag} must be an integer >= 1, got {v!r}")
-        if (iterations, ls_iterations) == gripper.SOLVER_ITERATIONS:
+        caps = (int(iterations), int(ls_iterations))
+        if caps == (self.solver_iterations or gripper.SOLVER_ITERATIONS):
             return self
         t = type(self)()
         t.thresholds = self.thresholds
-        t.solver_iterations = (int(iterations), int(ls_iterations))
+        t.solver_iterations = None if caps == gripper.SOLVER_ITERATIONS else caps
         return t
 
     def describe(self) -> dict[str, Any]:
-        return {"name": self.name, "kind": self.kind, "theta_total": self.theta_total,
-                "thresholds": dataclasses.asdict(self.thresholds),
-                "instances": list(self.instances)}
+        d = {"name": self.name, "kind": self.kind, "theta_total": self.theta_total,
+             "thresholds": dataclasses.asdict(self.thresholds),
+             "instances": list(self.instances)}
+        if self.solver_iterations is not None:
+            d["solver_iterations"] = list(self.solver_iterations)
+        return d
 
 
 def transform_action(a: ScrewAction, T: np.ndarray) -> ScrewAction:

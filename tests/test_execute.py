@@ -142,6 +142,8 @@ def test_solver_copy_caps_both_engines_model_and_the_caps_matter():
     assert (lean.model(0).opt.iterations, lean.model(0).opt.ls_iterations) == (4, 4)
     assert (task.model(0).opt.iterations, task.model(0).opt.ls_iterations) == (4, 8)
     assert lean.with_high_force_scale(2.0).solver_iterations == (4, 4)  # the what-ifs compose
+    assert lean.with_solver(4, 4) is lean and lean.with_solver(4, 8).solver_iterations is None
+    assert lean.describe()["solver_iterations"] == [4, 4] and "solver_iterations" not in task.describe()
     pose = task.sample_pose(np.random.default_rng(0))  # success_region.py's pose
     t = task.true_action(pose)
     # Measured (success_region.py --solver): two Newton iterations a step are too few for the
