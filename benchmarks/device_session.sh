@@ -81,6 +81,9 @@ time_rows() { local only=$1 tl=$2 r; for r in "${UNMEASURED_ROWS[@]}"; do set --
 # capped at 4 (a what-if, both engines: the lowest caps that keep every task's true action
 # succeeding in success_region.py on the CPU), side by side when compiling (the first argument
 # --compile-only) or one after the other when timing (""): FLAG LIMIT_S
+solver_row() { if [ -n "$1" ]; then timeout $2 python3 benchmarks/bench_cem.py --tasks open_bottle --populations 16384 \
+    --solver 4,4 --compile-only --out $R/c_big_4_4.json > $R/big_4_4.log 2>&1
+  else timed $2 --tasks open_bottle --populations 16384 --solver 4,4 --out $R/bench_cem_big_4_4.json; fi; }
 big_rows() { local f=$1 lim=$2 n c
   for c in "16384,32768 -" "16384 4,4"; do set -- $c
     local n=big sv=""; [ "$2" = - ] || { n=big_${2/,/_}; sv="--solver $2"; }
@@ -437,16 +440,21 @@ case "${1:-cem_bottle}" in
     time_rows 64 45
     ;;
   s17)
-    # Prepared in session 16, run in session 17 (<= 8 min): four more seeds (6-9) of both
-    # paper-size arms with 8-turn TTA, after the pretraining (each session's own, same command),
-    # eight nets side by side; beside them (CPU-bound) the compiles of s18's CEM rows.
+    # Prepared in session 16, run in session 17 (<= 9 min; cut to one call when device time ran
+    # short): four more seeds (6-9) of both paper-size arms with 8-turn TTA, after the
+    # pretraining (each session's own, same command), eight nets side by side; beside them
+    # (CPU-bound) the compiles of open_bottle's CEM epoch at 16384 candidates, plain and with
+    # the solver what-if 4,4; then those two rows timed alone against C at 16384.
     phase_dirs
     export EVAL_FLAGS="--tta 8" XLA_PYTHON_CLIENT_PREALLOCATE=false; start_packer
-    log "A: pretraining, compiles of s18's rows"
-    (big_rows --compile-only 420 & pretrain 200; wait)
+    log "A: pretraining, compiles of open_bottle 16384 (plain, 4,4)"
+    (compile_row open_bottle 16384 400 & solver_row --compile-only 400 & pretrain 200; wait)
     log "B: scratch 6-9, pre 6-9"
     (for s in 6 7 8 9; do m1_net scratch $s 240 100 & m1_net pre $s 240 100 & done; wait)
-    grep -h mjx_compile_s $R/big_*.log; m1_report
+    grep -h mjx_compile_s $R/compile_*.log $R/big_*.log; m1_report
+    log "C: timed"
+    timed 100 --tasks open_bottle --populations 16384 --out $R/bench_cem_open_bottle_16384.json
+    solver_row "" 100
     ;;
   s18)
     # Session 17, call 2 on the warm machine after s17 (<= 6 min): open_bottle's CEM epoch at
