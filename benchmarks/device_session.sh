@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
 # The GPU benchmarks, as run through the device tool (see ../shared/docs/DEVICE.md).
 # Usage on the device machine, from the repository root, with .whl carried:
-#   bash benchmarks/device_session.sh PHASE      (PHASE: cem_bottle | tasks | final | sweep | s3a | s3b | s3c | s3d | s4a | s5 | s6b | s6c | s7 | s7m | s7n | s7b | s9a | s9b | s9c | s9d | s10 | s12a | s12n | s12b | s14 | s16 | s17 | s18 | s19)
+#   bash benchmarks/device_session.sh PHASE      (PHASE: cem_bottle | tasks | final | sweep | s3a | s3b | s3c | s3d | s4a | s5 | s6b | s6c | s7 | s7m | s7n | s7b | s9a | s9b | s9c | s9d | s10 | s12a | s12n | s12b | s14 | s16 | s17 | s17s | s18 | s19)
 # Results go to $OUT (or runs/device when OUT is unset). Each step has its own time limit
 # so that a slow compile costs one step, not the whole call; bench_cem writes its JSON after
 # every row.
@@ -455,6 +455,20 @@ case "${1:-cem_bottle}" in
     log "C: timed"
     timed 100 --tasks open_bottle --populations 16384 --out $R/bench_cem_open_bottle_16384.json
     solver_row "" 100
+    ;;
+  s17s)
+    # Session 17's last device time (<= 6 min): s17 cut to seeds 6-8 of both paper-size arms
+    # (six nets side by side, as s16), with open_bottle 16384 compiled beside the pretraining and
+    # timed alone against C at the end if the call's time allows.
+    phase_dirs
+    export EVAL_FLAGS="--tta 8" XLA_PYTHON_CLIENT_PREALLOCATE=false; start_packer
+    log "A: pretraining, compile of open_bottle 16384"
+    (compile_row open_bottle 16384 300 & pretrain 200; wait)
+    log "B: scratch 6-8, pre 6-8"
+    (for s in 6 7 8; do m1_net scratch $s 200 90 & m1_net pre $s 200 90 & done; wait)
+    m1_report
+    log "C: timed"
+    timed 100 --tasks open_bottle --populations 16384 --out $R/bench_cem_open_bottle_16384.json
     ;;
   s18)
     # Session 17, call 2 on the warm machine after s17 (<= 6 min): open_bottle's CEM epoch at
