@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
 # The GPU benchmarks, as run through the device tool (see ../shared/docs/DEVICE.md).
 # Usage on the device machine, from the repository root, with .whl carried:
-#   bash benchmarks/device_session.sh PHASE      (PHASE: cem_bottle | tasks | final | sweep | s3a | s3b | s3c | s3d | s4a | s5 | s6b | s6c | s7 | s7m | s7n | s7b | s9a | s9b | s9c | s9d | s10 | s12a | s12n | s12b | s14 | s16 | s17 | s17s | s18 | s19)
+#   bash benchmarks/device_session.sh PHASE      (PHASE: cem_bottle | tasks | final | sweep | s3a | s3b | s3c | s3d | s4a | s5 | s6b | s6c | s7 | s7m | s7n | s7b | s9a | s9b | s9c | s9d | s10 | s12a | s12n | s12b | s14 | s16 | s17 | s17s | s17t | s18 | s19)
 # Results go to $OUT (or runs/device when OUT is unset). Each step has its own time limit
 # so that a slow compile costs one step, not the whole call; bench_cem writes its JSON after
 # every row.
@@ -469,6 +469,16 @@ case "${1:-cem_bottle}" in
     m1_report
     log "C: timed"
     timed 100 --tasks open_bottle --populations 16384 --out $R/bench_cem_open_bottle_16384.json
+    ;;
+  s17t)
+    # Session 17's last ~5 min of device time: seeds 6-7 of both paper-size arms, four nets
+    # side by side after the pretraining.
+    phase_dirs
+    export EVAL_FLAGS="--tta 8" XLA_PYTHON_CLIENT_PREALLOCATE=false; start_packer
+    log "A: pretraining"; pretrain 150
+    log "B: scratch 6-7, pre 6-7"
+    (for s in 6 7; do m1_net scratch $s 170 80 & m1_net pre $s 170 80 & done; wait)
+    m1_report
     ;;
   s18)
     # Session 17, call 2 on the warm machine after s17 (<= 6 min): open_bottle's CEM epoch at
