@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
 # The GPU benchmarks, as run through the device tool (see ../shared/docs/DEVICE.md).
 # Usage on the device machine, from the repository root, with .whl carried:
-#   bash benchmarks/device_session.sh PHASE      (PHASE: cem_bottle | tasks | final | sweep | s3a | s3b | s3c | s3d | s4a | s5 | s6b | s6c | s7 | s7m | s7n | s7b | s9a | s9b | s9c | s9d | s10 | s12a | s12n | s12b | s14 | s16 | s17 | s17s | s17t | s18 | s19)
+#   bash benchmarks/device_session.sh PHASE      (PHASE: cem_bottle | tasks | final | sweep | s3a | s3b | s3c | s3d | s4a | s5 | s6b | s6c | s7 | s7m | s7n | s7b | s9a | s9b | s9c | s9d | s10 | s12a | s12n | s12b | s14 | s16 | s17 | s17s | s17t | s17u | s18 | s19)
 # Results go to $OUT (or runs/device when OUT is unset). Each step has its own time limit
 # so that a slow compile costs one step, not the whole call; bench_cem writes its JSON after
 # every row.
@@ -479,6 +479,15 @@ case "${1:-cem_bottle}" in
     log "B: scratch 6-7, pre 6-7"
     (for s in 6 7; do m1_net scratch $s 170 80 & m1_net pre $s 170 80 & done; wait)
     m1_report
+    ;;
+  s17u)
+    # Session 17's last ~4 min of device time: open_bottle's CEM epoch at 16384 candidates,
+    # the scenes' solver caps against the what-if 4,4, MJX only (the C rate at this population
+    # is in s6b's rows), compiled side by side, then each timed alone.
+    phase_dirs
+    (compile_row open_bottle 16384 150 & solver_row --compile-only 150; wait)
+    timed 45 --tasks open_bottle --populations 16384 --c-populations none --out $R/bench_cem_open_bottle_16384.json
+    timed 45 --tasks open_bottle --populations 16384 --c-populations none --solver 4,4 --out $R/bench_cem_big_4_4.json
     ;;
   s18)
     # Session 17, call 2 on the warm machine after s17 (<= 6 min): open_bottle's CEM epoch at
