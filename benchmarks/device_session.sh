@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
 # The GPU benchmarks, as run through the device tool (see ../shared/docs/DEVICE.md).
 # Usage on the device machine, from the repository root, with .whl carried:
-#   bash benchmarks/device_session.sh PHASE      (PHASE: cem_bottle | tasks | final | sweep | s3a | s3b | s3c | s3d | s4a | s5 | s6b | s6c | s7 | s7m | s7n | s7b | s9a | s9b | s9c | s9d | s10 | s12a | s12n | s12b | s14 | s16 | s17 | s17s | s17t | s17u | s18 | s19)
+#   bash benchmarks/device_session.sh PHASE      (PHASE: cem_bottle | tasks | final | sweep | s3a | s3b | s3c | s3d | s4a | s5 | s6b | s6c | s7 | s7m | s7n | s7b | s9a | s9b | s9c | s9d | s10 | s12a | s12n | s12b | s14 | s16 | s17 | s18 | s19)
 # Results go to $OUT (or runs/device when OUT is unset). Each step has its own time limit
 # so that a slow compile costs one step, not the whole call; bench_cem writes its JSON after
 # every row.
@@ -77,21 +77,12 @@ compile_rows() { local only=$1 cl=$2 r; for r in "${UNMEASURED_ROWS[@]}"; do set
   [ "$2" = "$only" ] && compile_row $1 $2 $cl & done; }
 time_rows() { local only=$1 tl=$2 r; for r in "${UNMEASURED_ROWS[@]}"; do set -- $r
   [ "$2" = "$only" ] && timed $tl --tasks $1 --populations $2 --out $R/bench_cem_$1_$2.json; done; }
-# Session 17: open_bottle at 16384 / 32768 against C at 16384, and at 16384 with the line search
-# capped at 4 (a what-if, both engines: the lowest caps that keep every task's true action
-# succeeding in success_region.py on the CPU), side by side when compiling (the first argument
-# --compile-only) or one after the other when timing (""): FLAG LIMIT_S
+# Session 17: open_bottle at 16384 candidates with the Newton solver caps 4,4 (a what-if, both
+# engines: the lowest caps that keep every task's true action in success_region.py on the CPU),
+# compiled (first argument --compile-only) or timed against C (""): FLAG LIMIT_S
 solver_row() { if [ -n "$1" ]; then timeout $2 python3 benchmarks/bench_cem.py --tasks open_bottle --populations 16384 \
     --solver 4,4 --compile-only --out $R/c_big_4_4.json > $R/big_4_4.log 2>&1
   else timed $2 --tasks open_bottle --populations 16384 --solver 4,4 --out $R/bench_cem_big_4_4.json; fi; }
-big_rows() { local f=$1 lim=$2 n c
-  for c in "16384,32768 -" "16384 4,4"; do set -- $c
-    local n=big sv=""; [ "$2" = - ] || { n=big_${2/,/_}; sv="--solver $2"; }
-    if [ -n "$f" ]; then timeout $lim python3 benchmarks/bench_cem.py --tasks open_bottle --populations $1 $sv \
-        --compile-only --out $R/c_$n.json > $R/$n.log 2>&1 &
-    else timed $lim --tasks open_bottle --populations $1 --c-populations 16384 $sv --out $R/bench_cem_$n.json \
-        > $R/${n}_timed.log 2>&1; fi
-  done; wait; }
 # stop the packer, print each log's clock lines and training steps, pack
 m1_report() { kill $packer; grep -h -E "^==|step (500|2000)/" $R/*.log; pack; }
 case "${1:-cem_bottle}" in
@@ -440,8 +431,8 @@ case "${1:-cem_bottle}" in
     time_rows 64 45
     ;;
   s17)
-    # Prepared in session 16, run in session 17 (<= 9 min; cut to one call when device time ran
-    # short): four more seeds (6-9) of both paper-size arms with 8-turn TTA, after the
+    # Prepared in sessions 16-17, not run (session 17 could start no machine; <= 9 min): four
+    # more seeds (6-9) of both paper-size arms with 8-turn TTA, after the
     # pretraining (each session's own, same command), eight nets side by side; beside them
     # (CPU-bound) the compiles of open_bottle's CEM epoch at 16384 candidates, plain and with
     # the solver what-if 4,4; then those two rows timed alone against C at 16384.
@@ -456,49 +447,14 @@ case "${1:-cem_bottle}" in
     timed 100 --tasks open_bottle --populations 16384 --out $R/bench_cem_open_bottle_16384.json
     solver_row "" 100
     ;;
-  s17s)
-    # Session 17's last device time (<= 6 min): s17 cut to seeds 6-8 of both paper-size arms
-    # (six nets side by side, as s16), with open_bottle 16384 compiled beside the pretraining and
-    # timed alone against C at the end if the call's time allows.
-    phase_dirs
-    export EVAL_FLAGS="--tta 8" XLA_PYTHON_CLIENT_PREALLOCATE=false; start_packer
-    log "A: pretraining, compile of open_bottle 16384"
-    (compile_row open_bottle 16384 300 & pretrain 200; wait)
-    log "B: scratch 6-8, pre 6-8"
-    (for s in 6 7 8; do m1_net scratch $s 200 90 & m1_net pre $s 200 90 & done; wait)
-    m1_report
-    log "C: timed"
-    timed 100 --tasks open_bottle --populations 16384 --out $R/bench_cem_open_bottle_16384.json
-    ;;
-  s17t)
-    # Session 17's last ~5 min of device time: seeds 6-7 of both paper-size arms, four nets
-    # side by side after the pretraining.
-    phase_dirs
-    export EVAL_FLAGS="--tta 8" XLA_PYTHON_CLIENT_PREALLOCATE=false; start_packer
-    log "A: pretraining"; pretrain 150
-    log "B: scratch 6-7, pre 6-7"
-    (for s in 6 7; do m1_net scratch $s 170 80 & m1_net pre $s 170 80 & done; wait)
-    m1_report
-    ;;
-  s17u)
-    # Session 17's last ~4 min of device time: open_bottle's CEM epoch at 16384 candidates,
-    # the scenes' solver caps against the what-if 4,4, MJX only (the C rate at this population
-    # is in s6b's rows), compiled side by side, then each timed alone.
-    phase_dirs
-    (compile_row open_bottle 16384 150 & solver_row --compile-only 150; wait)
-    timed 45 --tasks open_bottle --populations 16384 --c-populations none --out $R/bench_cem_open_bottle_16384.json
-    timed 45 --tasks open_bottle --populations 16384 --c-populations none --solver 4,4 --out $R/bench_cem_big_4_4.json
-    ;;
   s18)
-    # Session 17, call 2 on the warm machine after s17 (<= 6 min): open_bottle's CEM epoch at
-    # MJX's best populations, 16384 and 32768, alone on the card against C at 16384 on all
-    # cores; then the same at 16384 with the line search capped at 4 in both engines (a
-    # what-if: batched MJX pays the caps at every step, C about one iteration a step). The
-    # compiles come from s17 (or happen here on a new machine).
-    phase_dirs; big_rows "" 200; grep -h -E "mjx_over_c|Error" $R/big_*_timed.log
+    # Session 17, for the warm machine after s17 (<= 4 min): does MJX keep scaling past 16384?
+    # open_bottle at 32768 candidates (compiled here) alone on the card, against C at 16384.
+    phase_dirs
+    timed 240 --tasks open_bottle --populations 32768 --c-populations 16384 --out $R/bench_cem_open_bottle_32768.json
     ;;
   s19)
-    # Session 17, call 3 (<= 7 min): seeds 10-13 of both paper-size arms, eight nets side by
+    # Session 17, for a machine after s17 (<= 7 min): seeds 10-13 of both paper-size arms, eight nets side by
     # side (s17's pretraining, or a new one on a new machine).
     phase_dirs
     export EVAL_FLAGS="--tta 8" XLA_PYTHON_CLIENT_PREALLOCATE=false; start_packer
