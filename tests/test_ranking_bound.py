@@ -77,3 +77,10 @@ def test_bound_refuses_non_positive_high_force_scale(capsys):
     with pytest.raises(SystemExit) as e:
         bound.main(["--high-force-scale", "0"])
     assert e.value.code == 2 and "--high-force-scale must be a finite number > 0" in capsys.readouterr().err
+
+
+def test_bound_refuses_malformed_solver_caps(capsys):
+    bound = load_script("ranking_bound", "benchmarks")
+    with pytest.raises(SystemExit) as e:
+        bound.main(["--solver", "4,8,2"])
+    assert e.value.code == 2 and "--solver: must be two integers >= 1" in capsys.readouterr().err
