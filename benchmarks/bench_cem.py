@@ -76,7 +76,7 @@ def main(argv=None):
     res = {"device": device_info(), "gpu": gpu_name(), "epochs": a.epochs, "rows": []}
     print(json.dumps({k: res[k] for k in ("device", "gpu")}), flush=True)
     for name in a.tasks.split(","):
-        task = get_task(name) if a.solver is None else get_task(name).with_solver(*a.solver)
+        task = get_task(name).with_solver(a.solver)
         pose = task.sample_pose(np.random.default_rng(0))
         true = task.true_action(pose)
         R_l, R_r = task.grasp_rotations(pose)

@@ -69,9 +69,8 @@ def run(a) -> dict:
     out = {"config": vars(a).copy(), "runs": []}
     # Once per run: a scaled copy is a new task object, with its own model, engine and scorer
     # to compile.
-    tasks = {name: get_task(name).with_high_force_scale(a.high_force_scale) for name in a.tasks}
-    if a.solver is not None:
-        tasks = {name: t.with_solver(*a.solver) for name, t in tasks.items()}
+    tasks = {name: get_task(name).with_high_force_scale(a.high_force_scale).with_solver(a.solver)
+             for name in a.tasks}
     for seed in a.seeds:
         _, fa = ft.parse(["--budget", "paper", "--init", "demo", "--demo-noise-level", str(a.noise_level),
                        "--backend", "c", "--seed", str(seed), "--trials", str(a.trials)])

@@ -49,7 +49,7 @@ def main(argv=None):
     rng = np.random.default_rng(a.seed)
     res = {"config": {**vars(a), "out": str(a.out)}, "device": device_info(), "tasks": {}}
     for name in names:
-        task = get_task(name) if a.solver is None else get_task(name).with_solver(*a.solver)
+        task = get_task(name).with_solver(a.solver)
         m = task.model(0)
         pose = task.sample_pose(rng)
         true = task.true_action(pose)

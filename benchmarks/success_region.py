@@ -66,9 +66,7 @@ def main(argv=None):
     res = {"config": {**vars(a), "out": str(a.out)}, "device": device_info(), "tasks": {}}
     t_start = time.perf_counter()
     for name in names:
-        task = get_task(name).with_high_force_scale(a.high_force_scale)
-        if a.solver is not None:
-            task = task.with_solver(*a.solver)
+        task = get_task(name).with_high_force_scale(a.high_force_scale).with_solver(a.solver)
         pose = task.sample_pose(rng)
         true = task.true_action(pose)
         offs = [0.0] if task.kind == "prismatic" else offsets

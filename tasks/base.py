@@ -146,6 +146,12 @@ class Task:
         Rz = pose.matrix()[:3, :3]
         return Rz @ R_l, Rz @ R_r
 
+    def _what_if(self, thresholds: Thresholds, solver_iterations: tuple[int, int] | None) -> "Task":
+        """A fresh instance (own model, engine and scorer caches) with these settings."""
+        t = type(self)()
+        t.thresholds, t.solver_iterations = thresholds, solver_iterations
+        return t
+
     def with_high_force_scale(self, scale: float) -> "Task":
         """A fresh instance of this task whose ``high_force`` threshold (N) is ``scale`` times
         this one's (a what-if for the benchmarks; the cached scorer of ``self`` is not reused).
@@ -154,28 +160,28 @@ class Task:
             raise ValueError(f"high-force scale must be a finite number > 0, got {scale}")
         if scale == 1.0:
             return self
-        t = type(self)()
-        t.thresholds = dataclasses.replace(self.thresholds, high_force=self.thresholds.high_force * scale)
-        t.solver_iterations = self.solver_iterations
-        return t
+        return self._what_if(dataclasses.replace(self.thresholds, high_force=self.thresholds.high_force * scale),
+                             self.solver_iterations)
 
-    def with_solver(self, iterations: int, ls_iterations: int) -> "Task":
-        """A fresh instance of this task whose model caps the Newton solver at ``iterations``
-        and its line search at ``ls_iterations`` (the scene's own: 4 and 8), in both engines.
+    def with_solver(self, caps: tuple[int, int] | None) -> "Task":
+        """A fresh instance of this task whose model caps the Newton solver at ``caps[0]``
+        iterations and its line search at ``caps[1]`` (the scene's own: 4 and 8), in both engines.
 
         A what-if for the benchmarks: batched MJX pays the cap at every step (a vmapped
         while-loop runs until every rollout has converged), MuJoCo C only what each step needs.
-        Asking for the caps this task already has returns ``self``."""
-        for flag, v in (("iterations", iterations), ("ls_iterations", ls_iterations)):
+        ``None`` (a ``--solver`` flag left unset), or the caps this task already has, return
+        ``self``."""
+        if caps is None:
+            return self
+        if len(caps) != 2:
+            raise ValueError(f"solver caps must be (iterations, ls_iterations), got {caps!r}")
+        for flag, v in zip(("iterations", "ls_iterations"), caps):
             if isinstance(v, bool) or not isinstance(v, (int, np.integer)) or v < 1:
                 raise ValueError(f"solver {flag} must be an integer >= 1, got {v!r}")
-        caps = (int(iterations), int(ls_iterations))
+        caps = (int(caps[0]), int(caps[1]))
         if caps == (self.solver_iterations or gripper.SOLVER_ITERATIONS):
             return self
-        t = type(self)()
-        t.thresholds = self.thresholds
-        t.solver_iterations = None if caps == gripper.SOLVER_ITERATIONS else caps
-        return t
+        return self._what_if(self.thresholds, None if caps == gripper.SOLVER_ITERATIONS else caps)
 
     def describe(self) -> dict[str, Any]:
         d = {"name": self.name, "kind": self.kind, "theta_total": self.theta_total,

@@ -137,22 +137,22 @@ def test_high_force_scale_copy_scores_with_its_own_threshold():
 
 def test_solver_copy_caps_both_engines_model_and_the_caps_matter():
     task = get_task("open_bottle")
-    assert task.with_solver(4, 8) is task  # the scene's own caps
-    lean = task.with_solver(4, 4)
+    assert task.with_solver((4, 8)) is task and task.with_solver(None) is task  # the scene's own caps
+    lean = task.with_solver((4, 4))
     assert (lean.model(0).opt.iterations, lean.model(0).opt.ls_iterations) == (4, 4)
     assert (task.model(0).opt.iterations, task.model(0).opt.ls_iterations) == (4, 8)
     assert lean.with_high_force_scale(2.0).solver_iterations == (4, 4)  # the what-ifs compose
-    assert lean.with_solver(4, 4) is lean and lean.with_solver(4, 8).solver_iterations is None
+    assert lean.with_solver((4, 4)) is lean and lean.with_solver((4, 8)).solver_iterations is None
     assert lean.describe()["solver_iterations"] == [4, 4] and "solver_iterations" not in task.describe()
     pose = task.sample_pose(np.random.default_rng(0))  # success_region.py's pose
     t = task.true_action(pose)
     # Measured (success_region.py --solver): two Newton iterations a step are too few for the
     # pads to hold the cap, so the true action loses its grasp before the first waypoint; a
     # line search capped at 4 still opens the bottle.
-    run = lambda caps: jax.tree.map(np.asarray, execute(task.with_solver(*caps), stack([t]), [pose], backend="c"))
+    run = lambda caps: jax.tree.map(np.asarray, execute(task.with_solver(caps), stack([t]), [pose], backend="c"))
     few, ls4 = run((2, 8)), run((4, 4))
     assert not few.success[0] and few.failure[0] == 3 and few.waypoints[0] == 0
     assert ls4.success[0] and ls4.waypoints[0] == K
     for bad in ((0, 8), (4, 0), (2.5, 8), (True, 8)):
         with pytest.raises(ValueError, match="must be an integer >= 1"):
-            task.with_solver(*bad)
+            task.with_solver(bad)

@@ -15,7 +15,7 @@ axes = [(t.s_hat, t.q)] + [perturb_axis(t.s_hat, t.q, d, 0.0, rng) for d in (2, 
 act = ScrewAction(kind=t.kind, s_hat=jnp.asarray(np.stack([np.asarray(a[0]) for a in axes]), jnp.float32),
                   q=jnp.asarray(np.stack([np.asarray(a[1]) for a in axes]), jnp.float32), g_l=t.g_l, g_r=t.g_r)
 for caps in ((4, 8), (4, 4)):
-    task = task0.with_solver(*caps)
+    task = task0.with_solver(caps)
     for be in ("c", "mjx"):
         sig = jax.tree.map(np.asarray, execute(task, act, [pose] * len(axes), backend=be))
         print(caps, be, "success", sig.success.astype(int), "failure", sig.failure, "waypoints", sig.waypoints, "wrench", np.round(sig.mean_wrench, 2) if hasattr(sig, "mean_wrench") else "", flush=True)
