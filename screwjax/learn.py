@@ -819,12 +819,21 @@ class Predictor:
         removes the part of its error that is not. Refused (``ValueError``) for a net trained
         with a narrower yaw range.
         """
+        return self.axes_and_unturned(clouds, tta)[0]
+
+    def axes_and_unturned(self, clouds: Array, tta: int = 1):
+        """``((s_hat, q), (s_hat_0, q_0))``: :meth:`axes` with ``tta`` turns and the unturned
+        prediction (k = 0) from the same forward pass, each ``(B, 3)`` in the clouds' frame
+        (unit, m); with ``tta = 1`` both are the one plain prediction. Evaluation reports both
+        without running the network twice."""
         tta = self.check_tta(tta)
         clouds = jnp.asarray(clouds, jnp.float32)
         if tta == 1:
             out, c, scale = self._fwd(clouds)
-            return denormalize_axis(out, c, scale)
-        return _yaw_averaged_axes(self._fwd, clouds, tta)
+            plain = denormalize_axis(out, c, scale)
+            return plain, plain
+        s_k, q_k, c = yaw_turned_axes(self._fwd, clouds, tta)
+        return _average_turned_axes(s_k, q_k, c), (s_k[0], q_k[0])
 
     def check_tta(self, tta) -> int:
         """``tta`` as an int, or ``ValueError``: it must be an integer >= 1, and above 1 only
@@ -874,7 +883,13 @@ def yaw_turned_axes(fwd, clouds: Array, tta: int):
 
 def _yaw_averaged_axes(fwd, clouds: Array, tta: int):
     """:meth:`Predictor.axes` with ``tta`` yaw turns (see there). ``clouds (B, N, 3)`` m."""
-    s_k, q_k, c = yaw_turned_axes(fwd, clouds, tta)
+    return _average_turned_axes(*yaw_turned_axes(fwd, clouds, tta))
+
+
+def _average_turned_axes(s_k: Array, q_k: Array, c: Array):
+    """The average of :func:`yaw_turned_axes`' ``(K, B, 3)`` turned-back axes about the
+    centroids ``c (B, 3)``: unit directions summed and normalised, points averaged and moved to
+    the foot of the perpendicular from ``c`` (m)."""
     s = jnp.sum(s_k, 0)
     s = s / jnp.linalg.norm(s, axis=-1, keepdims=True)
     d = jnp.mean(q_k, 0) - c

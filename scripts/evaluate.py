@@ -174,13 +174,13 @@ def main(argv=None) -> int:
                         for i, e in enumerate(exs)])
         cl, lab = np.stack(cl), np.stack(lab)
         s_true, q_true = np.stack([e.s_hat for e in exs]), np.stack([e.q for e in exs])
-        s, q = pred.axes(cl, tta=args.tta)
+        (s, q), (s0, q0) = pred.axes_and_unturned(cl, tta=args.tta)
         err = learn.axis_errors(s, q, s_true, q_true, centroid=cl.mean(1))
         r = dict(axis_error_deg=float(err["angle_deg"].mean()), axis_error_cm=float(err["dist_cm"].mean()),
                  offset_cm=float(err["offset_cm"].mean()),
                  per_pose=[dict(angle_deg=float(a), dist_cm=float(d)) for a, d in zip(err["angle_deg"], err["dist_cm"])])
         if args.tta > 1:
-            e1 = learn.axis_errors(*pred.axes(cl), s_true, q_true)
+            e1 = learn.axis_errors(s0, q0, s_true, q_true)
             r["no_tta"] = dict(axis_error_deg=float(e1["angle_deg"].mean()), axis_error_cm=float(e1["dist_cm"].mean()))
         if label is not None and name == "training object":
             s_lab, q_lab = label_at_poses(label, pose_lists[name])
