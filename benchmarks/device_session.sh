@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
 # The GPU benchmarks, as run through the device tool (see ../shared/docs/DEVICE.md).
 # Usage on the device machine, from the repository root, with .whl carried:
-#   bash benchmarks/device_session.sh PHASE      (PHASE: cem_bottle | tasks | final | sweep | s3a | s3b | s3c | s3d | s4a | s5 | s6b | s6c | s7 | s7m | s7n | s7b | s9a | s9b | s9c | s9d | s10 | s12a | s12n | s12b | s14 | s16 | s17 | s18 | s19)
+#   bash benchmarks/device_session.sh PHASE      (PHASE: cem_bottle | tasks | final | sweep | s3a | s3b | s3c | s3d | s4a | s5 | s6b | s6c | s7 | s7m | s7n | s7b | s9a | s9b | s9c | s9d | s10 | s12a | s12n | s12b | s14 | s16 | s17 | s18 | s18r | s19)
 # Results go to $OUT (or runs/device when OUT is unset). Each step has its own time limit
 # so that a slow compile costs one step, not the whole call; bench_cem writes its JSON after
 # every row.
@@ -431,7 +431,7 @@ case "${1:-cem_bottle}" in
     time_rows 64 45
     ;;
   s17)
-    # Prepared in sessions 16-17, not run (session 17 could start no machine; <= 9 min): four
+    # Prepared in sessions 16-17, run in session 18 on one H200 (338 s; <= 9 min): four
     # more seeds (6-9) of both paper-size arms with 8-turn TTA, after the
     # pretraining (each session's own, same command), eight nets side by side; beside them
     # (CPU-bound) the compiles of open_bottle's CEM epoch at 16384 candidates, plain and with
@@ -448,18 +448,26 @@ case "${1:-cem_bottle}" in
     solver_row "" 100
     ;;
   s18)
-    # Session 17, for the warm machine after s17 (<= 4 min): does MJX keep scaling past 16384?
+    # Session 17, for the warm machine after s17 (<= 4 min; session 18 ran it after s19 on the warm H200): does MJX keep scaling past 16384?
     # open_bottle at 32768 candidates (compiled here) alone on the card, against C at 16384.
     phase_dirs
     timed 240 --tasks open_bottle --populations 32768 --c-populations 16384 --out $R/bench_cem_open_bottle_32768.json
     ;;
+  s18r)
+    # Session 18, on the warm machine after s18 (<= 4 min): the 16384 row of s17 timed again
+    # against C: is s17's ratio repeatable on the same machine?
+    phase_dirs
+    timed 240 --tasks open_bottle --populations 16384 --out $R/bench_cem_open_bottle_16384_repeat.json
+    ;;
   s19)
-    # Session 17, for a machine after s17 (<= 7 min): seeds 10-13 of both paper-size arms, eight nets side by
-    # side (s17's pretraining, or a new one on a new machine).
+    # Session 17, for a machine after s17 (<= 7 min): four more seeds (SEEDS, default 10-13) of both
+    # paper-size arms, eight nets side by side (s17's pretraining, or a new one on a new machine).
+    # Session 18 ran it three times on one warm H200: the default, then SEEDS="14 15 16 17" and
+    # SEEDS="18 19 20 21".
     phase_dirs
     export EVAL_FLAGS="--tta 8" XLA_PYTHON_CLIENT_PREALLOCATE=false; start_packer
     [ -d $R/pre/classification ] || pretrain 200
-    (for s in 10 11 12 13; do m1_net scratch $s 240 100 & m1_net pre $s 240 100 & done; wait)
+    (for s in ${SEEDS:-10 11 12 13}; do m1_net scratch $s 240 100 & m1_net pre $s 240 100 & done; wait)
     m1_report
     ;;
   s12b)
