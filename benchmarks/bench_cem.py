@@ -37,6 +37,10 @@ def main(argv=None):
                    help="MJX epochs timed after compiling, per population (default 5; --quick: 2)")
     p.add_argument("--c-populations", default=None,
                    help="populations for the C engine (default: same; 'none': no C rows)")
+    p.add_argument("--c-repeats", type=int, default=None,
+                   help="timed C batches per row after a warm-up; the row reports their median and keeps "
+                        "each (c_batch_s_each): one batch's rate varied 1.6x on one warm GPU machine "
+                        "(docs/benchmarks.md, session 18) (default 3; --quick: 1)")
     add_solver_arg(p)
     p.add_argument("--skip-mjx", action="store_true", help="no MJX compile or timing: MuJoCo C rows only")
     p.add_argument("--quick", action="store_true", help="tiny CPU smoke run")
@@ -49,6 +53,8 @@ def main(argv=None):
     a = p.parse_args(argv)
     if a.quick:
         a.populations, a.epochs = "4", 2
+    if a.c_repeats is None:
+        a.c_repeats = 1 if a.quick else 3
 
     def pop_list(flag: str, text: str) -> list[int]:
         try:
@@ -63,6 +69,8 @@ def main(argv=None):
     cpops = [] if a.c_populations == "none" else pop_list("--c-populations", a.c_populations or a.populations)
     if a.epochs < 1:
         p.error(f"--epochs must be >= 1, got {a.epochs}")
+    if a.c_repeats < 1:
+        p.error(f"--c-repeats must be >= 1, got {a.c_repeats}")
     setup_jax()
     import jax
     import jax.numpy as jnp
@@ -117,10 +125,14 @@ def main(argv=None):
                                float(task.theta_total), task.timing)
                 eng = CEngine(task.model(0), task.timing, gripper.FINGER_OPEN)
                 eng.rollout(plans)  # warm-up: jit of the control sequence for this batch shape
-                t0 = time.perf_counter()
-                eng.rollout(plans)
-                dt = time.perf_counter() - t0
-                row.update(c_threads=eng.nthread, c_batch_s=dt, c_rollouts_per_s=P / dt, c_steps_per_s=P * nstep / dt)
+                each = []
+                for _ in range(a.c_repeats):
+                    t0 = time.perf_counter()
+                    eng.rollout(plans)
+                    each.append(time.perf_counter() - t0)
+                dt = float(np.median(each))
+                row.update(c_threads=eng.nthread, c_batch_s=dt, c_batch_s_each=each, c_rollouts_per_s=P / dt,
+                           c_steps_per_s=P * nstep / dt)
             if "mjx_rollouts_per_s" in row and "c_rollouts_per_s" in row:
                 row["mjx_over_c"] = row["mjx_rollouts_per_s"] / row["c_rollouts_per_s"]
             res["rows"].append(row)

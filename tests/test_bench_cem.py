@@ -20,6 +20,15 @@ def test_c_engine_rows(tmp_path):
     assert row["c_threads"] >= 1 and row["c_rollouts_per_s"] > 0
     assert not any(k.startswith("mjx_") for k in row)  # --skip-mjx: no MJX numbers, no ratio
     assert "solver_iterations" not in row
+    assert len(row["c_batch_s_each"]) == 1  # --quick times one C batch
+
+
+def test_c_rate_is_the_median_of_its_repeats(tmp_path):
+    out = tmp_path / "b.json"
+    bench.main(["--quick", "--skip-mjx", "--c-repeats", "3", "--out", str(out)])
+    (row,) = json.loads(out.read_text())["rows"]
+    each = sorted(row["c_batch_s_each"])
+    assert len(each) == 3 and row["c_batch_s"] == each[1] and row["c_rollouts_per_s"] == 4 / each[1]
 
 
 def test_solver_what_if_is_recorded_in_the_row(tmp_path):
@@ -34,6 +43,7 @@ def test_solver_what_if_is_recorded_in_the_row(tmp_path):
     (["--populations", "0"], "--populations must be a comma-separated list of populations >= 1"),
     (["--c-populations", "0"], "--c-populations must be a comma-separated list of populations >= 1"),
     (["--epochs", "0"], "--epochs must be >= 1"),
+    (["--c-repeats", "0"], "--c-repeats must be >= 1"),
     (["--solver", "4,x"], "--solver: must be two integers >= 1"),
 ])
 def test_bad_arguments_name_the_flag(args, msg, capsys):
