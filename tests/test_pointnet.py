@@ -288,8 +288,8 @@ def test_predictor_tta_argument_is_checked(pool):
     np.testing.assert_allclose(jnp.linalg.norm(s4, axis=-1), 1.0, atol=1e-5)
     # One forward pass gives both what evaluate.py reports: the averaged and the unturned axes.
     (sa, qa), (su, qu) = pred.axes_and_unturned(clouds, tta=4)
-    np.testing.assert_allclose(sa, s4, atol=1e-5), np.testing.assert_allclose(qa, q4, atol=1e-5)
-    np.testing.assert_allclose(su, s1, atol=1e-5), np.testing.assert_allclose(qu, q1, atol=1e-5)
+    for got, want in ((sa, s4), (qa, q4), (su, s1), (qu, q1)):
+        np.testing.assert_allclose(got, want, atol=1e-5)
     assert np.abs(np.asarray(sa) - np.asarray(su)).max() > 1e-4  # an untrained net is not equivariant
     for bad in (0, -1, 2.5):
         with pytest.raises(ValueError, match="tta must be an integer >= 1"):
