@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
 # The GPU benchmarks, as run through the device tool (see ../shared/docs/DEVICE.md).
 # Usage on the device machine, from the repository root, with .whl carried:
-#   bash benchmarks/device_session.sh PHASE      (PHASE: cem_bottle | tasks | final | sweep | s3a | s3b | s3c | s3d | s4a | s5 | s6b | s6c | s7 | s7m | s7n | s7b | s9a | s9b | s9c | s9d | s10 | s12a | s12n | s12b | s14 | s16 | s17 | s18 | s18r | s19)
+#   bash benchmarks/device_session.sh PHASE      (PHASE: cem_bottle | tasks | final | sweep | s3a | s3b | s3c | s3d | s4a | s5 | s6b | s6c | s7 | s7m | s7n | s7b | s9a | s9b | s9c | s9d | s10 | s12a | s12n | s12b | s14 | s16 | s17 | s18 | s18r | s19 | s20)
 # Results go to $OUT (or runs/device when OUT is unset). Each step has its own time limit
 # so that a slow compile costs one step, not the whole call; bench_cem writes its JSON after
 # every row.
@@ -469,6 +469,19 @@ case "${1:-cem_bottle}" in
     [ -d $R/pre/classification ] || pretrain 200
     (for s in ${SEEDS:-10 11 12 13}; do m1_net scratch $s 240 100 & m1_net pre $s 240 100 & done; wait)
     m1_report
+    ;;
+  s20)
+    # Session 18, prepared for a fresh machine (<= 6 min): is MJX >= 5x C at the best population
+    # once C is timed more than once? (Session 18's H200 gave C 1616-1662 rollouts/s three times
+    # and 1053 once.) open_bottle and close_laptop at 16384, compiled side by side, then each
+    # timed alone with the median of five C batches (bench_cem.py --c-repeats 5, each kept).
+    phase_dirs
+    log "A: compiles"
+    (compile_row open_bottle 16384 300 & compile_row close_laptop 16384 300 & wait)
+    grep -h mjx_compile_s $R/compile_*.log
+    log "B: timed, C five times"
+    for t in open_bottle close_laptop; do
+      timed 150 --tasks $t --populations 16384 --c-repeats 5 --out $R/bench_cem_${t}_16384_c5.json; done
     ;;
   s12b)
     # Session 12, call 2 on the warm machine after s12a (<= 5 min): pre 2-5 and scratch 4-5
