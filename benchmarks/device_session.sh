@@ -471,17 +471,21 @@ case "${1:-cem_bottle}" in
     m1_report
     ;;
   s20)
-    # Session 18, prepared for a fresh machine (<= 6 min): is MJX >= 5x C at the best population
-    # once C is timed more than once? (Session 18's H200 gave C 1616-1662 rollouts/s three times
-    # and 1053 once.) open_bottle and close_laptop at 16384, compiled side by side, then each
-    # timed alone with the median of five C batches (bench_cem.py --c-repeats 5, each kept).
+    # Session 18, prepared for a fresh machine (<= 8 min; session 19 added the 32768 row): is
+    # MJX >= 5x C at the best population once C is timed more than once? (Session 18's H200 gave
+    # C 1616-1662 rollouts/s three times and 1053 once.) open_bottle and close_laptop at 16384
+    # and open_bottle at 32768 (MJX's best so far), compiled side by side, then each timed alone
+    # with the median of five C batches of 16384 (bench_cem.py --c-repeats 5, each kept).
     phase_dirs
     log "A: compiles"
-    (compile_row open_bottle 16384 300 & compile_row close_laptop 16384 300 & wait)
+    (compile_row open_bottle 16384 300 & compile_row close_laptop 16384 300 &
+     compile_row open_bottle 32768 300 & wait)
     grep -h mjx_compile_s $R/compile_*.log
     log "B: timed, C five times"
     for t in open_bottle close_laptop; do
       timed 150 --tasks $t --populations 16384 --c-repeats 5 --out $R/bench_cem_${t}_16384_c5.json; done
+    timed 150 --tasks open_bottle --populations 32768 --c-populations 16384 --c-repeats 5 \
+      --out $R/bench_cem_open_bottle_32768_c5.json
     ;;
   s12b)
     # Session 12, call 2 on the warm machine after s12a (<= 5 min): pre 2-5 and scratch 4-5
