@@ -16,7 +16,7 @@ import pathlib
 import subprocess
 import time
 
-from screwjax.cli import add_solver_arg, device_info, setup_jax
+from screwjax.cli import add_precision_arg, add_solver_arg, device_info, set_precision, setup_jax
 
 
 def gpu_name() -> str:
@@ -42,6 +42,7 @@ def main(argv=None):
                         "each (c_batch_s_each): one batch's rate varied 1.6x on one warm GPU machine "
                         "(docs/benchmarks.md, session 18) (default 3; --quick: 1)")
     add_solver_arg(p)
+    add_precision_arg(p)
     p.add_argument("--skip-mjx", action="store_true", help="no MJX compile or timing: MuJoCo C rows only")
     p.add_argument("--quick", action="store_true", help="tiny CPU smoke run")
     p.add_argument("--compile-only", action="store_true",
@@ -72,6 +73,7 @@ def main(argv=None):
     if a.c_repeats < 1:
         p.error(f"--c-repeats must be >= 1, got {a.c_repeats}")
     setup_jax()
+    set_precision(a)
     import jax
     import jax.numpy as jnp
     import numpy as np
@@ -96,6 +98,8 @@ def main(argv=None):
             row = {"task": name, "population": P, "nstep": nstep}
             if a.solver is not None:
                 row["solver_iterations"], row["ls_iterations"] = a.solver
+            if a.matmul_precision != "default":
+                row["matmul_precision"] = a.matmul_precision
             if P in pops and not a.skip_mjx:
                 step = _epoch_fns(task, 0, cfg, task.kind, "mjx", True)
                 st = cem.init_state(cfg, jax.random.PRNGKey(0))

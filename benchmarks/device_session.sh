@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
 # The GPU benchmarks, as run through the device tool (see ../shared/docs/DEVICE.md).
 # Usage on the device machine, from the repository root, with .whl carried:
-#   bash benchmarks/device_session.sh PHASE      (PHASE: cem_bottle | tasks | final | sweep | s3a | s3b | s3c | s3d | s4a | s5 | s6b | s6c | s7 | s7m | s7n | s7b | s9a | s9b | s9c | s9d | s10 | s12a | s12n | s12b | s14 | s16 | s17 | s18 | s18r | s19 | s20)
+#   bash benchmarks/device_session.sh PHASE      (PHASE: cem_bottle | tasks | final | sweep | s3a | s3b | s3c | s3d | s4a | s5 | s6b | s6c | s7 | s7m | s7n | s7b | s9a | s9b | s9c | s9d | s10 | s12a | s12n | s12b | s14 | s16 | s17 | s18 | s18r | s19 | s20 | s21 | s21b)
 # Results go to $OUT (or runs/device when OUT is unset). Each step has its own time limit
 # so that a slow compile costs one step, not the whole call; bench_cem writes its JSON after
 # every row.
@@ -484,6 +484,35 @@ case "${1:-cem_bottle}" in
     log "B: timed, C five times"
     for t in open_bottle close_laptop; do
       timed 150 --tasks $t --populations 16384 --c-repeats 5 --out $R/bench_cem_${t}_16384_c5.json; done
+    timed 150 --tasks open_bottle --populations 32768 --c-populations 16384 --c-repeats 5 \
+      --out $R/bench_cem_open_bottle_32768_c5.json
+    ;;
+  s21)
+    # Session 19, for a fresh machine (<= 8.5 min): does the GPU's TF32 change MJX's physics, and
+    # what does full float32 cost? A: every task's grid of 60-120 candidate actions in C and in MJX
+    # at the default precision and at highest (engine_agreement.py, one process a task) beside the
+    # compiles of s20's rows and of open_bottle 16384 at highest; B: open_bottle 16384 timed alone
+    # against the median of five C batches, then the same row at highest (no C: same plans).
+    phase_dirs
+    export XLA_PYTHON_CLIENT_PREALLOCATE=false; start_packer
+    log "A: agreement of the engines, compiles"
+    (for t in open_bottle close_laptop insert_roll close_zipper stir cut; do
+       timeout 300 python3 benchmarks/engine_agreement.py --tasks $t --out $R/agree_$t.json > $R/agree_$t.log 2>&1 & done
+     compile_row open_bottle 16384 300 & compile_row close_laptop 16384 300 & compile_row open_bottle 32768 300 &
+     timeout 300 python3 benchmarks/bench_cem.py --tasks open_bottle --populations 16384 --compile-only \
+       --matmul-precision highest --out $R/c_highest.json > $R/compile_highest.log 2>&1 &
+     wait)
+    kill $packer; grep -h "MJX\|candidates" $R/agree_*.log; grep -h mjx_compile_s $R/compile_*.log; pack
+    log "B: timed"
+    timed 150 --tasks open_bottle --populations 16384 --c-repeats 5 --out $R/bench_cem_open_bottle_16384_c5.json
+    timed 100 --tasks open_bottle --populations 16384 --c-populations none --matmul-precision highest \
+      --out $R/bench_cem_open_bottle_16384_highest.json
+    ;;
+  s21b)
+    # Session 19, on the warm machine after s21 (<= 5 min): the other two rows of s20 from s21's
+    # compiles, each timed alone against the median of five C batches of 16384.
+    phase_dirs
+    timed 150 --tasks close_laptop --populations 16384 --c-repeats 5 --out $R/bench_cem_close_laptop_16384_c5.json
     timed 150 --tasks open_bottle --populations 32768 --c-populations 16384 --c-repeats 5 \
       --out $R/bench_cem_open_bottle_32768_c5.json
     ;;

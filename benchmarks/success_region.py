@@ -22,18 +22,8 @@ import time
 import numpy as np
 
 
-def parse_floats(p, name, text):
-    try:
-        v = [float(x) for x in text.split(",")]
-    except ValueError:
-        p.error(f"{name}: expected comma-separated numbers, got {text!r}")
-    if not v or any(not np.isfinite(x) or x < 0 for x in v):
-        p.error(f"{name}: values must be finite and >= 0, got {text!r}")
-    return v
-
-
 def main(argv=None):
-    from screwjax.cli import add_solver_arg, task_names
+    from screwjax.cli import add_solver_arg, float_list, task_names
     from tasks import TASKS
     p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("--tasks", default="all", help=f"comma list or 'all' ({', '.join(TASKS)})")
@@ -50,16 +40,15 @@ def main(argv=None):
                    help="output folder: success_region.json, success_region.png (default runs/success_region)")
     a = p.parse_args(argv)
     names = task_names(p, a.tasks)
-    angles = parse_floats(p, "--angles-deg", a.angles_deg)
-    offsets = parse_floats(p, "--offsets-cm", a.offsets_cm)
+    angles = float_list(p, "--angles-deg", a.angles_deg)
+    offsets = float_list(p, "--offsets-cm", a.offsets_cm)
     from screwjax.cli import device_info, require, setup_jax, write_json
     require(p, a, directions=">= 1", high_force_scale="> 0")
     setup_jax()
     import jax
-    import jax.numpy as jnp
     from screwjax.episode import FAILURES
     from screwjax.execute import execute
-    from screwjax.screw import ScrewAction, perturb_axis
+    from screwjax.screw import perturbation_grid
     from tasks import get_task
 
     rng = np.random.default_rng(a.seed)
@@ -69,21 +58,17 @@ def main(argv=None):
         task = get_task(name).with_high_force_scale(a.high_force_scale).with_solver(a.solver)
         pose = task.sample_pose(rng)
         true = task.true_action(pose)
-        offs = [0.0] if task.kind == "prismatic" else offsets
+        act, rows = perturbation_grid(true, angles, offsets, a.directions, rng)
+        sig_all = jax.tree.map(np.asarray, execute(task, act, [pose] * len(rows), backend=a.backend))
         cells = []
-        for ang in angles:
-            for off in offs:
-                sq = [perturb_axis(true.s_hat, true.q, ang, off, rng) for _ in range(a.directions)]
-                act = ScrewAction(kind=task.kind, s_hat=jnp.asarray(np.stack([x[0] for x in sq]), jnp.float32),
-                                  q=jnp.asarray(np.stack([x[1] for x in sq]), jnp.float32),
-                                  g_l=true.g_l, g_r=true.g_r)
-                sig = jax.tree.map(np.asarray, execute(task, act, [pose] * a.directions, backend=a.backend))
-                fails = {FAILURES[k]: int((sig.failure == k).sum()) for k in np.unique(sig.failure)}
-                cell = {"angle_deg": ang, "offset_cm": off, "successes": int(sig.success.sum()),
-                        "n": a.directions, "mean_waypoints": float(sig.waypoints.mean()), "failures": fails}
-                cells.append(cell)
-                print(f"{name:13s} {ang:5.1f} deg {off:4.1f} cm  success {cell['successes']:2d}/{a.directions}"
-                      f"  waypoints {cell['mean_waypoints']:4.1f}  {fails}", flush=True)
+        for i in range(0, len(rows), a.directions):
+            (ang, off), sig = rows[i], jax.tree.map(lambda x: x[i:i + a.directions], sig_all)
+            fails = {FAILURES[k]: int((sig.failure == k).sum()) for k in np.unique(sig.failure)}
+            cell = {"angle_deg": ang, "offset_cm": off, "successes": int(sig.success.sum()),
+                    "n": a.directions, "mean_waypoints": float(sig.waypoints.mean()), "failures": fails}
+            cells.append(cell)
+            print(f"{name:13s} {ang:5.1f} deg {off:4.1f} cm  success {cell['successes']:2d}/{a.directions}"
+                  f"  waypoints {cell['mean_waypoints']:4.1f}  {fails}", flush=True)
         res["tasks"][name] = {"kind": task.kind, "pose": dataclasses.asdict(pose),
                               "high_force": task.thresholds.high_force, "cells": cells}
     res["wall_s"] = round(time.perf_counter() - t_start, 1)

@@ -52,6 +52,38 @@ def require(parser, args, **rules: str) -> None:
             parser.error(f"--{name.replace('_', '-')} must be {what} {rule}, got {v}")
 
 
+def float_list(parser, flag: str, text: str) -> list[float]:
+    """A comma-separated list of finite numbers >= 0 (e.g. ``--angles-deg 0,2,4``), or
+    ``parser.error`` naming ``flag``."""
+    import math
+    try:
+        v = [float(x) for x in text.split(",")]
+    except ValueError:
+        parser.error(f"{flag}: expected comma-separated numbers, got {text!r}")
+    if not v or any(not math.isfinite(x) or x < 0 for x in v):
+        parser.error(f"{flag}: values must be finite and >= 0, got {text!r}")
+    return v
+
+
+# JAX's float32 matmul precisions (``jax.default_matmul_precision``): on an NVIDIA GPU since
+# Ampere ``default`` lets matmuls run in TF32; ``high`` is bf16 x 3, ``highest`` full float32.
+MATMUL_PRECISIONS = ("default", "high", "highest")
+
+
+def add_precision_arg(p) -> None:
+    p.add_argument("--matmul-precision", default="default", choices=MATMUL_PRECISIONS,
+                   help="JAX float32 matmul precision for every jit in this run (default: JAX's default, "
+                        "TF32 on recent NVIDIA GPUs; see benchmarks/engine_agreement.py)")
+
+
+def set_precision(args) -> None:
+    """Apply ``--matmul-precision`` (``default`` leaves JAX's setting alone, so compiles stay
+    the ones every other script makes)."""
+    if getattr(args, "matmul_precision", "default") != "default":
+        import jax
+        jax.config.update("jax_default_matmul_precision", args.matmul_precision)
+
+
 def require_elites(parser, elites, population: int, bound: str = "--population") -> None:
     """Refuse an elite set outside ``1 .. population`` (``None``: unset, skipped); ``bound``
     names what ``population`` is in the message."""

@@ -226,3 +226,24 @@ def perturb_axis(s_hat, q, deg: float, cm: float, rng: np.random.Generator):
     th = np.radians(deg)
     s2 = np.cos(th) * s + np.sin(th) * np.cross(a, s)  # a is normal to s: a rotation about a
     return s2 / np.linalg.norm(s2), qq + (cm / 100.0) * normal_dir()
+
+
+def perturbation_grid(true: "ScrewAction", angles_deg, offsets_cm, directions: int,
+                      rng: np.random.Generator) -> tuple["ScrewAction", list[tuple[float, float]]]:
+    """Screw actions around a true one: for each tilt ``a`` in ``angles_deg`` (deg) and shift
+    ``d`` in ``offsets_cm`` (cm; a prismatic action only takes 0), ``directions`` copies of
+    the true axis tilted by exactly ``a`` and shifted by exactly ``d`` in random directions
+    normal to it (:func:`perturb_axis`); grasps stay the true ones (world frame).
+
+    Returns the batched action (``B = cells x directions``, cell-major) and the ``(a, d)`` of
+    each of its rows.
+    """
+    offs = [0.0] if true.kind == "prismatic" else list(offsets_cm)
+    rows, cells = [], []
+    for ang in angles_deg:
+        for off in offs:
+            rows += [perturb_axis(true.s_hat, true.q, ang, off, rng) for _ in range(directions)]
+            cells += [(float(ang), float(off))] * directions
+    s = jnp.asarray(np.stack([x[0] for x in rows]), jnp.float32)
+    q = jnp.asarray(np.stack([x[1] for x in rows]), jnp.float32)
+    return ScrewAction(kind=true.kind, s_hat=s, q=q, g_l=true.g_l, g_r=true.g_r), cells
