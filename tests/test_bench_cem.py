@@ -45,6 +45,7 @@ def test_solver_what_if_is_recorded_in_the_row(tmp_path):
     (["--epochs", "0"], "--epochs must be >= 1"),
     (["--c-repeats", "0"], "--c-repeats must be >= 1"),
     (["--solver", "4,x"], "--solver: must be two integers >= 1"),
+    (["--matmul-precision", "tf32"], "--matmul-precision: invalid choice: 'tf32'"),
 ])
 def test_bad_arguments_name_the_flag(args, msg, capsys):
     with pytest.raises(SystemExit):

@@ -84,3 +84,20 @@ def test_transform_axis_and_kind_code():
     assert screw.kind_code("revolute3d") == 2
     with pytest.raises(ValueError, match="accepted"):
         screw.kind_code("helical")
+
+
+@pytest.mark.parametrize("kind, ncells", [("revolute", 6), ("prismatic", 3)])
+def test_perturbation_grid_tilts_and_shifts_exactly(kind, ncells):
+    from screwjax.screw import ScrewAction, perturbation_grid
+    s = np.array([0.0, 0.6, 0.8])
+    true = ScrewAction(g_l=jnp.zeros(3), g_r=jnp.ones(3), s_hat=jnp.asarray(s, jnp.float32),
+                       q=jnp.asarray([0.1, 0.2, 0.3], jnp.float32), kind=kind)
+    act, cells = perturbation_grid(true, [0.0, 3.0, 10.0], [0.0, 2.0], 4, np.random.default_rng(0))
+    assert act.s_hat.shape == (4 * ncells, 3) and len(cells) == 4 * ncells and act.kind == kind
+    offs = [0.0, 2.0] if kind == "revolute" else [0.0]
+    assert cells[::4] == [(a, d) for a in (0.0, 3.0, 10.0) for d in offs]  # cell-major
+    for (ang, off), s2, q2 in zip(cells, np.asarray(act.s_hat), np.asarray(act.q)):
+        assert np.degrees(np.arccos(np.clip(s2 @ s, -1, 1))) == pytest.approx(ang, abs=0.05)
+        dq = q2 - np.array([0.1, 0.2, 0.3])
+        assert 100 * np.linalg.norm(dq) == pytest.approx(off, abs=1e-4) and abs(dq @ s) < 1e-6
+    np.testing.assert_array_equal(np.asarray(act.g_r), np.ones(3))
