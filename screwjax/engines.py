@@ -47,18 +47,50 @@ def _initial_qpos(m, plan: Plan, finger_open: float):
     return qpos
 
 
+# jaxlib < 0.11 on a CPU: a vmapped batch of Cholesky factorisations (MJX factors the mass
+# matrix and the Newton Hessian every step) large enough for jaxlib's LAPACK kernel to split it
+# over XLA's intra-op thread pool can deadlock that pool when two such factorisations run at
+# once (measured on the 2-core CPU: stir, nv = 23, hangs at 0 % CPU from 64 rollouts and runs at
+# 32; the tasks with nv = 17-19 ran 120). jaxlib 0.11 runs the kernel inline. Such batches are
+# rolled out in sequential chunks of at most this many rollouts of an nv = 23 model (scaled by
+# (23 / nv)^3, the factorisation's work).
+_CPU_CHOLESKY_SAFE = (32, 23)
+
+
+def cpu_chunk(nv: int) -> Optional[int]:
+    """Rollouts per vmapped chunk for MJX on this machine: ``None`` (no chunks) except on a
+    CPU backend with jaxlib < 0.11 (see ``_CPU_CHOLESKY_SAFE``)."""
+    import jaxlib
+    major_minor = tuple(int(x) for x in jaxlib.__version__.split(".")[:2])
+    if jax.default_backend() != "cpu" or major_minor >= (0, 11):
+        return None
+    n, nv_ref = _CPU_CHOLESKY_SAFE
+    return max(1, int(n * (nv_ref / max(nv, 1)) ** 3))
+
+
 class MJXEngine:
-    """Batched rollouts in MJX; one jit-compiled function per (model, timing, batch shape)."""
+    """Batched rollouts in MJX; one jit-compiled function per (model, timing, batch shape).
+
+    ``chunk``: rollouts per vmapped chunk (the batch then runs as a sequential ``lax.map`` of
+    chunks inside the same jit); default :func:`cpu_chunk` of the model.
+    """
 
     name = "mjx"
 
-    def __init__(self, m, timing: Timing, finger_open: float):
+    def __init__(self, m, timing: Timing, finger_open: float, chunk: Optional[int] = -1):
         from mujoco import mjx
         self.m = m
         self.mx = mjx.put_model(m)
         self.timing = timing
         self.finger_open = finger_open
-        self._run = jax.jit(jax.vmap(self._one))
+        self.chunk = cpu_chunk(m.nv) if chunk == -1 else chunk
+        self._run = jax.jit(self._batched)
+
+    def _batched(self, plans: Plan) -> tuple[jax.Array, jax.Array]:
+        n = jax.tree.leaves(plans)[0].shape[0]
+        if self.chunk is None or n <= self.chunk:
+            return jax.vmap(self._one)(plans)
+        return jax.lax.map(self._one, plans, batch_size=self.chunk)
 
     def _one(self, plan: Plan) -> tuple[jax.Array, jax.Array]:
         from mujoco import mjx

@@ -42,11 +42,42 @@ def check_engines_agree(name):
     out = {}
     for be in ("c", "mjx"):
         out[be] = jax.tree.map(np.asarray, score(task, rollout_plans(task, plans, backend=be)))
-    c, m = out["c"], out["mjx"]
+    assert_signals_agree(out["c"], out["mjx"])
+
+
+def assert_signals_agree(c, m):
     np.testing.assert_array_equal(c.success, m.success)
     np.testing.assert_array_equal(c.failure, m.failure)
     assert np.all(np.abs(c.waypoints - m.waypoints) <= 3), (c.waypoints, m.waypoints)
     np.testing.assert_allclose(m.mean_wrench, c.mean_wrench, rtol=0.3, atol=1.0)
+
+
+def test_chunked_mjx_matches_c():
+    """A batch rolled out as a sequential ``lax.map`` of vmapped chunks (what jaxlib < 0.11
+    needs on a CPU for large batches, ``engines.cpu_chunk``) has MuJoCo C's outcomes; 2 does
+    not divide 3, so the remainder chunk is exercised too."""
+    from screwjax.engines import MJXEngine
+    from tasks import gripper
+    task = get_task("open_bottle")
+    plans = batch(task)
+    eng = MJXEngine(task.model(0), task.timing, gripper.FINGER_OPEN, chunk=2)
+    m = jax.tree.map(np.asarray, score(task, eng.rollout(plans)))
+    c = jax.tree.map(np.asarray, score(task, rollout_plans(task, plans, backend="c")))
+    assert_signals_agree(c, m)
+
+
+def test_cpu_chunk_only_for_old_jaxlib_on_a_cpu(monkeypatch):
+    import jaxlib
+    from screwjax import engines
+    monkeypatch.setattr(jax, "default_backend", lambda: "cpu")
+    monkeypatch.setattr(jaxlib, "__version__", "0.10.2")
+    assert engines.cpu_chunk(23) == 32  # stir: measured to hang at 64, run at 32
+    assert engines.cpu_chunk(17) == 79 and engines.cpu_chunk(60) == 1
+    monkeypatch.setattr(jaxlib, "__version__", "0.11.2")
+    assert engines.cpu_chunk(23) is None
+    monkeypatch.setattr(jaxlib, "__version__", "0.10.2")
+    monkeypatch.setattr(jax, "default_backend", lambda: "gpu")
+    assert engines.cpu_chunk(23) is None
 
 
 # Known discrepancy, found by this test and not yet fixed: at a yawed object pose MJX
