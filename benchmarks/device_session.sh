@@ -488,7 +488,7 @@ case "${1:-cem_bottle}" in
       --out $R/bench_cem_open_bottle_32768_c5.json
     ;;
   s21)
-    # Session 19, for a fresh machine (<= 8.5 min): does the GPU's TF32 change MJX's physics, and
+    # Session 19, for a fresh machine (<= 8.5 min, A at most 4): does the GPU's TF32 change MJX's physics, and
     # what does full float32 cost? A: every task's grid of 60-120 candidate actions in C and in MJX
     # at the default precision and at highest (engine_agreement.py, one process a task) beside the
     # compiles of s20's rows and of open_bottle 16384 at highest; B: open_bottle 16384 timed alone
@@ -497,9 +497,9 @@ case "${1:-cem_bottle}" in
     export XLA_PYTHON_CLIENT_PREALLOCATE=false; start_packer
     log "A: agreement of the engines, compiles"
     (for t in open_bottle close_laptop insert_roll close_zipper stir cut; do
-       timeout 300 python3 benchmarks/engine_agreement.py --tasks $t --out $R/agree_$t.json > $R/agree_$t.log 2>&1 & done
-     compile_row open_bottle 16384 300 & compile_row close_laptop 16384 300 & compile_row open_bottle 32768 300 &
-     timeout 300 python3 benchmarks/bench_cem.py --tasks open_bottle --populations 16384 --compile-only \
+       timeout 240 python3 benchmarks/engine_agreement.py --tasks $t --out $R/agree_$t.json > $R/agree_$t.log 2>&1 & done
+     compile_row open_bottle 16384 240 & compile_row close_laptop 16384 240 & compile_row open_bottle 32768 240 &
+     timeout 240 python3 benchmarks/bench_cem.py --tasks open_bottle --populations 16384 --compile-only \
        --matmul-precision highest --out $R/c_highest.json > $R/compile_highest.log 2>&1 &
      wait)
     kill $packer; grep -h "MJX\|candidates" $R/agree_*.log; grep -h mjx_compile_s $R/compile_*.log; pack
