@@ -59,14 +59,11 @@ def precision_context(name: str):
 
 
 def main(argv=None):
-    from screwjax.cli import MATMUL_PRECISIONS as PRECISIONS, float_list, task_names
+    from screwjax.cli import MATMUL_PRECISIONS as PRECISIONS, add_grid_args, grid_args, task_names
     from tasks import TASKS
     p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("--tasks", default="open_bottle", help=f"comma list or 'all' ({', '.join(TASKS)}; default open_bottle)")
-    p.add_argument("--angles-deg", default="0,2,4,6,9", help="axis tilts (deg; default 0,2,4,6,9)")
-    p.add_argument("--offsets-cm", default="0,1", help="axis shifts (cm; prismatic tasks use 0 only; default 0,1)")
-    p.add_argument("--directions", type=int, default=12, help="random directions per cell (>= 1, default 12)")
-    p.add_argument("--seed", type=int, default=0, help="seeds the poses and perturbation directions (default 0)")
+    add_grid_args(p, "0,2,4,6,9", "0,1", 12)
     p.add_argument("--precisions", default="default,highest",
                    help=f"comma list of MJX matmul precisions to compare with C ({', '.join(PRECISIONS)}; "
                         "default default,highest)")
@@ -74,14 +71,12 @@ def main(argv=None):
                    help="output JSON, rewritten after every task (default runs/engine_agreement.json)")
     a = p.parse_args(argv)
     names = task_names(p, a.tasks)
-    angles = float_list(p, "--angles-deg", a.angles_deg)
-    offsets = float_list(p, "--offsets-cm", a.offsets_cm)
+    angles, offsets = grid_args(p, a)
     precs = [x.strip() for x in a.precisions.split(",")]
     bad = [x for x in precs if x not in PRECISIONS]
     if bad or len(set(precs)) != len(precs):
         p.error(f"--precisions: expected distinct names from {', '.join(PRECISIONS)}, got {a.precisions!r}")
-    from screwjax.cli import device_info, require, setup_jax, write_json
-    require(p, a, directions=">= 1")
+    from screwjax.cli import device_info, setup_jax, write_json
     setup_jax()
     import jax
     from screwjax.engines import physics_warnings

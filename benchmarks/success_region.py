@@ -23,14 +23,11 @@ import numpy as np
 
 
 def main(argv=None):
-    from screwjax.cli import add_solver_arg, float_list, task_names
+    from screwjax.cli import add_grid_args, add_solver_arg, grid_args, task_names
     from tasks import TASKS
     p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("--tasks", default="all", help=f"comma list or 'all' ({', '.join(TASKS)})")
-    p.add_argument("--angles-deg", default="0,2,4,6,9,12", help="axis tilts (deg)")
-    p.add_argument("--offsets-cm", default="0,1,2", help="axis shifts (cm; prismatic tasks use 0 only)")
-    p.add_argument("--directions", type=int, default=12, help="random directions per cell (>= 1)")
-    p.add_argument("--seed", type=int, default=0, help="seeds the poses and perturbation directions (default 0)")
+    add_grid_args(p, "0,2,4,6,9,12", "0,1,2", 12)
     p.add_argument("--high-force-scale", type=float, default=1.0,
                    help="multiply each task's high_force threshold (a what-if; 1 = the task's own)")
     add_solver_arg(p)
@@ -40,10 +37,9 @@ def main(argv=None):
                    help="output folder: success_region.json, success_region.png (default runs/success_region)")
     a = p.parse_args(argv)
     names = task_names(p, a.tasks)
-    angles = float_list(p, "--angles-deg", a.angles_deg)
-    offsets = float_list(p, "--offsets-cm", a.offsets_cm)
+    angles, offsets = grid_args(p, a)
     from screwjax.cli import device_info, require, setup_jax, write_json
-    require(p, a, directions=">= 1", high_force_scale="> 0")
+    require(p, a, high_force_scale="> 0")
     setup_jax()
     import jax
     from screwjax.episode import FAILURES

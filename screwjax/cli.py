@@ -65,6 +65,23 @@ def float_list(parser, flag: str, text: str) -> list[float]:
     return v
 
 
+def add_grid_args(p, angles: str, offsets: str, directions: int) -> None:
+    """``--angles-deg``, ``--offsets-cm``, ``--directions``, ``--seed``: the grid of actions around
+    a task's true axis (:func:`screwjax.screw.perturbation_grid`) that the benchmarks roll out."""
+    p.add_argument("--angles-deg", default=angles, help=f"axis tilts (deg; default {angles})")
+    p.add_argument("--offsets-cm", default=offsets,
+                   help=f"axis shifts (cm; prismatic tasks use 0 only; default {offsets})")
+    p.add_argument("--directions", type=int, default=directions,
+                   help=f"random directions per cell (>= 1; default {directions})")
+    p.add_argument("--seed", type=int, default=0, help="seeds the poses and perturbation directions (default 0)")
+
+
+def grid_args(parser, args) -> tuple[list[float], list[float]]:
+    """The tilts (deg) and shifts (cm) of :func:`add_grid_args`, checked (``parser.error``)."""
+    require(parser, args, directions=">= 1")
+    return float_list(parser, "--angles-deg", args.angles_deg), float_list(parser, "--offsets-cm", args.offsets_cm)
+
+
 # JAX's float32 matmul precisions (``jax.default_matmul_precision``): on an NVIDIA GPU since
 # Ampere ``default`` lets matmuls run in TF32; ``high`` is bf16 x 3, ``highest`` full float32.
 MATMUL_PRECISIONS = ("default", "high", "highest")
