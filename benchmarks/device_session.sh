@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
 # The GPU benchmarks, as run through the device tool (see ../shared/docs/DEVICE.md).
 # Usage on the device machine, from the repository root, with .whl carried:
-#   bash benchmarks/device_session.sh PHASE      (PHASE: cem_bottle | tasks | final | sweep | s3a | s3b | s3c | s3d | s4a | s5 | s6b | s6c | s7 | s7m | s7n | s7b | s9a | s9b | s9c | s9d | s10 | s12a | s12n | s12b | s14 | s16 | s17 | s18 | s18r | s19 | s20 | s21 | s21b)
+#   bash benchmarks/device_session.sh PHASE      (PHASE: cem_bottle | tasks | final | sweep | s3a | s3b | s3c | s3d | s4a | s5 | s6b | s6c | s7 | s7m | s7n | s7b | s9a | s9b | s9c | s9d | s10 | s12a | s12n | s12b | s14 | s16 | s17 | s18 | s18r | s19 | s20 | s21 | s21s | s21b)
 # Results go to $OUT (or runs/device when OUT is unset). Each step has its own time limit
 # so that a slow compile costs one step, not the whole call; bench_cem writes its JSON after
 # every row.
@@ -506,6 +506,24 @@ case "${1:-cem_bottle}" in
     log "B: timed"
     timed 150 --tasks open_bottle --populations 16384 --c-repeats 5 --out $R/bench_cem_open_bottle_16384_c5.json
     timed 100 --tasks open_bottle --populations 16384 --c-populations none --matmul-precision highest \
+      --out $R/bench_cem_open_bottle_16384_highest.json
+    ;;
+  s21s)
+    # Session 19, s21 shortened for little device time (<= 6.5 min): the two revolute tasks'
+    # grids at default and highest precision, and the open_bottle 16384 rows of s21.
+    phase_dirs
+    export XLA_PYTHON_CLIENT_PREALLOCATE=false
+    log "A: agreement of the engines, compiles"
+    (for t in open_bottle close_laptop; do
+       timeout 180 python3 benchmarks/engine_agreement.py --tasks $t --out $R/agree_$t.json > $R/agree_$t.log 2>&1 & done
+     compile_row open_bottle 16384 180 &
+     timeout 180 python3 benchmarks/bench_cem.py --tasks open_bottle --populations 16384 --compile-only \
+       --matmul-precision highest --out $R/c_highest.json > $R/compile_highest.log 2>&1 &
+     wait)
+    grep -h "MJX\|candidates" $R/agree_*.log; grep -h mjx_compile_s $R/compile_*.log; pack
+    log "B: timed"
+    timed 120 --tasks open_bottle --populations 16384 --c-repeats 5 --out $R/bench_cem_open_bottle_16384_c5.json
+    timed 80 --tasks open_bottle --populations 16384 --c-populations none --matmul-precision highest \
       --out $R/bench_cem_open_bottle_16384_highest.json
     ;;
   s21b)
