@@ -51,7 +51,8 @@ def _initial_qpos(m, plan: Plan, finger_open: float):
 # matrix and the Newton Hessian every step) large enough for jaxlib's LAPACK kernel to split it
 # over XLA's intra-op thread pool can deadlock that pool when two such factorisations run at
 # once (measured on the 2-core CPU: stir, nv = 23, hangs at 0 % CPU from 64 rollouts and runs at
-# 32; the tasks with nv = 17-19 ran 120). jaxlib 0.11 runs the kernel inline. Such batches are
+# 32; the tasks with nv = 17-19 ran 120). jaxlib 0.11 reportedly runs the kernel inline (not
+# checked here: no jaxlib 0.11 installs on this CPU). Such batches are
 # rolled out in sequential chunks of at most this many rollouts of an nv = 23 model (scaled by
 # (23 / nv)^3, the factorisation's work).
 _CPU_CHOLESKY_SAFE = (32, 23)
