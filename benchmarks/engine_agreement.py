@@ -9,7 +9,8 @@ script uses; on an NVIDIA GPU since Ampere it lets float32 matmuls run in TF32, 
 mantissa; ``high`` is bf16 x 3; ``highest`` full float32). Each rollout is scored as the CEM
 scores it. Per precision the script reports how many candidates have the same success, the
 same failure mode and the same waypoint count as in C, and how far the mean wrench is from
-C's; and the MJX batch's wall time (second call, after the compile). Writes JSON.
+C's, and the same against the first precision listed; and the MJX batch's wall time (second
+call, after the compile). Writes JSON.
 
 On a CPU ``default`` and ``highest`` are the same arithmetic (no TF32), so the comparison
 says what float32 and the iterative solver alone do; the GPU is where TF32 can matter.
@@ -112,6 +113,11 @@ def main(argv=None):
                       differ=[{"cell": rows[i], "c": [bool(ref.success[i]), int(ref.failure[i]), int(ref.waypoints[i])],
                                "mjx": [bool(sig.success[i]), int(sig.failure[i]), int(sig.waypoints[i])]}
                               for i in sorted(set(ag["differ_success"]) | set(ag["differ_failure"]))])
+            if prec != precs[0]:  # the precisions against each other, without C's float64 in between
+                ag["vs_" + precs[0]] = {k: v for k, v in agreement(first_sig, sig).items()
+                                        if not k.startswith("differ")}
+            else:
+                first_sig = sig
             row["mjx"][prec] = ag
             print(f"  MJX {prec:8s}: succeed {ag['successes']:3d} (C {ag['successes_ref']}); same success "
                   f"{ag['same_success']}/{ag['n']}, failure mode {ag['same_failure']}/{ag['n']}, waypoints "
@@ -119,6 +125,10 @@ def main(argv=None):
                   f"30 % + 1 N {ag['wrench_within_tol']}/{ag['wrench_compared']} (median |diff| "
                   f"{ag['wrench_abs_diff_median_n'] or 0:.3f} N); batch {ag['mjx_s']:.2f} s after a "
                   f"{ag['first_call_s']:.0f} s first call", flush=True)
+            if prec != precs[0]:
+                v = ag["vs_" + precs[0]]
+                print(f"    against MJX {precs[0]}: same success {v['same_success']}/{v['n']}, failure mode "
+                      f"{v['same_failure']}/{v['n']}, waypoints {v['same_waypoints']}/{v['n']}", flush=True)
         res["tasks"][name] = row
         res["physics_warnings_c"] = physics_warnings()[0]
         write_json(a.out, res)
