@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
 # The GPU benchmarks, as run through the device tool (see ../shared/docs/DEVICE.md).
 # Usage on the device machine, from the repository root, with .whl carried:
-#   bash benchmarks/device_session.sh PHASE      (PHASE: cem_bottle | tasks | final | sweep | s3a | s3b | s3c | s3d | s4a | s5 | s6b | s6c | s7 | s7m | s7n | s7b | s9a | s9b | s9c | s9d | s10 | s12a | s12n | s12b | s14 | s16 | s17 | s18 | s18r | s19 | s20 | s21 | s21s | s21b)
+#   bash benchmarks/device_session.sh PHASE      (PHASE: cem_bottle | tasks | final | sweep | s3a | s3b | s3c | s3d | s4a | s5 | s6b | s6c | s7 | s7m | s7n | s7b | s9a | s9b | s9c | s9d | s10 | s12a | s12n | s12b | s14 | s16 | s17 | s18 | s18r | s19 | s20 | s21 | s21s | s21t | s21b)
 # Results go to $OUT (or runs/device when OUT is unset). Each step has its own time limit
 # so that a slow compile costs one step, not the whole call; bench_cem writes its JSON after
 # every row.
@@ -525,6 +525,20 @@ case "${1:-cem_bottle}" in
     timed 120 --tasks open_bottle --populations 16384 --c-repeats 5 --out $R/bench_cem_open_bottle_16384_c5.json
     timed 80 --tasks open_bottle --populations 16384 --c-populations none --matmul-precision highest \
       --out $R/bench_cem_open_bottle_16384_highest.json
+    ;;
+  s21t)
+    # Session 19, the least of s21 (<= 5.5 min): the two revolute tasks' grids at default and
+    # highest precision side by side, then open_bottle 16384 compiled and timed alone against
+    # the median of five C batches.
+    phase_dirs
+    export XLA_PYTHON_CLIENT_PREALLOCATE=false
+    log "A: agreement of the engines"
+    (for t in open_bottle close_laptop; do
+       timeout 150 python3 benchmarks/engine_agreement.py --tasks $t --out $R/agree_$t.json > $R/agree_$t.log 2>&1 & done
+     wait)
+    grep -h "MJX\|candidates\|against" $R/agree_*.log; pack
+    log "B: timed (with its compile)"
+    timed 150 --tasks open_bottle --populations 16384 --c-repeats 5 --out $R/bench_cem_open_bottle_16384_c5.json
     ;;
   s21b)
     # Session 19, on the warm machine after s21 (<= 5 min): the other two rows of s20 from s21's
