@@ -85,6 +85,19 @@ solver_row() { if [ -n "$1" ]; then timeout $2 python3 benchmarks/bench_cem.py -
   else timed $2 --tasks open_bottle --populations 16384 --solver 4,4 --out $R/bench_cem_big_4_4.json; fi; }
 # stop the packer, print each log's clock lines and training steps, pack
 m1_report() { kill $packer; grep -h -E "^==|step (500|2000)/" $R/*.log; pack; }
+# Session 19 building blocks. One row timed alone against the median of five C batches of
+# 16384: TASK POPULATION LIMIT_S [bench_cem.py flags]
+timed_c5() { local t=$1 n=$2 lim=$3; shift 3
+  timed $lim --tasks $t --populations $n --c-populations 16384 --c-repeats 5 "$@" --out $R/bench_cem_${t}_${n}_c5.json; }
+# engine_agreement.py (default and highest precision) for each task, in the background: LIMIT_S TASK...
+agree() { local lim=$1 t; shift
+  for t in "$@"; do timeout $lim python3 benchmarks/engine_agreement.py --tasks $t --out $R/agree_$t.json \
+    > $R/agree_$t.log 2>&1 & done; }
+# open_bottle 16384 at highest precision: compile (LIMIT_S), or time it alone without C (timed: LIMIT_S)
+compile_highest() { timeout $1 python3 benchmarks/bench_cem.py --tasks open_bottle --populations 16384 --compile-only \
+  --matmul-precision highest --out $R/c_highest.json > $R/compile_highest.log 2>&1; }
+timed_highest() { timed $1 --tasks open_bottle --populations 16384 --c-populations none --matmul-precision highest \
+  --out $R/bench_cem_open_bottle_16384_highest.json; }
 case "${1:-cem_bottle}" in
   cem_bottle)
     log bench_cem open_bottle
@@ -482,10 +495,7 @@ case "${1:-cem_bottle}" in
      compile_row open_bottle 32768 300 & wait)
     grep -h mjx_compile_s $R/compile_*.log
     log "B: timed, C five times"
-    for t in open_bottle close_laptop; do
-      timed 150 --tasks $t --populations 16384 --c-repeats 5 --out $R/bench_cem_${t}_16384_c5.json; done
-    timed 150 --tasks open_bottle --populations 32768 --c-populations 16384 --c-repeats 5 \
-      --out $R/bench_cem_open_bottle_32768_c5.json
+    timed_c5 open_bottle 16384 150; timed_c5 close_laptop 16384 150; timed_c5 open_bottle 32768 150
     ;;
   s21)
     # Session 19, for a fresh machine (<= 8.5 min, A at most 4): does the GPU's TF32 change MJX's physics, and
@@ -496,17 +506,12 @@ case "${1:-cem_bottle}" in
     phase_dirs
     export XLA_PYTHON_CLIENT_PREALLOCATE=false; start_packer
     log "A: agreement of the engines, compiles"
-    (for t in open_bottle close_laptop insert_roll close_zipper stir cut; do
-       timeout 240 python3 benchmarks/engine_agreement.py --tasks $t --out $R/agree_$t.json > $R/agree_$t.log 2>&1 & done
+    (agree 240 open_bottle close_laptop insert_roll close_zipper stir cut
      compile_row open_bottle 16384 240 & compile_row close_laptop 16384 240 & compile_row open_bottle 32768 240 &
-     timeout 240 python3 benchmarks/bench_cem.py --tasks open_bottle --populations 16384 --compile-only \
-       --matmul-precision highest --out $R/c_highest.json > $R/compile_highest.log 2>&1 &
-     wait)
-    kill $packer; grep -h "MJX\|candidates" $R/agree_*.log; grep -h mjx_compile_s $R/compile_*.log; pack
+     compile_highest 240 & wait)
+    kill $packer; grep -h "MJX\|candidates\|against" $R/agree_*.log; grep -h mjx_compile_s $R/compile_*.log; pack
     log "B: timed"
-    timed 150 --tasks open_bottle --populations 16384 --c-repeats 5 --out $R/bench_cem_open_bottle_16384_c5.json
-    timed 100 --tasks open_bottle --populations 16384 --c-populations none --matmul-precision highest \
-      --out $R/bench_cem_open_bottle_16384_highest.json
+    timed_c5 open_bottle 16384 150; timed_highest 100
     ;;
   s21s)
     # Session 19, s21 shortened for little device time (<= 6.5 min): the two revolute tasks'
@@ -514,17 +519,10 @@ case "${1:-cem_bottle}" in
     phase_dirs
     export XLA_PYTHON_CLIENT_PREALLOCATE=false
     log "A: agreement of the engines, compiles"
-    (for t in open_bottle close_laptop; do
-       timeout 180 python3 benchmarks/engine_agreement.py --tasks $t --out $R/agree_$t.json > $R/agree_$t.log 2>&1 & done
-     compile_row open_bottle 16384 180 &
-     timeout 180 python3 benchmarks/bench_cem.py --tasks open_bottle --populations 16384 --compile-only \
-       --matmul-precision highest --out $R/c_highest.json > $R/compile_highest.log 2>&1 &
-     wait)
-    grep -h "MJX\|candidates" $R/agree_*.log; grep -h mjx_compile_s $R/compile_*.log; pack
+    (agree 180 open_bottle close_laptop; compile_row open_bottle 16384 180 & compile_highest 180 & wait)
+    grep -h "MJX\|candidates\|against" $R/agree_*.log; grep -h mjx_compile_s $R/compile_*.log; pack
     log "B: timed"
-    timed 120 --tasks open_bottle --populations 16384 --c-repeats 5 --out $R/bench_cem_open_bottle_16384_c5.json
-    timed 80 --tasks open_bottle --populations 16384 --c-populations none --matmul-precision highest \
-      --out $R/bench_cem_open_bottle_16384_highest.json
+    timed_c5 open_bottle 16384 120; timed_highest 80
     ;;
   s21t)
     # Session 19, the least of s21 (<= 5.5 min): the two revolute tasks' grids at default and
@@ -533,20 +531,16 @@ case "${1:-cem_bottle}" in
     phase_dirs
     export XLA_PYTHON_CLIENT_PREALLOCATE=false
     log "A: agreement of the engines"
-    (for t in open_bottle close_laptop; do
-       timeout 150 python3 benchmarks/engine_agreement.py --tasks $t --out $R/agree_$t.json > $R/agree_$t.log 2>&1 & done
-     wait)
+    (agree 150 open_bottle close_laptop; wait)
     grep -h "MJX\|candidates\|against" $R/agree_*.log; pack
     log "B: timed (with its compile)"
-    timed 150 --tasks open_bottle --populations 16384 --c-repeats 5 --out $R/bench_cem_open_bottle_16384_c5.json
+    timed_c5 open_bottle 16384 150
     ;;
   s21b)
     # Session 19, on the warm machine after s21 (<= 5 min): the other two rows of s20 from s21's
     # compiles, each timed alone against the median of five C batches of 16384.
     phase_dirs
-    timed 150 --tasks close_laptop --populations 16384 --c-repeats 5 --out $R/bench_cem_close_laptop_16384_c5.json
-    timed 150 --tasks open_bottle --populations 32768 --c-populations 16384 --c-repeats 5 \
-      --out $R/bench_cem_open_bottle_32768_c5.json
+    timed_c5 close_laptop 16384 150; timed_c5 open_bottle 32768 150
     ;;
   s12b)
     # Session 12, call 2 on the warm machine after s12a (<= 5 min): pre 2-5 and scratch 4-5
