@@ -73,18 +73,19 @@ class MJXEngine:
     """Batched rollouts in MJX; one jit-compiled function per (model, timing, batch shape).
 
     ``chunk``: rollouts per vmapped chunk (the batch then runs as a sequential ``lax.map`` of
-    chunks inside the same jit); default :func:`cpu_chunk` of the model.
+    chunks inside the same jit), ``None`` for one vmap of the whole batch; ``"auto"``:
+    :func:`cpu_chunk` of the model.
     """
 
     name = "mjx"
 
-    def __init__(self, m, timing: Timing, finger_open: float, chunk: Optional[int] = -1):
+    def __init__(self, m, timing: Timing, finger_open: float, chunk: Optional[int] | str = "auto"):
         from mujoco import mjx
         self.m = m
         self.mx = mjx.put_model(m)
         self.timing = timing
         self.finger_open = finger_open
-        self.chunk = cpu_chunk(m.nv) if chunk == -1 else chunk
+        self.chunk = cpu_chunk(m.nv) if chunk == "auto" else chunk
         self._run = jax.jit(self._batched)
 
     def _batched(self, plans: Plan) -> tuple[jax.Array, jax.Array]:
