@@ -15,3 +15,15 @@ def load_script(name: str, folder: str = "scripts") -> ModuleType:
     mod = importlib.util.module_from_spec(spec)
     spec.loader.exec_module(mod)
     return mod
+
+
+def refused(call, argv, capsys) -> str:
+    """Run ``call(argv)`` (a script's ``main`` or ``parse``), check that it refuses: it exits with
+    argparse's usage status 2 or with a message (``SystemExit(msg)``, status 1), and return that
+    message and what it wrote to stderr, for the test to look for the flag and what it accepts."""
+    import pytest
+    with pytest.raises(SystemExit) as e:
+        call(argv)
+    code = e.value.code
+    assert code == 2 or isinstance(code, str), f"{argv}: exit status {code!r}, expected 2 or a message"
+    return (code if isinstance(code, str) else "") + capsys.readouterr().err

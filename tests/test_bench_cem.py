@@ -6,7 +6,7 @@ import json
 
 import pytest
 
-from scripts_util import load_script
+from scripts_util import load_script, refused
 
 bench = load_script("bench_cem", "benchmarks")
 
@@ -48,6 +48,4 @@ def test_solver_what_if_is_recorded_in_the_row(tmp_path):
     (["--matmul-precision", "tf32"], "--matmul-precision: invalid choice: 'tf32'"),
 ])
 def test_bad_arguments_name_the_flag(args, msg, capsys):
-    with pytest.raises(SystemExit):
-        bench.main(args)
-    assert msg in capsys.readouterr().err
+    assert msg in refused(bench.main, args, capsys)

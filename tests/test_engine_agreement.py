@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 
 from screwjax.reward import Signals
-from scripts_util import load_script
+from scripts_util import load_script, refused
 
 ea = load_script("engine_agreement", "benchmarks")
 
@@ -55,6 +55,4 @@ def test_mjx_agrees_with_c_on_a_tiny_grid(tmp_path):
     (["--tasks", "open_jar"], "unknown task 'open_jar'"),
 ])
 def test_bad_arguments_name_the_flag(args, msg, capsys):
-    with pytest.raises(SystemExit):
-        ea.main(args)
-    assert msg in capsys.readouterr().err
+    assert msg in refused(ea.main, args, capsys)

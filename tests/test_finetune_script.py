@@ -7,7 +7,7 @@ import json
 import numpy as np
 import pytest
 
-from scripts_util import load_script
+from scripts_util import load_script, refused
 
 
 @pytest.fixture(scope="module")
@@ -60,7 +60,4 @@ def test_demo_spreads_widen_only_with_fit(runs):
     (["--tta", "0"], "argument --tta: must be an integer >= 1"),
 ])
 def test_bad_arguments_fail_before_compiling(script, argv, msg, capsys):
-    with pytest.raises(SystemExit) as e:
-        script.parse(argv)
-    assert e.value.code == 2
-    assert msg in capsys.readouterr().err
+    assert msg in refused(script.parse, argv, capsys)

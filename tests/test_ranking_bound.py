@@ -12,7 +12,7 @@ import pytest
 from screwjax import cem
 from screwjax.finetune import run_trial
 from screwjax.screw import ScrewAction, perturb_axis
-from scripts_util import load_script
+from scripts_util import load_script, refused
 from tasks import get_task
 
 
@@ -67,20 +67,14 @@ def test_bound_replays_finetune_trials(tmp_path):
 
 def test_bound_refuses_unknown_ranking(capsys):
     bound = load_script("ranking_bound", "benchmarks")
-    with pytest.raises(SystemExit) as e:
-        bound.main(["--rankings", "sensed,luck"])
-    assert e.value.code == 2 and "--rankings" in capsys.readouterr().err
+    assert "--rankings" in refused(bound.main, ["--rankings", "sensed,luck"], capsys)
 
 
 def test_bound_refuses_non_positive_high_force_scale(capsys):
     bound = load_script("ranking_bound", "benchmarks")
-    with pytest.raises(SystemExit) as e:
-        bound.main(["--high-force-scale", "0"])
-    assert e.value.code == 2 and "--high-force-scale must be a finite number > 0" in capsys.readouterr().err
+    assert "--high-force-scale must be a finite number > 0" in refused(bound.main, ["--high-force-scale", "0"], capsys)
 
 
 def test_bound_refuses_malformed_solver_caps(capsys):
     bound = load_script("ranking_bound", "benchmarks")
-    with pytest.raises(SystemExit) as e:
-        bound.main(["--solver", "4,8,2"])
-    assert e.value.code == 2 and "--solver: must be two integers >= 1" in capsys.readouterr().err
+    assert "--solver: must be two integers >= 1" in refused(bound.main, ["--solver", "4,8,2"], capsys)

@@ -8,7 +8,7 @@ import json
 
 import pytest
 
-from scripts_util import load_script
+from scripts_util import load_script, refused
 
 si = load_script("self_improve")
 
@@ -75,9 +75,7 @@ def test_pretrained_encoder_is_checked_before_any_run(tmp_path, capsys, pretrain
     for args, msg in ((["--pretrained", str(tmp_path / "none")], f"--pretrained {tmp_path / 'none'}: no checkpoint"),
                       (["--pretrained", pretrained], "has a different architecture"),  # width 0.1, not 0.25
                       (["--encoder-lr-scale", "0.1"], "--encoder-lr-scale needs --pretrained")):
-        with pytest.raises(SystemExit):
-            si.main(args + ["--out", str(tmp_path / "x")])
-        assert msg in capsys.readouterr().err
+        assert msg in refused(si.main, args + ["--out", str(tmp_path / "x")], capsys)
     assert not (tmp_path / "x").exists()  # refused in parse, before the demo or any compile
 
 
@@ -87,6 +85,4 @@ def test_pretrained_encoder_is_checked_before_any_run(tmp_path, capsys, pretrain
     (["--task", "stir"], "invalid choice: 'stir'"),
 ])
 def test_bad_arguments(args, msg, tmp_path, capsys):
-    with pytest.raises(SystemExit):
-        si.main(args + ["--out", str(tmp_path / "x")])
-    assert msg in capsys.readouterr().err
+    assert msg in refused(si.main, args + ["--out", str(tmp_path / "x")], capsys)

@@ -5,7 +5,7 @@ import json
 
 import pytest
 
-from scripts_util import load_script
+from scripts_util import load_script, refused
 
 si = load_script("solver_iterations", "benchmarks")
 
@@ -32,6 +32,4 @@ def test_counts_stay_within_the_caps_and_follow_them(tmp_path):
     (["--solver", "4,0"], "--solver: must be two integers >= 1"),
 ])
 def test_bad_arguments_name_the_flag(args, msg, capsys):
-    with pytest.raises(SystemExit):
-        si.main(args)
-    assert msg in capsys.readouterr().err
+    assert msg in refused(si.main, args, capsys)

@@ -5,7 +5,7 @@ import json
 
 import pytest
 
-from scripts_util import load_script
+from scripts_util import load_script, refused
 
 sr = load_script("success_region", "benchmarks")
 
@@ -32,6 +32,4 @@ def test_true_axis_succeeds_and_a_12_degree_tilt_fails(tmp_path):
     (["--solver", "4"], "--solver: must be two integers >= 1, ITERATIONS,LS_ITERATIONS"),
 ])
 def test_bad_arguments_name_the_flag(args, msg, capsys):
-    with pytest.raises(SystemExit):
-        sr.main(args)
-    assert msg in capsys.readouterr().err
+    assert msg in refused(sr.main, args, capsys)

@@ -11,7 +11,7 @@ import shutil
 import numpy as np
 import pytest
 
-from scripts_util import load_script
+from scripts_util import load_script, refused
 
 train = load_script("train")
 evaluate = load_script("evaluate")
@@ -117,9 +117,7 @@ def test_resume_continues_to_the_new_step_count(trained, tmp_path):
     (["--checkpoint", "x", "--task", "open_bottle", "--tta", "0"], "argument --tta: must be an integer >= 1"),
 ])
 def test_evaluate_bad_arguments(args, msg, tmp_path, capsys):
-    with pytest.raises(SystemExit):
-        evaluate.main(args + ["--out", str(tmp_path / "e.json")])
-    assert msg in capsys.readouterr().err
+    assert msg in refused(evaluate.main, args + ["--out", str(tmp_path / "e.json")], capsys)
 
 
 def test_pretrain_on_task_suite_views(tmp_path):
@@ -155,9 +153,7 @@ def test_pretrained_flags_are_checked_before_training(tmp_path, capsys):
     for args, msg in ((["--encoder-lr-scale", "0.1"], "--encoder-lr-scale needs --pretrained"),
                       (["--encoder-lr-scale", "-1", "--pretrained", "x"], "--encoder-lr-scale must be a finite number >= 0"),
                       (["--pretrained", str(tmp_path / "none")], f"--pretrained {tmp_path / 'none'}: no checkpoint")):
-        with pytest.raises(SystemExit):
-            train.main(["--task", "open_bottle", "--out", str(tmp_path / "t")] + args)
-        assert msg in capsys.readouterr().err
+        assert msg in refused(train.main, ["--task", "open_bottle", "--out", str(tmp_path / "t")] + args, capsys)
 
 
 @pytest.mark.parametrize("args, msg", [
@@ -165,9 +161,7 @@ def test_pretrained_flags_are_checked_before_training(tmp_path, capsys):
     (["--pretrain-views", "0"], "--pretrain-views must be an integer >= 1"),
 ])
 def test_pretrain_bad_arguments(args, msg, tmp_path, capsys):
-    with pytest.raises(SystemExit) as e:
-        train.main(["--pretrain", "--pretrain-data", "tasks", "--out", str(tmp_path / "p")] + args)
-    assert msg in str(e.value.code) + capsys.readouterr().err  # SystemExit(msg) or parser.error
+    assert msg in refused(train.main, ["--pretrain", "--pretrain-data", "tasks", "--out", str(tmp_path / "p")] + args, capsys)
 
 
 def test_tta_table_pairs_runs_by_seed():
@@ -223,9 +217,5 @@ def test_camera_flags_reach_the_camera(capsys):
     for run in (lambda a: train.main(["--task", "open_bottle", "--out", "x"] + a),
                 lambda a: evaluate.main(["--checkpoint", "x", "--task", "open_bottle", "--out", "x.json"] + a),
                 si.parse):
-        with pytest.raises(SystemExit):
-            run(["--depth-noise", "-0.001"])
-        assert "--depth-noise must be a finite number >= 0" in capsys.readouterr().err
-        with pytest.raises(SystemExit):
-            run(["--mask-bleed", "-1"])
-        assert "--mask-bleed must be an integer >= 0" in capsys.readouterr().err
+        assert "--depth-noise must be a finite number >= 0" in refused(run, ["--depth-noise", "-0.001"], capsys)
+        assert "--mask-bleed must be an integer >= 0" in refused(run, ["--mask-bleed", "-1"], capsys)
