@@ -14,6 +14,8 @@ call, after the compile). Writes JSON.
 
 On a CPU ``default`` and ``highest`` are the same arithmetic (no TF32), so the comparison
 says what float32 and the iterative solver alone do; the GPU is where TF32 can matter.
+``--solver ITERS,LS`` runs both engines with other Newton-solver caps (a what-if; the scenes'
+own are 4,8): whether a difference is the cap's.
 
   python benchmarks/engine_agreement.py --tasks open_bottle,close_laptop --precisions default,highest
 """
@@ -60,7 +62,7 @@ def precision_context(name: str):
 
 
 def main(argv=None):
-    from screwjax.cli import MATMUL_PRECISIONS as PRECISIONS, add_grid_args, grid_args, task_names
+    from screwjax.cli import MATMUL_PRECISIONS as PRECISIONS, add_grid_args, add_solver_arg, grid_args, task_names
     from tasks import TASKS
     p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("--tasks", default="open_bottle", help=f"comma list or 'all' ({', '.join(TASKS)}; default open_bottle)")
@@ -68,6 +70,7 @@ def main(argv=None):
     p.add_argument("--precisions", default="default,highest",
                    help=f"comma list of MJX matmul precisions to compare with C ({', '.join(PRECISIONS)}; "
                         "default default,highest)")
+    add_solver_arg(p)
     p.add_argument("--out", type=pathlib.Path, default=pathlib.Path("runs/engine_agreement.json"),
                    help="output JSON, rewritten after every task (default runs/engine_agreement.json)")
     a = p.parse_args(argv)
@@ -88,7 +91,7 @@ def main(argv=None):
     rng = np.random.default_rng(a.seed)
     res = {"config": {**vars(a), "out": str(a.out)}, "device": device_info(), "tasks": {}}
     for name in names:
-        task = get_task(name)
+        task = get_task(name).with_solver(a.solver)
         pose = task.sample_pose(rng)
         true = task.true_action(pose)
         act, rows = perturbation_grid(true, angles, offsets, a.directions, rng)

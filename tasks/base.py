@@ -109,7 +109,8 @@ class Task:
         return gripper.scene_xml(self.name, parts.body, parts.pairs, parts.equality, parts.sensors)
 
     # (Newton iterations, line-search iterations) replacing the scene's 4 and 8; None: the
-    # scene's own. Set only by :meth:`with_solver`, a what-if of the benchmarks.
+    # scene's own. Set by a task whose scene needs more (close_laptop), or by
+    # :meth:`with_solver`, a what-if of the benchmarks.
     solver_iterations: tuple[int, int] | None = None
 
     @functools.lru_cache(maxsize=None)
