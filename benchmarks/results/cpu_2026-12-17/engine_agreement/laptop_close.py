@@ -12,6 +12,7 @@ from tasks.close_laptop import CloseLaptop
 close = int(sys.argv[1])
 class L(CloseLaptop):
     timing = Timing(close=close)
+    solver_iterations = None  # the scene's caps 4,8, as measured (close_laptop has 6,12 since session 20)
 task = L()
 plans = batch(task); lay = task.layout(0); tm = task.timing
 tare = tm.manip_start // tm.record_every - 1

@@ -8,7 +8,8 @@ from test_engines import batch
 from screwjax.engines import MJXEngine, CEngine
 from screwjax.execute import score
 from tasks import get_task, gripper
-task = get_task("close_laptop"); plans = batch(task)
+task = get_task("close_laptop").with_solver((4, 8))  # the caps of session 19 (6,12 since session 20)
+plans = batch(task)
 m = task.model(0)
 print("dof_frictionloss", m.dof_frictionloss, "damping", m.dof_damping[-1], "opt", m.opt.noslip_iterations, m.opt.cone)
 import copy

@@ -9,7 +9,8 @@ from screwjax.execute import rollout_plans
 from screwjax.reward import wrench_norm
 from tasks import get_task
 for name in sys.argv[1:]:
-    task = get_task(name); plans = batch(task); lay = task.layout(0); tm = task.timing
+    task = get_task(name).with_solver((4, 8))  # the caps of session 19 (close_laptop has 6,12 since session 20)
+    plans = batch(task); lay = task.layout(0); tm = task.timing
     tare = tm.manip_start // tm.record_every - 1
     tr = {be: np.asarray(rollout_plans(task, plans, backend=be).sensordata) for be in ("c", "mjx")}
     for ti, lab in ((tare, "tare at grasp end (the reward's)"), (tare + 6, "tare 30 steps later")):
