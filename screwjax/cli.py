@@ -149,7 +149,7 @@ def _solver_caps(text: str) -> tuple[int, int]:
     if len(caps) != 2 or min(caps) < 1:
         import argparse
         raise argparse.ArgumentTypeError(
-            f"must be two integers >= 1, ITERATIONS,LS_ITERATIONS (the scenes' own: 4,8), got {text!r}")
+            f"must be two integers >= 1, ITERATIONS,LS_ITERATIONS (the scenes' own: 4,8; close_laptop's 6,12), got {text!r}")
     return caps
 
 
@@ -158,7 +158,7 @@ def add_solver_arg(p) -> None:
     (``tasks.base.Task.with_solver``); ``None`` keeps the scenes' own."""
     p.add_argument("--solver", type=_solver_caps, default=None, metavar="ITERS,LS",
                    help="what-if: cap the Newton solver at ITERS iterations and its line search at LS "
-                        "(both engines; default: the scenes' own 4,8)")
+                        "(both engines; default: each task's own, 4,8, close_laptop 6,12)")
 
 
 def add_camera_args(p, what: str = "--task") -> None:

@@ -166,7 +166,7 @@ class Task:
 
     def with_solver(self, caps: tuple[int, int] | None) -> "Task":
         """A fresh instance of this task whose model caps the Newton solver at ``caps[0]``
-        iterations and its line search at ``caps[1]`` (the scene's own: 4 and 8), in both engines.
+        iterations and its line search at ``caps[1]`` (the scenes' own: 4 and 8; close_laptop's 6 and 12), in both engines.
 
         A what-if for the benchmarks: batched MJX pays the cap at every step (a vmapped
         while-loop runs until every rollout has converged), MuJoCo C only what each step needs.

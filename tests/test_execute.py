@@ -135,6 +135,24 @@ def test_high_force_scale_copy_scores_with_its_own_threshold():
             task.with_high_force_scale(bad)
 
 
+def test_close_laptop_has_its_own_solver_caps_in_both_engines():
+    # Its scene needs 6 Newton iterations and 12 line-search steps to converge while the fingers
+    # close on the lid (docs/benchmarks.md); every other scene keeps 4 and 8.
+    from mujoco import mjx
+    laptop = get_task("close_laptop")
+    assert laptop.solver_iterations == (6, 12) and laptop.describe()["solver_iterations"] == [6, 12]
+    assert (laptop.model(0).opt.iterations, laptop.model(0).opt.ls_iterations) == (6, 12)
+    m = mjx.put_model(laptop.model(0))
+    assert (int(m.opt.iterations), int(m.opt.ls_iterations)) == (6, 12)
+    assert laptop.with_solver((6, 12)) is laptop and laptop.with_solver(None) is laptop
+    old = laptop.with_solver((4, 8))  # the what-if of the scenes' caps
+    assert old.solver_iterations is None and (old.model(0).opt.iterations, old.model(0).opt.ls_iterations) == (4, 8)
+    assert laptop.with_high_force_scale(2.0).solver_iterations == (6, 12)
+    for name in ("open_bottle", "insert_roll", "close_zipper", "stir", "cut"):
+        t = get_task(name)
+        assert t.solver_iterations is None and (t.model(0).opt.iterations, t.model(0).opt.ls_iterations) == (4, 8)
+
+
 def test_solver_copy_caps_both_engines_model_and_the_caps_matter():
     task = get_task("open_bottle")
     assert task.with_solver((4, 8)) is task and task.with_solver(None) is task  # the scene's own caps
