@@ -80,10 +80,11 @@ class CloseLaptop(Task):
     theta_total = 1.7  # rad, close ~97 deg (the lid lags the hand by ~4 deg at the end)
     thresholds = Thresholds(low_force=0.8, high_force=14.0, min_gap_l=0.012, min_gap_r=0.005)
     obj_sensors = ("lid_hinge",)
-    # Newton caps 6 and 12, not the scenes' 4 and 8: when the fingers close on the lid, four
-    # iterations do not converge in MJX (its wrench then rings through the F/T tare) nor eight
-    # line-search steps in C; with these both give the converged solver's wrench (as with 50, 50),
-    # and they agree on the candidate actions around the true one (docs/benchmarks.md).
+    # Newton caps 6 and 12, not the scenes' 4 and 8: while the fingers close on the lid, four
+    # iterations do not converge in MJX (its wrench then rings through the F/T tare), and C needs
+    # both six iterations and twelve line-search steps; with these both engines give the converged
+    # solver's wrench (as with 50, 50) and agree on the candidates around the true action
+    # (docs/benchmarks.md).
     solver_iterations = (6, 12)
     instances = (
         # depth/width/lid_len: half-depth of the base (x), half-width (y), lid length (m)
