@@ -14,8 +14,8 @@ call, after the compile). Writes JSON.
 
 On a CPU ``default`` and ``highest`` are the same arithmetic (no TF32), so the comparison
 says what float32 and the iterative solver alone do; the GPU is where TF32 can matter.
-``--solver ITERS,LS`` runs both engines with other Newton-solver caps (a what-if; the tasks'
-own are 4,8, close_laptop's 6,12): whether a difference is the cap's.
+``--solver ITERS,LS`` runs both engines with other Newton-solver caps (a what-if of the tasks'
+own): whether a difference is the caps'.
 
   python benchmarks/engine_agreement.py --tasks open_bottle,close_laptop --precisions default,highest
 """

@@ -149,7 +149,7 @@ def _solver_caps(text: str) -> tuple[int, int]:
     if len(caps) != 2 or min(caps) < 1:
         import argparse
         raise argparse.ArgumentTypeError(
-            f"must be two integers >= 1, ITERATIONS,LS_ITERATIONS (the scenes' own: 4,8; close_laptop's 6,12), got {text!r}")
+            f"must be two integers >= 1, ITERATIONS,LS_ITERATIONS (the scenes' own: 4,8), got {text!r}")
     return caps
 
 

@@ -106,20 +106,18 @@ class Task:
 
     def xml(self, instance: int = 0) -> str:
         parts = self.object_parts(self.params(instance))
-        return gripper.scene_xml(self.name, parts.body, parts.pairs, parts.equality, parts.sensors)
+        return gripper.scene_xml(self.name, parts.body, parts.pairs, parts.equality, parts.sensors,
+                                 solver=self.solver_iterations or gripper.SOLVER_ITERATIONS)
 
-    # (Newton iterations, line-search iterations) replacing the scene's 4 and 8; None: the
-    # scene's own. Set by a task whose scene needs more (close_laptop), or by
-    # :meth:`with_solver`, a what-if of the benchmarks.
+    # (Newton iterations, line-search iterations) written into the scene's MJCF in place of
+    # gripper.SOLVER_ITERATIONS (4, 8); None: those. Set by a task whose scene needs more
+    # (close_laptop), or by :meth:`with_solver`, a what-if of the benchmarks.
     solver_iterations: tuple[int, int] | None = None
 
     @functools.lru_cache(maxsize=None)
     def model(self, instance: int = 0):
         import mujoco
-        m = mujoco.MjModel.from_xml_string(self.xml(instance))
-        if self.solver_iterations is not None:
-            m.opt.iterations, m.opt.ls_iterations = self.solver_iterations
-        return m
+        return mujoco.MjModel.from_xml_string(self.xml(instance))
 
     @functools.lru_cache(maxsize=None)
     def layout(self, instance: int = 0) -> SensorLayout:

@@ -119,15 +119,17 @@ SOLVER_ITERATIONS = (4, 8)
 
 
 def scene_xml(name: str, object_body: str, pairs: str, extra_equality: str = "",
-              extra_sensors: str = "", timestep: float = 0.004, extra_default: str = "") -> str:
+              extra_sensors: str = "", timestep: float = 0.004, extra_default: str = "",
+              solver: tuple[int, int] = SOLVER_ITERATIONS) -> str:
     """Full MJCF: options, table, light, camera, the two hands, the task's object and pairs.
+    ``solver``: the Newton solver's caps (iterations, line-search iterations).
 
     ``object_body`` must contain a mocap body named ``obj_base`` (the object's base,
     clamped to the table; its pose is part of the state) and the task's moving parts.
     """
     return f"""<mujoco model="{name}">
   <compiler angle="radian" autolimits="true"/>
-  <option timestep="{timestep}" integrator="implicitfast" solver="Newton" iterations="{SOLVER_ITERATIONS[0]}" ls_iterations="{SOLVER_ITERATIONS[1]}" cone="pyramidal">
+  <option timestep="{timestep}" integrator="implicitfast" solver="Newton" iterations="{solver[0]}" ls_iterations="{solver[1]}" cone="pyramidal">
     <flag warmstart="enable"/>
   </option>
   <visual><global offwidth="640" offheight="480"/><quality shadowsize="2048"/></visual>

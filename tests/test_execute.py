@@ -142,6 +142,7 @@ def test_close_laptop_has_its_own_solver_caps_in_both_engines():
     laptop = get_task("close_laptop")
     assert laptop.solver_iterations == (6, 12) and laptop.describe()["solver_iterations"] == [6, 12]
     assert (laptop.model(0).opt.iterations, laptop.model(0).opt.ls_iterations) == (6, 12)
+    assert 'iterations="6" ls_iterations="12"' in laptop.xml(0)  # the MJCF says so too
     m = mjx.put_model(laptop.model(0))
     assert (int(m.opt.iterations), int(m.opt.ls_iterations)) == (6, 12)
     assert laptop.with_solver((6, 12)) is laptop and laptop.with_solver(None) is laptop
