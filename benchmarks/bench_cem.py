@@ -96,8 +96,7 @@ def main(argv=None):
         for P in sorted(set(pops) | set(cpops)):
             cfg = cem.CEMConfig(population=P, elites=max(1, P // 10), epochs=a.epochs)
             row = {"task": name, "population": P, "nstep": nstep}
-            if task.solver_iterations is not None:  # a --solver what-if, or a task's own caps
-                row["solver_iterations"], row["ls_iterations"] = task.solver_iterations
+            row["solver_iterations"], row["ls_iterations"] = task.solver_caps
             if a.matmul_precision != "default":
                 row["matmul_precision"] = a.matmul_precision
             if P in pops and not a.skip_mjx:

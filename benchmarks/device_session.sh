@@ -93,6 +93,8 @@ timed_c5() { local t=$1 n=$2 lim=$3; shift 3
 agree() { local lim=$1 t; shift
   for t in "$@"; do timeout $lim python3 benchmarks/engine_agreement.py --tasks $t --out $R/agree_$t.json \
     > $R/agree_$t.log 2>&1 & done; }
+# what the agreement runs and any compiles said, then a tarball
+agree_report() { grep -h "MJX\|candidates\|against" $R/agree_*.log; grep -hs mjx_compile_s $R/compile_*.log; pack; }
 # open_bottle 16384 at highest precision: compile (LIMIT_S), or time it alone without C (timed: LIMIT_S)
 compile_highest() { timeout $1 python3 benchmarks/bench_cem.py --tasks open_bottle --populations 16384 --compile-only \
   --matmul-precision highest --out $R/c_highest.json > $R/compile_highest.log 2>&1; }
@@ -509,7 +511,7 @@ case "${1:-cem_bottle}" in
     (agree 240 open_bottle close_laptop insert_roll close_zipper stir cut
      compile_row open_bottle 16384 240 & compile_row close_laptop 16384 240 & compile_row open_bottle 32768 240 &
      compile_highest 240 & wait)
-    kill $packer; grep -h "MJX\|candidates\|against" $R/agree_*.log; grep -h mjx_compile_s $R/compile_*.log; pack
+    kill $packer; agree_report
     log "B: timed"
     timed_c5 open_bottle 16384 150; timed_highest 100
     ;;
@@ -520,7 +522,7 @@ case "${1:-cem_bottle}" in
     export XLA_PYTHON_CLIENT_PREALLOCATE=false
     log "A: agreement of the engines, compiles"
     (agree 180 open_bottle close_laptop; compile_row open_bottle 16384 180 & compile_highest 180 & wait)
-    grep -h "MJX\|candidates\|against" $R/agree_*.log; grep -h mjx_compile_s $R/compile_*.log; pack
+    agree_report
     log "B: timed"
     timed_c5 open_bottle 16384 120; timed_highest 80
     ;;
@@ -532,7 +534,7 @@ case "${1:-cem_bottle}" in
     export XLA_PYTHON_CLIENT_PREALLOCATE=false
     log "A: agreement of the engines"
     (agree 150 open_bottle close_laptop; wait)
-    grep -h "MJX\|candidates\|against" $R/agree_*.log; pack
+    agree_report
     log "B: timed (with its compile)"
     timed_c5 open_bottle 16384 150
     ;;

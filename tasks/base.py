@@ -107,12 +107,18 @@ class Task:
     def xml(self, instance: int = 0) -> str:
         parts = self.object_parts(self.params(instance))
         return gripper.scene_xml(self.name, parts.body, parts.pairs, parts.equality, parts.sensors,
-                                 solver=self.solver_iterations or gripper.SOLVER_ITERATIONS)
+                                 solver=self.solver_caps)
 
     # (Newton iterations, line-search iterations) written into the scene's MJCF in place of
     # gripper.SOLVER_ITERATIONS (4, 8); None: those. Set by a task whose scene needs more
     # (close_laptop), or by :meth:`with_solver`, a what-if of the benchmarks.
     solver_iterations: tuple[int, int] | None = None
+
+    @property
+    def solver_caps(self) -> tuple[int, int]:
+        """(Newton iterations, line-search iterations) this task's scene runs with, its own or
+        the scenes' default."""
+        return self.solver_iterations or gripper.SOLVER_ITERATIONS
 
     @functools.lru_cache(maxsize=None)
     def model(self, instance: int = 0):
@@ -178,7 +184,7 @@ class Task:
             if isinstance(v, bool) or not isinstance(v, (int, np.integer)) or v < 1:
                 raise ValueError(f"solver {flag} must be an integer >= 1, got {v!r}")
         caps = (int(caps[0]), int(caps[1]))
-        if caps == (self.solver_iterations or gripper.SOLVER_ITERATIONS):
+        if caps == self.solver_caps:
             return self
         return self._what_if(self.thresholds, None if caps == gripper.SOLVER_ITERATIONS else caps)
 

@@ -19,7 +19,7 @@ def test_c_engine_rows(tmp_path):
     assert row["task"] == "open_bottle" and row["population"] == 4
     assert row["c_threads"] >= 1 and row["c_rollouts_per_s"] > 0
     assert not any(k.startswith("mjx_") for k in row)  # --skip-mjx: no MJX numbers, no ratio
-    assert "solver_iterations" not in row  # open_bottle runs on the scene's own caps
+    assert (row["solver_iterations"], row["ls_iterations"]) == (4, 8)  # open_bottle: the scenes' caps
     assert len(row["c_batch_s_each"]) == 1  # --quick times one C batch
 
 

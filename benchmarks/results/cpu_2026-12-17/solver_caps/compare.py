@@ -1,8 +1,10 @@
-"""Cells of success_region.py's grid whose success count differs from the scene's own caps (4,8)."""
+"""Cells of success_region.py's grid whose success count differs from the scenes' own caps
+(success_region_none): this folder's, or the folder given (python compare.py DIR)."""
 import json
 import pathlib
+import sys
 
-here = pathlib.Path(__file__).parent
+here = pathlib.Path(sys.argv[1]) if len(sys.argv) > 1 else pathlib.Path(__file__).parent
 base = json.loads((here / "success_region_none" / "success_region.json").read_text())["tasks"]
 for d in sorted(here.glob("success_region_*_*")):
     r = json.loads((d / "success_region.json").read_text())["tasks"]
