@@ -16,7 +16,7 @@ import pathlib
 import subprocess
 import time
 
-from screwjax.cli import add_precision_arg, add_solver_arg, device_info, set_precision, setup_jax
+from screwjax.cli import add_precision_arg, add_solver_arg, device_info, require_writable, set_precision, setup_jax
 
 
 def gpu_name() -> str:
@@ -52,6 +52,7 @@ def main(argv=None):
                    help="output JSON file: device and one row per (task, population), rewritten after "
                         "every row (default runs/bench_cem.json)")
     a = p.parse_args(argv)
+    require_writable(p, a, out="file")
     if a.quick:
         a.populations, a.epochs = "4", 2
     if a.c_repeats is None:

@@ -196,6 +196,8 @@ def main(argv=None) -> int:
     p.add_argument("--out", default="bench_pointnet.json",
                    help="output JSON file: args, devices, JAX and PyTorch timings (default bench_pointnet.json)")
     args = p.parse_args(argv)
+    from screwjax.cli import require_writable
+    require_writable(p, args, out="file")
     if args.quick:
         args.steps, args.batch, args.points, args.width_scale, args.steps_per_call = 10, 4, 128, 1 / 16, 5
     import jax

@@ -80,7 +80,8 @@ def main(argv=None):
     bad = [x for x in precs if x not in PRECISIONS]
     if bad or len(set(precs)) != len(precs):
         p.error(f"--precisions: expected distinct names from {', '.join(PRECISIONS)}, got {a.precisions!r}")
-    from screwjax.cli import device_info, setup_jax, write_json
+    from screwjax.cli import device_info, require_writable, setup_jax, write_json
+    require_writable(p, a, out="file")
     setup_jax()
     import jax
     from screwjax.engines import physics_warnings

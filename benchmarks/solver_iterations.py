@@ -36,8 +36,9 @@ def main(argv=None):
                    help="output JSON (default runs/solver_iterations.json)")
     a = p.parse_args(argv)
     names = task_names(p, a.tasks)
-    require(p, a, tilt_deg=">= 0")
-    from screwjax.cli import device_info, setup_jax, write_json
+    require(p, a, tilt_deg=">= 0", seed=">= 0")
+    from screwjax.cli import device_info, require_writable, setup_jax, write_json
+    require_writable(p, a, out="file")
     setup_jax()
     import jax.numpy as jnp
     import mujoco

@@ -38,8 +38,9 @@ def main(argv=None):
     a = p.parse_args(argv)
     names = task_names(p, a.tasks)
     angles, offsets = grid_args(p, a)
-    from screwjax.cli import device_info, require, setup_jax, write_json
+    from screwjax.cli import device_info, require, require_writable, setup_jax, write_json
     require(p, a, high_force_scale="> 0")
+    require_writable(p, a, out="dir")
     setup_jax()
     import jax
     from screwjax.episode import FAILURES

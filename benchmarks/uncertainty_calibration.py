@@ -31,6 +31,8 @@ def main(argv=None):
     names = task_names(p, a.tasks)
     if a.demos < 2:
         p.error(f"--demos must be >= 2, got {a.demos}")
+    from screwjax.cli import require_writable
+    require_writable(p, a, out="file")
     import jax.numpy as jnp
     from screwjax.extract import axis_uncertainty, fit_screw
     from screwjax.finetune import axis_errors

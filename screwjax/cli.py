@@ -52,6 +52,32 @@ def require(parser, args, **rules: str) -> None:
             parser.error(f"--{name.replace('_', '-')} must be {what} {rule}, got {v}")
 
 
+def require_writable(parser, args, **kinds: str) -> None:
+    """Refuse an output path that could not be written, with ``parser.error`` (exit 2) before
+    any work starts, rather than a traceback when the results are written at the end of a run.
+
+    ``kinds``: attribute name -> ``"dir"`` (a folder, created by the script if missing) or
+    ``"file"`` (its folder is created if missing; it must not be a folder itself). The flag is
+    ``--name-with-dashes``; unset (``None``) flags are skipped. Nothing is created here: the
+    nearest existing folder above the path must be a writable folder.
+    """
+    for name, kind in kinds.items():
+        v = getattr(args, name)
+        if v is None:
+            continue
+        flag, path = f"--{name.replace('_', '-')}", pathlib.Path(v)
+        if kind == "dir" and path.exists() and not path.is_dir():
+            parser.error(f"{flag}: {path} is a file; give a folder for the results (created if missing)")
+        if kind == "file" and path.is_dir():
+            parser.error(f"{flag}: {path} is a folder; give a file name")
+        folder = (path if kind == "dir" else path.parent).absolute()
+        existing = next(d for d in (folder, *folder.parents) if d.exists())
+        if not existing.is_dir():
+            parser.error(f"{flag}: cannot create the folder {folder}: {existing} is a file")
+        if not os.access(existing, os.W_OK | os.X_OK):
+            parser.error(f"{flag}: cannot write in {existing} (permission denied)")
+
+
 def float_list(parser, flag: str, text: str) -> list[float]:
     """A comma-separated list of finite numbers >= 0 (e.g. ``--angles-deg 0,2,4``), or
     ``parser.error`` naming ``flag``."""
@@ -77,8 +103,9 @@ def add_grid_args(p, angles: str, offsets: str, directions: int) -> None:
 
 
 def grid_args(parser, args) -> tuple[list[float], list[float]]:
-    """The tilts (deg) and shifts (cm) of :func:`add_grid_args`, checked (``parser.error``)."""
-    require(parser, args, directions=">= 1")
+    """The tilts (deg) and shifts (cm) of :func:`add_grid_args`, checked (``parser.error``), and
+    its ``--seed``."""
+    require(parser, args, directions=">= 1", seed=">= 0")
     return float_list(parser, "--angles-deg", args.angles_deg), float_list(parser, "--offsets-cm", args.offsets_cm)
 
 

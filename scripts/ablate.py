@@ -28,7 +28,7 @@ import pathlib
 import sys
 import time
 
-from screwjax.cli import device_info, require, setup_jax, task_names, write_json
+from screwjax.cli import device_info, require, require_writable, setup_jax, task_names, write_json
 
 # The paper's numbers (Tables III and IV): (success, episodes, dense metric in %; None = not reported).
 PAPER = {
@@ -78,6 +78,7 @@ def parse(argv=None):
                 f"(III: {', '.join(TABLE_TASKS['III'])}; IV: {', '.join(TABLE_TASKS['IV'])})")
     require(p, a, seeds=">= 1", seed0=">= 0", population=">= 1", epochs=">= 1", elites=">= 1",
             axis_noise_deg=">= 0", axis_noise_cm=">= 0")
+    require_writable(p, a, out="dir")
     return p, a
 
 

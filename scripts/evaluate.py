@@ -29,7 +29,7 @@ sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))  # scripts/train.
 
 import numpy as np  # noqa: E402
 
-from screwjax.cli import add_camera_args, add_tta_arg, require  # noqa: E402
+from screwjax.cli import add_camera_args, add_tta_arg, require, require_writable  # noqa: E402
 
 
 def label_at_poses(label_object_frame: dict, poses) -> tuple[np.ndarray, np.ndarray]:
@@ -132,7 +132,9 @@ def main(argv=None) -> int:
     p.add_argument("--label", default=None, help="column name in the printed table (default: the checkpoint)")
     p.add_argument("--out", required=True, help="JSON file for the results")
     args = p.parse_args(argv)
-    require(p, args, poses=">= 1", points=">= 1", grasp_radius="> 0", depth_noise=">= 0", mask_bleed=">= 0")
+    require(p, args, poses=">= 1", points=">= 1", grasp_radius="> 0", depth_noise=">= 0", mask_bleed=">= 0",
+            seed=">= 0")
+    require_writable(p, args, out="file")
 
     import jax
     from screwjax import learn

@@ -114,6 +114,9 @@ def main(argv=None) -> int:
                          "parallel to itself onto the object's surface; screwjax.video.pipeline.axis_onto_object)")
     ap.add_argument("--png", default="demo.png", help="name of the picture written in --out (default demo.png)")
     args = ap.parse_args(argv)
+    from screwjax.cli import require, require_writable
+    require(ap, args, seed=">= 0")
+    require_writable(ap, args, out="dir")
 
     from screwjax.video.pipeline import extract_demo
 

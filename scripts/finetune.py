@@ -21,8 +21,8 @@ import pathlib
 import sys
 import time
 
-from screwjax.cli import (add_cem_search_args, add_tta_arg, device_info, require, require_elites, start_distributed,
-                          write_json)
+from screwjax.cli import (add_cem_search_args, add_tta_arg, device_info, require, require_elites, require_writable,
+                          start_distributed, write_json)
 
 
 def parse(argv=None):
@@ -79,8 +79,9 @@ def parse(argv=None):
         p.error(f"--task: unknown task {a.task!r}; accepted: {', '.join(TASKS)}, all")
     require(p, a, trials=">= 1", population=">= 1", epochs=">= 1", devices=">= 1", sigma_s=">= 0",
             sigma_q=">= 0", init_noise_deg=">= 0", init_noise_cm=">= 0", demo_sigma_scale="> 0",
-            instance=">= 0")
+            instance=">= 0", seed=">= 0")
     require_elites(p, a.elites, a.population)
+    require_writable(p, a, out="dir")
     if a.init == "model" and a.checkpoint is None:
         p.error("--init model needs --checkpoint DIR (from scripts/train.py)")
     return p, a

@@ -36,7 +36,7 @@ if str(ROOT) not in sys.path:
     sys.path.insert(0, str(ROOT))
 
 import screwjax.render  # noqa: E402,F401  (chooses MUJOCO_GL before mujoco is imported)
-from screwjax.cli import setup_jax, write_json  # noqa: E402
+from screwjax.cli import require, require_writable, setup_jax, write_json  # noqa: E402
 
 
 def _floats(n: int, what: str):
@@ -125,6 +125,8 @@ def _check_args(a, p):
                              (a.video, "--video", (".mp4", ".gif"))):
         if suffix is not None and suffix.suffix.lower() not in ok:
             p.error(f"{flag}: expected a file ending in {' or '.join(ok)}, got {str(suffix)!r}")
+    require(p, a, seed=">= 0")
+    require_writable(p, a, out="file", plot="file", video="file")
 
 
 def build_actions(a, task, p):

@@ -37,7 +37,7 @@ sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))  # scripts/train.
 import numpy as np  # noqa: E402
 
 from screwjax.cli import (add_camera_args, add_pretrained_args, add_tta_arg, check_pretrained, require,  # noqa: E402
-                          require_elites)
+                          require_elites, require_writable)
 
 
 def parse(argv=None):
@@ -80,8 +80,9 @@ def parse(argv=None):
     a = p.parse_args(argv)
     require(p, a, steps=">= 1", width_scale="> 0", points=">= 1", batch=">= 1", lr="> 0", lr_halve_every=">= 1",
             steps_per_call=">= 1", population=">= 1", epochs=">= 1", elites=">= 1", grasp_radius="> 0",
-            depth_noise=">= 0", mask_bleed=">= 0")
+            depth_noise=">= 0", mask_bleed=">= 0", seed=">= 0")
     require_elites(p, a.elites, a.population)
+    require_writable(p, a, out="dir")
     check_pretrained(p, a, a.width_scale)
     if a.new_instance < 1:
         p.error("--new-instance must be >= 1 (0 is the training object)")

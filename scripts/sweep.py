@@ -44,8 +44,8 @@ import traceback
 from types import SimpleNamespace
 from typing import Any, Optional
 
-from screwjax.cli import (add_cem_search_args, device_info, require, require_elites, start_distributed, task_names,
-                          write_json)
+from screwjax.cli import (add_cem_search_args, device_info, require, require_elites, require_writable,
+                          start_distributed, task_names, write_json)
 
 _HERE = pathlib.Path(__file__).resolve().parent
 SUMMARY_FIELDS = ("task", "noise_level", "population", "trials", "successes", "success_rate",
@@ -125,6 +125,7 @@ def parse(argv: Optional[list[str]] = None) -> tuple[argparse.ArgumentParser, ar
     require(p, a, epochs=">= 1", devices=">= 1", demo_sigma_scale="> 0", sigma_s=">= 0", sigma_q=">= 0",
             instance=">= 0")
     require_elites(p, a.elites, min(a.populations), "the smallest population")
+    require_writable(p, a, out="dir")
     return p, a
 
 

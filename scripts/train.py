@@ -23,7 +23,7 @@ sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), ".."
 
 import numpy as np  # noqa: E402
 
-from screwjax.cli import add_camera_args, add_pretrained_args, check_pretrained, require  # noqa: E402
+from screwjax.cli import add_camera_args, add_pretrained_args, check_pretrained, require, require_writable  # noqa: E402
 
 
 def load_training_example(args) -> tuple[list, dict]:
@@ -212,7 +212,8 @@ def main(argv=None) -> int:
     args = p.parse_args(argv)
     require(p, args, steps=">= 1", batch=">= 1", points=">= 1", steps_per_call=">= 1", save_every=">= 1",
             lr="> 0", lr_halve_every=">= 1", width_scale="> 0", grasp_radius="> 0", pretrain_views=">= 1",
-            depth_noise=">= 0", mask_bleed=">= 0")
+            depth_noise=">= 0", mask_bleed=">= 0", seed=">= 0")
+    require_writable(p, args, out="dir")
     check_pretrained(p, args, args.width_scale)
 
     from tqdm import tqdm

@@ -8,7 +8,7 @@ import argparse
 import pytest
 
 from scripts_util import load_script
-from screwjax.cli import require
+from screwjax.cli import require, require_writable
 
 
 def _parser():
@@ -60,6 +60,9 @@ def test_require_accepts_bounds_and_skips_unset(capsys):
     ("sweep", "parse", ["--sigma-s", "nan"], "--sigma-s"),
     ("finetune", "main", ["--instance", "9", "--out", "{tmp}"], "--instance"),
     ("sweep", "main", ["--instance", "9", "--tasks", "stir", "--out", "{tmp}"], "--instance"),
+    ("finetune", "parse", ["--seed", "-1"], "--seed must be an integer >= 0"),
+    ("rollout", "main", ["--seed", "-1"], "--seed must be an integer >= 0"),
+    ("train", "main", ["--task", "open_bottle", "--seed", "-1", "--out", "{tmp}"], "--seed"),
 ])
 def test_scripts_refuse_bad_numbers(script, call, argv, flag, tmp_path, capsys):
     mod = load_script(script)
@@ -70,3 +73,54 @@ def test_scripts_refuse_bad_numbers(script, call, argv, flag, tmp_path, capsys):
     err = capsys.readouterr().err
     assert flag in err and "Traceback" not in err
     assert not (tmp_path / "out").exists()  # refused before writing anything
+
+
+def _out_parser():
+    p = argparse.ArgumentParser(prog="t")
+    p.add_argument("--out")
+    p.add_argument("--json")
+    return p
+
+
+@pytest.mark.parametrize("out, json_, msg", [
+    ("{file}", None, "--out: {file} is a file; give a folder"),
+    ("{file}/sub", None, "--out: cannot create the folder {file}/sub: {file} is a file"),
+    (None, "{tmp}", "--json: {tmp} is a folder; give a file name"),
+    (None, "{file}/r.json", "--json: cannot create the folder {file}: {file} is a file"),
+])
+def test_require_writable_refuses(out, json_, msg, tmp_path, capsys):
+    f = tmp_path / "results.txt"
+    f.write_text("not a folder")
+    sub = {"{file}": str(f), "{tmp}": str(tmp_path)}
+    fill = lambda x: None if x is None else x.replace("{file}", sub["{file}"]).replace("{tmp}", sub["{tmp}"])
+    p = _out_parser()
+    argv = [x for flag, v in (("--out", fill(out)), ("--json", fill(json_))) if v for x in (flag, v)]
+    with pytest.raises(SystemExit) as e:
+        require_writable(p, p.parse_args(argv), out="dir", json="file")
+    assert e.value.code == 2 and fill(msg) in capsys.readouterr().err
+
+
+def test_require_writable_accepts_new_paths_and_creates_nothing(tmp_path):
+    p = _out_parser()
+    a = p.parse_args(["--out", str(tmp_path / "a" / "b"), "--json", str(tmp_path / "c" / "r.json")])
+    assert require_writable(p, a, out="dir", json="file") is None
+    assert require_writable(p, p.parse_args([]), out="dir", json="file") is None  # unset: skipped
+    assert list(tmp_path.iterdir()) == []
+
+
+@pytest.mark.parametrize("script, call, argv", [
+    ("finetune", "parse", ["--out", "{file}"]),
+    ("ablate", "parse", ["--out", "{file}"]),
+    ("sweep", "parse", ["--out", "{file}"]),
+    ("self_improve", "parse", ["--out", "{file}"]),
+    ("rollout", "main", ["--out", "{file}/r.json"]),
+])
+def test_scripts_refuse_an_output_they_could_not_write(script, call, argv, tmp_path, capsys):
+    """A long run must not end in a traceback when it writes its results."""
+    f = tmp_path / "results.txt"
+    f.write_text("not a folder")
+    argv = [x.replace("{file}", str(f)) for x in argv]
+    with pytest.raises(SystemExit) as e:
+        getattr(load_script(script), call)(argv)
+    err = capsys.readouterr().err
+    assert e.value.code == 2 and "--out" in err and str(f) in err and "Traceback" not in err
