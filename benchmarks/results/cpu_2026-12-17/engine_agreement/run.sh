@@ -15,3 +15,12 @@ python benchmarks/engine_agreement.py --tasks close_laptop --precisions default 
 for c in 4,8 4,20 6,8 10,8 6,12 6,16 10,20 50,50; do
   python benchmarks/results/cpu_2026-12-17/engine_agreement/laptop_solver.py $c
 done
+
+# Session 21, the same CPU: insert_roll alone (so at another pose than in the all-task run, whose
+# random stream the earlier tasks advance), with its own caps 4,8 and two what-ifs:
+python benchmarks/engine_agreement.py --tasks insert_roll --precisions default \
+  --out benchmarks/results/cpu_2026-12-17/engine_agreement/insert_roll_alone.json
+for c in 6,12 10,20; do
+  python benchmarks/engine_agreement.py --tasks insert_roll --precisions default --solver $c \
+    --out benchmarks/results/cpu_2026-12-17/engine_agreement/insert_roll_what_if_${c/,/_}.json
+done
