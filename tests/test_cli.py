@@ -82,22 +82,26 @@ def _out_parser():
     return p
 
 
-@pytest.mark.parametrize("out, json_, msg", [
-    ("{file}", None, "--out: {file} is a file; give a folder"),
-    ("{file}/sub", None, "--out: cannot create the folder {file}/sub: {file} is a file"),
-    (None, "{tmp}", "--json: {tmp} is a folder; give a file name"),
-    (None, "{file}/r.json", "--json: cannot create the folder {file}: {file} is a file"),
-])
-def test_require_writable_refuses(out, json_, msg, tmp_path, capsys):
+@pytest.fixture
+def a_file(tmp_path):
+    """A file where a script might be given a folder."""
     f = tmp_path / "results.txt"
     f.write_text("not a folder")
-    sub = {"{file}": str(f), "{tmp}": str(tmp_path)}
-    fill = lambda x: None if x is None else x.replace("{file}", sub["{file}"]).replace("{tmp}", sub["{tmp}"])
+    return f
+
+
+@pytest.mark.parametrize("argv, msg", [
+    (["--out", "{file}"], "--out: {file} is a file; give a folder"),
+    (["--out", "{file}/sub"], "--out: cannot create the folder {file}/sub: {file} is a file"),
+    (["--json", "{tmp}"], "--json: {tmp} is a folder; give a file name"),
+    (["--json", "{file}/r.json"], "--json: cannot create the folder {file}: {file} is a file"),
+])
+def test_require_writable_refuses(argv, msg, a_file, tmp_path, capsys):
     p = _out_parser()
-    argv = [x for flag, v in (("--out", fill(out)), ("--json", fill(json_))) if v for x in (flag, v)]
+    argv = [x.format(file=a_file, tmp=tmp_path) for x in argv]
     with pytest.raises(SystemExit) as e:
         require_writable(p, p.parse_args(argv), out="dir", json="file")
-    assert e.value.code == 2 and fill(msg) in capsys.readouterr().err
+    assert e.value.code == 2 and msg.format(file=a_file, tmp=tmp_path) in capsys.readouterr().err
 
 
 def test_require_writable_accepts_new_paths_and_creates_nothing(tmp_path):
@@ -115,12 +119,9 @@ def test_require_writable_accepts_new_paths_and_creates_nothing(tmp_path):
     ("self_improve", "parse", ["--out", "{file}"]),
     ("rollout", "main", ["--out", "{file}/r.json"]),
 ])
-def test_scripts_refuse_an_output_they_could_not_write(script, call, argv, tmp_path, capsys):
+def test_scripts_refuse_an_output_they_could_not_write(script, call, argv, a_file, capsys):
     """A long run must not end in a traceback when it writes its results."""
-    f = tmp_path / "results.txt"
-    f.write_text("not a folder")
-    argv = [x.replace("{file}", str(f)) for x in argv]
     with pytest.raises(SystemExit) as e:
-        getattr(load_script(script), call)(argv)
+        getattr(load_script(script), call)([x.format(file=a_file) for x in argv])
     err = capsys.readouterr().err
-    assert e.value.code == 2 and "--out" in err and str(f) in err and "Traceback" not in err
+    assert e.value.code == 2 and "--out" in err and str(a_file) in err and "Traceback" not in err
