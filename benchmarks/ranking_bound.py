@@ -59,7 +59,11 @@ def relabel_fn(ranking: str, task, pose, cfg, init):
     return truth
 
 
-def run(a) -> dict:
+def run(a, cem_overrides: dict | None = None, finetune_args: tuple[str, ...] = ()) -> dict:
+    """The trials of ``a`` (parsed flags), each ranking per seed. ``cem_overrides``:
+    :class:`screwjax.cem.CEMConfig` fields to replace, and ``finetune_args``: more
+    ``finetune.py`` flags (what-ifs of the scratch probes under ``benchmarks/results/``)."""
+    import dataclasses
     import jax
     from screwjax import cem
     from screwjax.finetune import run_trial
@@ -73,8 +77,8 @@ def run(a) -> dict:
              for name in a.tasks}
     for seed in a.seeds:
         _, fa = ft.parse(["--budget", "paper", "--init", "demo", "--demo-noise-level", str(a.noise_level),
-                       "--backend", "c", "--seed", str(seed), "--trials", str(a.trials)])
-        cfg = ft.cem_config(fa)
+                       "--backend", "c", "--seed", str(seed), "--trials", str(a.trials), *finetune_args])
+        cfg = dataclasses.replace(ft.cem_config(fa), **(cem_overrides or {})).validate()
         for ranking in a.rankings:
             rng, key = np.random.default_rng(seed), jax.random.PRNGKey(seed)  # finetune.py's stream
             t0, trials = time.time(), []
