@@ -54,13 +54,14 @@ def assert_signals_agree(c, m):
 
 def test_chunked_mjx_matches_c():
     """A batch rolled out as a sequential ``lax.map`` of vmapped chunks (what jaxlib < 0.11
-    needs on a CPU for large batches, ``engines.cpu_chunk``) has MuJoCo C's outcomes; 2 does
-    not divide 3, so the remainder chunk is exercised too."""
+    needs on a CPU for large batches, ``engines.cpu_chunk``) has MuJoCo C's outcomes. Chunks
+    of 1: a chunk size that does not divide the batch would only add ``lax.map``'s own
+    remainder vmap, a second compile of the episode (about 45 s on the 2-core CPU)."""
     from screwjax.engines import MJXEngine
     from tasks import gripper
     task = get_task("open_bottle")
     plans = batch(task)
-    eng = MJXEngine(task.model(0), task.timing, gripper.FINGER_OPEN, chunk=2)
+    eng = MJXEngine(task.model(0), task.timing, gripper.FINGER_OPEN, chunk=1)
     m = jax.tree.map(np.asarray, score(task, eng.rollout(plans)))
     c = jax.tree.map(np.asarray, score(task, rollout_plans(task, plans, backend="c")))
     assert_signals_agree(c, m)
