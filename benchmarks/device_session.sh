@@ -100,6 +100,10 @@ compile_highest() { timeout $1 python3 benchmarks/bench_cem.py --tasks open_bott
   --matmul-precision highest --out $R/c_highest.json > $R/compile_highest.log 2>&1; }
 timed_highest() { timed $1 --tasks open_bottle --populations 16384 --c-populations none --matmul-precision highest \
   --out $R/bench_cem_open_bottle_16384_highest.json; }
+# Session 23: open_bottle 16384 compiled and timed alone, MJX only, with XLA's Triton GEMM emitter
+# (the flag goes into the JSON's device.xla_flags): LIMIT_S
+timed_triton() { XLA_FLAGS="${XLA_FLAGS:-} --xla_gpu_triton_gemm_any=True" timed $1 --tasks open_bottle \
+  --populations 16384 --c-populations none --out $R/bench_cem_open_bottle_16384_triton.json; }
 case "${1:-cem_bottle}" in
   cem_bottle)
     log bench_cem open_bottle
@@ -539,10 +543,12 @@ case "${1:-cem_bottle}" in
     timed_c5 open_bottle 16384 150
     ;;
   s21b)
-    # Session 19, on the warm machine after s21 (<= 5 min): the other two rows of s20 from s21's
-    # compiles, each timed alone against the median of five C batches of 16384.
+    # Session 19, on the warm machine after s21 (<= 7.5 min): open_bottle 16384 with the Triton
+    # GEMM emitter that MuJoCo's MJX tutorial recommends (compiled and timed, MJX only: s21 timed
+    # the same row without it), then the other two rows of s20 from s21's compiles, each timed
+    # alone against the median of five C batches of 16384.
     phase_dirs
-    timed_c5 close_laptop 16384 150; timed_c5 open_bottle 32768 150
+    timed_triton 150; timed_c5 close_laptop 16384 150; timed_c5 open_bottle 32768 150
     ;;
   s12b)
     # Session 12, call 2 on the warm machine after s12a (<= 5 min): pre 2-5 and scratch 4-5

@@ -234,9 +234,12 @@ def check_pretrained(parser, args, width_scale: float) -> None:
 def device_info() -> dict:
     import jax
     import platform
-    return {"jax": jax.__version__, "backend": jax.default_backend(),
+    info = {"jax": jax.__version__, "backend": jax.default_backend(),
             "devices": [str(d) for d in jax.devices()], "cpu_count": os.cpu_count(),
             "machine": platform.machine(), "python": platform.python_version()}
+    if os.environ.get("XLA_FLAGS"):  # code generation flags change timings: a row says which ran
+        info["xla_flags"] = os.environ["XLA_FLAGS"]
+    return info
 
 
 def write_json(path, obj) -> pathlib.Path:

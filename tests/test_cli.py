@@ -125,3 +125,12 @@ def test_scripts_refuse_an_output_they_could_not_write(script, call, argv, a_fil
         getattr(load_script(script), call)([x.format(file=a_file) for x in argv])
     err = capsys.readouterr().err
     assert e.value.code == 2 and "--out" in err and str(a_file) in err and "Traceback" not in err
+
+
+def test_device_info_names_the_xla_flags_that_ran(monkeypatch):
+    from screwjax.cli import device_info
+    monkeypatch.delenv("XLA_FLAGS", raising=False)
+    assert "xla_flags" not in device_info()
+    # Read when the row is written: jax has started, so the flag itself has no effect here.
+    monkeypatch.setenv("XLA_FLAGS", "--xla_gpu_triton_gemm_any=True")
+    assert device_info()["xla_flags"] == "--xla_gpu_triton_gemm_any=True"
