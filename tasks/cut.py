@@ -64,9 +64,6 @@ from screwjax.screw import ScrewAction
 from tasks.base import ObjectParts, Task
 from tasks import gripper
 
-# <pair friction> takes 5 numbers (tangent1 tangent2 spin roll1 roll2); gripper.PAD_FRICTION
-# has 3, which MuJoCo reads as tangent1=1.2, tangent2=0.02, spin=1e-4 (anisotropic).
-PAD_FRICTION5 = "1.2 1.2 0.02 0.0001 0.0001"
 BLADE_HT = 0.0015  # m, blade half-thickness
 SLIT_CLEAR = 0.001  # m, clearance between the blade and each slit wall
 BLADE_HH = 0.03  # m, blade half-height
@@ -122,8 +119,8 @@ class Cut(Task):
       </body>
     </body>"""
         wall = f'condim="1" solref="-{p["wall_k"]} -60" solimp="0.95 0.99 0.001"'
-        pairs = [gripper.pad_pairs("l", ["half_pos"], friction=PAD_FRICTION5),
-                 gripper.pad_pairs("r", ["handle"], friction=PAD_FRICTION5),
+        pairs = [gripper.pad_pairs("l", ["half_pos"]),
+                 gripper.pad_pairs("r", ["handle"]),
                  f'<pair geom1="blade" geom2="half_pos" {wall}/>',
                  f'<pair geom1="blade" geom2="half_neg" {wall}/>',
                  # the edge on the uncut clay: frictionless (the joint is the cutting

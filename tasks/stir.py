@@ -76,10 +76,6 @@ PADDLE_GAP = 0.0015  # m, between the bowl and the paddle at rest
 GRIP_HT = 0.014  # m, half-thickness of the handle's grip section between the pads: gap 0.028 m
 # (the finger servo's force is kp * travel: a thin handle would be held with only ~7 N)
 GRASP_ABOVE_RIM = 0.035  # m, pinch point above the rim
-# <pair friction> takes 5 numbers (tangent1 tangent2 spin roll1 roll2); gripper.PAD_FRICTION
-# has 3, which MuJoCo reads as tangent1=1.2, tangent2=0.02, spin=1e-4 (anisotropic). Use
-# the isotropic pad friction meant there.
-PAD_FRICTION5 = "1.2 1.2 0.02 0.0001 0.0001"
 HAND_CIRCLE_GAIN = 1.15  # measured: followed / commanded circle radius at 2 pi per 1.2 s
 SWEEP_GOAL = np.deg2rad(300.0)  # rad
 # Left hand: pinch the handle from above, pads closing along the object x axis.
@@ -159,8 +155,8 @@ class Stir(Task):
         # stiffness/damping, 3 kN/m). A stiff one has to stop the whole held hand (an ~11 kg
         # effective mass behind the impedance) on every mm the hand bobs: 20 N spikes.
         soft = 'condim="1" solref="-3000 -60" solimp="0.95 0.99 0.001"'
-        pairs = [gripper.pad_pairs("l", ["handle"], friction=PAD_FRICTION5),
-                 gripper.pad_pairs("r", ["grip"], friction=PAD_FRICTION5),
+        pairs = [gripper.pad_pairs("l", ["handle"]),
+                 gripper.pad_pairs("r", ["grip"]),
                  *[f'<pair geom1="{f}" geom2="bottom" {soft}/>' for f in ("foot_x", "foot_y")],
                  f'<pair geom1="bowl" geom2="paddle" condim="3" friction="0.1 0.1 0.005 0.0001 0.0001" solref="0.03 1" solimp="0.95 0.99 0.001"/>']
         pairs += [f'<pair geom1="bowl" geom2="wall{k}" {fr}/>' for k in range(N_WALL)]

@@ -2,11 +2,10 @@
 import sys, os
 root = os.path.join(os.path.dirname(os.path.abspath(__file__)), "..", "..", "..", "..")
 sys.path.insert(0, root); sys.path.insert(0, os.path.join(root, "benchmarks"))
-from tasks import gripper, stir, cut
+from tasks import gripper
 spin = sys.argv[1]
 f = gripper.PAD_FRICTION.split(); f[2] = spin; f = " ".join(f)
 d = list(gripper.pad_pairs.__defaults__); d[0] = f; gripper.pad_pairs.__defaults__ = tuple(d)
-stir.PAD_FRICTION5 = cut.PAD_FRICTION5 = f
 print("pad friction", f, flush=True)
 import success_region
 success_region.main(sys.argv[2:])
