@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
 # The GPU benchmarks, as run through the device tool (see ../shared/docs/DEVICE.md).
 # Usage on the device machine, from the repository root, with .whl carried:
-#   bash benchmarks/device_session.sh PHASE      (PHASE: cem_bottle | tasks | final | sweep | s3a | s3b | s3c | s3d | s4a | s5 | s6b | s6c | s7 | s7m | s7n | s7b | s9a | s9b | s9c | s9d | s10 | s12a | s12n | s12b | s14 | s16 | s17 | s18 | s18r | s19 | s20 | s21 | s21s | s21t | s21b)
+#   bash benchmarks/device_session.sh PHASE      (PHASE: cem_bottle | tasks | final | sweep | s3a | s3b | s3c | s3d | s4a | s5 | s6b | s6c | s7 | s7m | s7n | s7b | s9a | s9b | s9c | s9d | s10 | s12a | s12n | s12b | s14 | s16 | s17 | s18 | s18r | s19 | s20 | s21 | s21s | s21t | s21b | s23)
 # Results go to $OUT (or runs/device when OUT is unset). Each step has its own time limit
 # so that a slow compile costs one step, not the whole call; bench_cem writes its JSON after
 # every row.
@@ -100,9 +100,13 @@ compile_highest() { timeout $1 python3 benchmarks/bench_cem.py --tasks open_bott
   --matmul-precision highest --out $R/c_highest.json > $R/compile_highest.log 2>&1; }
 timed_highest() { timed $1 --tasks open_bottle --populations 16384 --c-populations none --matmul-precision highest \
   --out $R/bench_cem_open_bottle_16384_highest.json; }
-# Session 23: open_bottle 16384 compiled and timed alone, MJX only, with XLA's Triton GEMM emitter
-# (the flag goes into the JSON's device.xla_flags): LIMIT_S
-timed_triton() { XLA_FLAGS="${XLA_FLAGS:-} --xla_gpu_triton_gemm_any=True" timed $1 --tasks open_bottle \
+# Session 23: open_bottle 16384 with XLA's Triton GEMM emitter (MuJoCo's MJX tutorial recommends
+# it; the flag goes into the JSON's device.xla_flags): compile it (LIMIT_S), or time it alone, MJX
+# only, compiling first if the cache has not got it (timed: LIMIT_S)
+TRITON="--xla_gpu_triton_gemm_any=True"
+compile_triton() { XLA_FLAGS="${XLA_FLAGS:-} $TRITON" timeout $1 python3 benchmarks/bench_cem.py --tasks open_bottle \
+  --populations 16384 --compile-only --out $R/c_triton.json > $R/compile_triton.log 2>&1; }
+timed_triton() { XLA_FLAGS="${XLA_FLAGS:-} $TRITON" timed $1 --tasks open_bottle \
   --populations 16384 --c-populations none --out $R/bench_cem_open_bottle_16384_triton.json; }
 case "${1:-cem_bottle}" in
   cem_bottle)
@@ -518,6 +522,20 @@ case "${1:-cem_bottle}" in
     kill $packer; agree_report
     log "B: timed"
     timed_c5 open_bottle 16384 150; timed_highest 100
+    ;;
+  s23)
+    # Session 23, for a fresh machine (<= 9.5 min, A at most 220 s): s21's A (every task's grid in
+    # C and in MJX at default and highest precision) beside the compiles of open_bottle 16384 at
+    # the defaults, with the Triton GEMM emitter and at highest; B: that row timed alone against
+    # the median of five C batches, then with the Triton emitter, then at highest (no C: same plans).
+    phase_dirs
+    export XLA_PYTHON_CLIENT_PREALLOCATE=false; start_packer
+    log "A: agreement of the engines, compiles"
+    (agree 220 open_bottle close_laptop insert_roll close_zipper stir cut
+     compile_row open_bottle 16384 220 & compile_triton 220 & compile_highest 220 & wait)
+    kill $packer; agree_report
+    log "B: timed"
+    timed_c5 open_bottle 16384 140; timed_triton 90; timed_highest 90
     ;;
   s21s)
     # Session 19, s21 shortened for little device time (<= 6.5 min): the two revolute tasks'
