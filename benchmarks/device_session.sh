@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
 # The GPU benchmarks, as run through the device tool (see ../shared/docs/DEVICE.md).
 # Usage on the device machine, from the repository root, with .whl carried:
-#   bash benchmarks/device_session.sh PHASE      (PHASE: cem_bottle | tasks | final | sweep | s3a | s3b | s3c | s3d | s4a | s5 | s6b | s6c | s7 | s7m | s7n | s7b | s9a | s9b | s9c | s9d | s10 | s12a | s12n | s12b | s14 | s16 | s17 | s18 | s18r | s19 | s20 | s21 | s21s | s21t | s21b | s23 | s23t | s24 | s24m)
+#   bash benchmarks/device_session.sh PHASE      (PHASE: cem_bottle | tasks | final | sweep | s3a | s3b | s3c | s3d | s4a | s5 | s6b | s6c | s7 | s7m | s7n | s7b | s9a | s9b | s9c | s9d | s10 | s12a | s12n | s12b | s14 | s16 | s17 | s18 | s18r | s19 | s20 | s21 | s21s | s21t | s21b | s23 | s23t | s24m)
 # Results go to $OUT (or runs/device when OUT is unset). Each step has its own time limit
 # so that a slow compile costs one step, not the whole call; bench_cem writes its JSON after
 # every row.
@@ -549,21 +549,8 @@ case "${1:-cem_bottle}" in
     log "B: timed"
     timed_c5 open_bottle 16384 140; timed_triton 90
     ;;
-  s24)
-    # Session 24, s23t for the least device time (<= 4.7 min): open_bottle's grid at default and
-    # highest precision beside the compiles of open_bottle 16384 at the defaults and with the
-    # Triton GEMM emitter; then both timed alone (the first against five C batches), a tarball
-    # every 30 s so that a call stopped at its limit returns what finished.
-    phase_dirs
-    export XLA_PYTHON_CLIENT_PREALLOCATE=false; start_packer
-    log "A: agreement of the engines, compiles"
-    (agree 130 open_bottle; compile_row open_bottle 16384 130 & compile_triton 130 & wait)
-    kill $packer; agree_report
-    log "B: timed"
-    timed_c5 open_bottle 16384 100; timed_triton 50
-    ;;
   s24m)
-    # Session 24, the last of the device time (<= 4 min): open_bottle 16384 compiled at the
+    # Session 24, s23t for the last of the device time (<= 4 min): open_bottle 16384 compiled at the
     # defaults and with the Triton GEMM emitter, open_bottle's engine grid beside them if it
     # finishes in the same 80 s; then the Triton row timed alone (MJX only), then the default
     # row against five C batches. A tarball every 30 s.
