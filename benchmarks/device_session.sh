@@ -537,30 +537,21 @@ case "${1:-cem_bottle}" in
     log "B: timed"
     timed_c5 open_bottle 16384 140; timed_triton 90; timed_highest 90
     ;;
-  s23t)
-    # Session 23, s23 for little device time (<= 6.5 min): the two revolute tasks' grids at default
-    # and highest precision beside the compiles of open_bottle 16384 at the defaults and with the
-    # Triton GEMM emitter; then both timed alone (the first against five C batches).
-    phase_dirs
-    export XLA_PYTHON_CLIENT_PREALLOCATE=false
-    log "A: agreement of the engines, compiles"
-    (agree 150 open_bottle close_laptop; compile_row open_bottle 16384 150 & compile_triton 150 & wait)
-    agree_report
-    log "B: timed"
-    timed_c5 open_bottle 16384 140; timed_triton 90
-    ;;
-  s24m)
-    # Session 24, s23t for the last of the device time (<= 4 min): open_bottle 16384 compiled at the
-    # defaults and with the Triton GEMM emitter, open_bottle's engine grid beside them if it
-    # finishes in the same 80 s; then the Triton row timed alone (MJX only), then the default
-    # row against five C batches. A tarball every 30 s.
+  s23t|s24m)
+    # s23 for little device time. s23t (session 23, <= 6.5 min): the two revolute tasks' grids at
+    # default and highest precision; s24m (session 24, <= 4 min): open_bottle's grid only, if it
+    # finishes beside the compiles. Beside the grids, open_bottle 16384 compiled at the defaults
+    # and with the Triton GEMM emitter; then the Triton row timed alone (MJX only), then the
+    # default row against five C batches. A tarball every 30 s.
     phase_dirs
     export XLA_PYTHON_CLIENT_PREALLOCATE=false; start_packer
-    log "A: compiles, agreement of the engines"
-    (agree 80 open_bottle; compile_row open_bottle 16384 80 & compile_triton 80 & wait)
+    if [ "$1" = s24m ]; then lim=80 tr=45 c5=100 grid=open_bottle
+    else lim=150 tr=90 c5=140 grid="open_bottle close_laptop"; fi
+    log "A: agreement of the engines, compiles"
+    (agree $lim $grid; compile_row open_bottle 16384 $lim & compile_triton $lim & wait)
     kill $packer; agree_report
     log "B: timed"
-    timed_triton 45; timed_c5 open_bottle 16384 100
+    timed_triton $tr; timed_c5 open_bottle 16384 $c5
     ;;
   s21s)
     # Session 19, s21 shortened for little device time (<= 6.5 min): the two revolute tasks'
