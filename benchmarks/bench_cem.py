@@ -16,7 +16,8 @@ import pathlib
 import subprocess
 import time
 
-from screwjax.cli import add_precision_arg, add_solver_arg, device_info, require_writable, set_precision, setup_jax
+from screwjax.cli import (add_precision_arg, add_solver_arg, device_info, number_list, require_writable,
+                          set_precision, setup_jax, task_names)
 
 
 def gpu_name() -> str:
@@ -29,7 +30,7 @@ def gpu_name() -> str:
 
 def main(argv=None):
     p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    p.add_argument("--tasks", default="open_bottle", help="comma-separated task names (default open_bottle)")
+    p.add_argument("--tasks", default="open_bottle", help="comma-separated task names or 'all' (default open_bottle)")
     p.add_argument("--populations", default="64,256,512,1024,4096",
                    help="comma-separated CEM populations (episodes per epoch) to time; elites max(1, P // 10) "
                         "(default 64,256,512,1024,4096; --quick: 4)")
@@ -58,17 +59,10 @@ def main(argv=None):
     if a.c_repeats is None:
         a.c_repeats = 1 if a.quick else 3
 
-    def pop_list(flag: str, text: str) -> list[int]:
-        try:
-            v = [int(x) for x in text.split(",")]
-        except ValueError:
-            v = []
-        if not v or min(v) < 1:
-            p.error(f"{flag} must be a comma-separated list of populations >= 1 (e.g. 64,512), got {text!r}")
-        return v
-
-    pops = pop_list("--populations", a.populations)
-    cpops = [] if a.c_populations == "none" else pop_list("--c-populations", a.c_populations or a.populations)
+    a.tasks = task_names(p, a.tasks)
+    pops = number_list(p, "--populations", a.populations, int, minimum=1)
+    cpops = ([] if a.c_populations == "none"
+             else number_list(p, "--c-populations", a.c_populations or a.populations, int, minimum=1))
     if a.epochs < 1:
         p.error(f"--epochs must be >= 1, got {a.epochs}")
     if a.c_repeats < 1:
@@ -86,7 +80,7 @@ def main(argv=None):
 
     res = {"device": device_info(), "gpu": gpu_name(), "epochs": a.epochs, "rows": []}
     print(json.dumps({k: res[k] for k in ("device", "gpu")}), flush=True)
-    for name in a.tasks.split(","):
+    for name in a.tasks:
         task = get_task(name).with_solver(a.solver)
         pose = task.sample_pose(np.random.default_rng(0))
         true = task.true_action(pose)

@@ -116,7 +116,7 @@ def table(out: dict, tasks: list[str], trials: int) -> str:
 
 def main(argv=None):
     sys.path.insert(0, str(_ROOT))
-    from screwjax.cli import add_solver_arg, require, require_writable, setup_jax, task_names, write_json
+    from screwjax.cli import add_solver_arg, number_list, require, require_writable, setup_jax, task_names, write_json
     from tasks import TASKS
     p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("--tasks", default="all", help=f"comma list or 'all' ({', '.join(TASKS)}); 'all' "
@@ -133,15 +133,8 @@ def main(argv=None):
     a = p.parse_args(argv)
     require(p, a, trials=">= 1", high_force_scale="> 0")
     a.tasks = task_names(p, a.tasks)
-    try:
-        a.seeds = [int(s) for s in a.seeds.split(",") if s.strip()]
-    except ValueError:
-        p.error(f"--seeds: expected comma-separated integers, got {a.seeds!r}")
+    a.seeds = number_list(p, "--seeds", a.seeds, int)
     a.rankings = [r.strip() for r in a.rankings.split(",") if r.strip()]
-    if not a.seeds:
-        p.error("--seeds: give at least one seed")
-    if any(s < 0 for s in a.seeds):
-        p.error(f"--seeds: seeds must be >= 0, got {a.seeds}")
     require_writable(p, a, out="dir")
     bad = [r for r in a.rankings if r not in RANKINGS]
     if bad or not a.rankings:

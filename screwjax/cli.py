@@ -78,17 +78,27 @@ def require_writable(parser, args, **kinds: str) -> None:
             parser.error(f"{flag}: cannot write in {existing} (permission denied)")
 
 
-def float_list(parser, flag: str, text: str) -> list[float]:
-    """A comma-separated list of finite numbers >= 0 (e.g. ``--angles-deg 0,2,4``), or
-    ``parser.error`` naming ``flag``."""
+def number_list(parser, flag: str, values, typ: type = float, minimum: float = 0.0,
+                maximum: float = float("inf")) -> list:
+    """A list of numbers given on the command line, or ``parser.error`` naming ``flag``.
+
+    ``values`` is one string (``"0,2,4"``) or several from ``nargs="+"`` (``["1,2", "3"]``);
+    commas and spaces both separate. Each value must parse as ``typ`` (``int`` or ``float``),
+    be finite and lie in ``[minimum, maximum]``; at least one is needed. Order is kept, repeats
+    dropped.
+    """
     import math
+    text = " ".join(values) if isinstance(values, (list, tuple)) else str(values)
+    kind = "integers" if typ is int else "numbers"
+    span = f"in {minimum:g}..{maximum:g}" if math.isfinite(maximum) else f">= {minimum:g}"
+    hint = f"{flag}: expected a comma-separated list of {kind} {span}"
     try:
-        v = [float(x) for x in text.split(",")]
+        v = [typ(x) for x in text.replace(",", " ").split()]
     except ValueError:
-        parser.error(f"{flag}: expected comma-separated numbers, got {text!r}")
-    if not v or any(not math.isfinite(x) or x < 0 for x in v):
-        parser.error(f"{flag}: values must be finite and >= 0, got {text!r}")
-    return v
+        parser.error(f"{hint}, got {text!r}")
+    if not v or any(not math.isfinite(x) or not minimum <= x <= maximum for x in v):
+        parser.error(f"{hint}, got {text!r}")
+    return list(dict.fromkeys(v))
 
 
 def add_grid_args(p, angles: str, offsets: str, directions: int) -> None:
@@ -106,7 +116,7 @@ def grid_args(parser, args) -> tuple[list[float], list[float]]:
     """The tilts (deg) and shifts (cm) of :func:`add_grid_args`, checked (``parser.error``), and
     its ``--seed``."""
     require(parser, args, directions=">= 1", seed=">= 0")
-    return float_list(parser, "--angles-deg", args.angles_deg), float_list(parser, "--offsets-cm", args.offsets_cm)
+    return number_list(parser, "--angles-deg", args.angles_deg), number_list(parser, "--offsets-cm", args.offsets_cm)
 
 
 # JAX's float32 matmul precisions (``jax.default_matmul_precision``): on an NVIDIA GPU since
@@ -261,14 +271,17 @@ def _default(o):
 
 
 def task_names(parser, names, flag: str = "--tasks", allow_all: bool = True) -> list[str]:
-    """Task names from a comma string or a list; ``all`` (when allowed) means every task.
-    An unknown name is an argument error that names ``flag`` and lists what is accepted."""
+    """Task names from a comma string or a list (``nargs="+"``; commas and spaces both separate,
+    repeats dropped); ``all`` (when allowed) means every task. An unknown name, or none, is an
+    argument error that names ``flag`` and lists what is accepted."""
     from tasks import TASKS
-    if isinstance(names, str):
-        names = [t.strip() for t in names.split(",") if t.strip()]
-    if allow_all and list(names) == ["all"]:
+    text = " ".join(names) if isinstance(names, (list, tuple)) else str(names)
+    names = list(dict.fromkeys(text.replace(",", " ").split()))
+    if allow_all and names == ["all"]:
         return list(TASKS)
     accepted = ", ".join(TASKS) + (", all" if allow_all else "")
+    if not names:
+        parser.error(f"{flag}: give at least one task; accepted: {accepted}")
     for t in names:
         if t not in TASKS:
             parser.error(f"{flag}: unknown task {t!r}; accepted: {accepted}")

@@ -371,14 +371,10 @@ def _main(argv: Optional[Sequence[str]] = None) -> None:
     p.add_argument("--epochs", type=int, default=3, help="timed epochs after the compile epoch")
     p.add_argument("--out", default=None, help="also write the rows to this JSON file")
     a = p.parse_args(argv)
-    try:
-        pops = [int(x) for x in a.populations.split(",")]
-        devs = [int(x) for x in a.devices.split(",")]
-    except ValueError:
-        p.error("--populations and --devices take comma-separated integers")
-    if min(pops) < 1 or min(devs) < 1 or a.epochs < 1:
-        p.error("--populations, --devices and --epochs must be >= 1")
-    from screwjax.cli import setup_jax, write_json
+    from screwjax.cli import number_list, require, setup_jax, write_json
+    pops = number_list(p, "--populations", a.populations, int, minimum=1)
+    devs = number_list(p, "--devices", a.devices, int, minimum=1)
+    require(p, a, epochs=">= 1")
     setup_jax()
     maybe_init_distributed()
     n_local = len(jax.local_devices())

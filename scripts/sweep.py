@@ -44,8 +44,8 @@ import traceback
 from types import SimpleNamespace
 from typing import Any, Optional
 
-from screwjax.cli import (add_cem_search_args, device_info, require, require_elites, require_writable,
-                          start_distributed, task_names, write_json)
+from screwjax.cli import (add_cem_search_args, device_info, number_list, require, require_elites,
+                          require_writable, start_distributed, task_names, write_json)
 
 _HERE = pathlib.Path(__file__).resolve().parent
 SUMMARY_FIELDS = ("task", "noise_level", "population", "trials", "successes", "success_rate",
@@ -54,21 +54,6 @@ SUMMARY_FIELDS = ("task", "noise_level", "population", "trials", "successes", "s
 # Settings a stored cell must share with this run to be reused.
 SETTINGS = ("epochs", "elites", "backend", "instance", "sigma_s", "sigma_q", "elite_pool", "param",
             "demo_sigma", "demo_sigma_scale")
-
-
-def _list(values: list[str], typ, name: str) -> list:
-    """``["1,2", "3"]`` -> ``[1, 2, 3]`` (accepts spaces and commas), order kept, no duplicates."""
-    out = []
-    for v in values:
-        for x in str(v).split(","):
-            x = x.strip()
-            if not x:
-                continue
-            try:
-                out.append(typ(x))
-            except ValueError:
-                raise argparse.ArgumentTypeError(f"--{name}: {x!r} is not a valid {typ.__name__}")
-    return list(dict.fromkeys(out))
 
 
 def parse(argv: Optional[list[str]] = None) -> tuple[argparse.ArgumentParser, argparse.Namespace]:
@@ -104,24 +89,10 @@ def parse(argv: Optional[list[str]] = None) -> tuple[argparse.ArgumentParser, ar
     p.add_argument("--no-plot", action="store_true", help="skip sweep.png (success rate and episodes vs noise level)")
     p.add_argument("--no-progress", action="store_true", help="no tqdm bar")
     a = p.parse_args(argv)
-    try:
-        a.tasks = _list(a.tasks, str, "tasks")
-        a.noise_levels = _list(a.noise_levels, int, "noise-levels")
-        a.seeds = _list(a.seeds, int, "seeds")
-        a.populations = _list(a.populations, int, "populations")
-    except argparse.ArgumentTypeError as e:
-        p.error(str(e))
     a.tasks = task_names(p, a.tasks)
-    if not (a.tasks and a.noise_levels and a.seeds and a.populations):
-        p.error("--tasks, --noise-levels, --seeds and --populations each need at least one value")
-    bad = [x for x in a.noise_levels if not 0 <= x <= 5]
-    if bad:
-        p.error(f"--noise-levels must be in 0..5, got {bad}")
-    bad = [x for x in a.populations if x < 1]
-    if bad:
-        p.error(f"--populations must be >= 1, got {bad}")
-    if any(s < 0 for s in a.seeds):
-        p.error(f"--seeds must be >= 0, got {a.seeds}")
+    a.noise_levels = number_list(p, "--noise-levels", a.noise_levels, int, maximum=5)
+    a.seeds = number_list(p, "--seeds", a.seeds, int)
+    a.populations = number_list(p, "--populations", a.populations, int, minimum=1)
     require(p, a, epochs=">= 1", devices=">= 1", demo_sigma_scale="> 0", sigma_s=">= 0", sigma_q=">= 0",
             instance=">= 0")
     require_elites(p, a.elites, min(a.populations), "the smallest population")

@@ -39,9 +39,9 @@ def test_solver_what_if_is_recorded_in_the_row(tmp_path):
 
 
 @pytest.mark.parametrize("args, msg", [
-    (["--populations", "64,abc"], "--populations must be a comma-separated list of populations >= 1"),
-    (["--populations", "0"], "--populations must be a comma-separated list of populations >= 1"),
-    (["--c-populations", "0"], "--c-populations must be a comma-separated list of populations >= 1"),
+    (["--populations", "64,abc"], "--populations: expected a comma-separated list of integers >= 1"),
+    (["--populations", "0"], "--populations: expected a comma-separated list of integers >= 1"),
+    (["--c-populations", "0"], "--c-populations: expected a comma-separated list of integers >= 1"),
     (["--epochs", "0"], "--epochs must be >= 1"),
     (["--c-repeats", "0"], "--c-repeats must be >= 1"),
     (["--solver", "4,x"], "--solver: must be two integers >= 1"),

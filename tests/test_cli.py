@@ -8,7 +8,7 @@ import argparse
 import pytest
 
 from scripts_util import load_script
-from screwjax.cli import require, require_writable
+from screwjax.cli import number_list, require, require_writable, task_names
 
 
 def _parser():
@@ -44,6 +44,40 @@ def test_require_accepts_bounds_and_skips_unset(capsys):
     assert require(p, a, steps=">= 1", lr="> 0", noise_deg=">= 0", devices=">= 1") is None
     assert capsys.readouterr().err == ""
     assert (a.steps, a.noise_deg, a.lr, a.devices) == (1, 0.0, 1e-9, None)  # arguments left as they were
+
+
+def test_number_list_reads_commas_spaces_and_nargs():
+    p = _parser()
+    assert number_list(p, "--angles-deg", "0,2.5, 4") == [0.0, 2.5, 4.0]
+    assert number_list(p, "--seeds", ["7,11", "23", "7"], int) == [7, 11, 23]  # repeats dropped, order kept
+    assert number_list(p, "--noise-levels", ["0", "5"], int, maximum=5) == [0, 5]  # both bounds inclusive
+
+
+@pytest.mark.parametrize("values, kw, msg", [
+    ("2,x", {}, "--f: expected a comma-separated list of numbers >= 0, got '2,x'"),
+    ("1.5", {"typ": int}, "--f: expected a comma-separated list of integers >= 0, got '1.5'"),
+    ("", {}, "--f: expected a comma-separated list of numbers >= 0, got ''"),
+    ("1,nan", {}, "got '1,nan'"),
+    ("0", {"typ": int, "minimum": 1}, "--f: expected a comma-separated list of integers >= 1, got '0'"),
+    (["3", "6"], {"typ": int, "maximum": 5}, "--f: expected a comma-separated list of integers in 0..5, got '3 6'"),
+])
+def test_number_list_refuses(values, kw, msg, capsys):
+    with pytest.raises(SystemExit) as e:
+        number_list(_parser(), "--f", values, **kw)
+    assert e.value.code == 2 and msg in capsys.readouterr().err
+
+
+def test_task_names_accepts_lists_and_refuses_unknown_or_none(capsys):
+    from tasks import TASKS
+    p = _parser()
+    assert task_names(p, "stir, cut,stir") == ["stir", "cut"]
+    assert task_names(p, ["open_bottle,stir", "cut"]) == ["open_bottle", "stir", "cut"]
+    assert task_names(p, "all") == list(TASKS)
+    for names, msg in (("", "--tasks: give at least one task"), ("stir,open_jar", "--tasks: unknown task 'open_jar'"),
+                       ("all", "--task: unknown task 'all'")):
+        with pytest.raises(SystemExit):
+            task_names(p, names, **({"flag": "--task", "allow_all": False} if names == "all" else {}))
+        assert msg in capsys.readouterr().err
 
 
 @pytest.mark.parametrize("script, call, argv, flag", [
