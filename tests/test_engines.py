@@ -81,10 +81,9 @@ def test_cpu_chunk_only_for_old_jaxlib_on_a_cpu(monkeypatch):
     assert engines.cpu_chunk(23) is None
 
 
-# Known discrepancy, found by this test and not yet fixed: at a yawed object pose MJX
-# reports grasp_lost at the first waypoint for every action (fingers close on nothing),
-# while MuJoCo C succeeds with the true axis; at yaw = 0 both engines agree. Not strict:
-# an XPASS shows in the summary once the engines agree; then remove this mark.
+# This test once found MJX losing the grasp at a yawed bottle where C held it (rotated-box
+# edge contacts); the bottle's square cap (commit 285586e) made the engines agree, and the
+# expected-failure mark went. The batch's pose (rng 7) is yawed, so it keeps that case.
 
 @pytest.mark.parametrize("name", CI_TASKS)
 def test_mjx_matches_c(name):
