@@ -270,10 +270,10 @@ def _default(o):
     raise TypeError(f"not JSON serialisable: {type(o)}")
 
 
-def task_names(parser, names, flag: str = "--tasks", allow_all: bool = True) -> list[str]:
+def task_names(parser, names, flag: str = "--tasks", allow_all: bool = True, one: bool = False) -> list[str]:
     """Task names from a comma string or a list (``nargs="+"``; commas and spaces both separate,
-    repeats dropped); ``all`` (when allowed) means every task. An unknown name, or none, is an
-    argument error that names ``flag`` and lists what is accepted."""
+    repeats dropped); ``all`` (when allowed) means every task. An unknown name, none, or (with
+    ``one``) more than one is an argument error that names ``flag`` and lists what is accepted."""
     from tasks import TASKS
     text = " ".join(names) if isinstance(names, (list, tuple)) else str(names)
     names = list(dict.fromkeys(text.replace(",", " ").split()))
@@ -285,6 +285,8 @@ def task_names(parser, names, flag: str = "--tasks", allow_all: bool = True) -> 
     for t in names:
         if t not in TASKS:
             parser.error(f"{flag}: unknown task {t!r}; accepted: {accepted}")
+    if one and len(names) > 1:
+        parser.error(f"{flag}: give one task, got {len(names)} ({', '.join(names)})")
     return list(names)
 
 

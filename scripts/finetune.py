@@ -22,13 +22,14 @@ import sys
 import time
 
 from screwjax.cli import (add_cem_search_args, add_tta_arg, device_info, require, require_elites, require_writable,
-                          start_distributed, write_json)
+                          start_distributed, task_names, write_json)
 
 
 def parse(argv=None):
     from tasks import TASKS
     p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    p.add_argument("--task", default="open_bottle", help=f"task name or 'all' ({', '.join(TASKS)})")
+    p.add_argument("--task", default="open_bottle",
+                   help=f"a task, a comma-separated list, or 'all' ({', '.join(TASKS)})")
     p.add_argument("--budget", choices=["paper", "batched", "custom"], default="paper",
                    help="paper: 5 epochs x 5 episodes, 3 elites; batched: 5 x 256, 26 elites; "
                         "custom: use --population/--epochs/--elites (default: paper)")
@@ -75,8 +76,7 @@ def parse(argv=None):
     a.population = a.population if a.population is not None else P
     a.epochs = a.epochs if a.epochs is not None else E
     a.elites = a.elites if a.elites is not None else T
-    if a.task != "all" and a.task not in TASKS:
-        p.error(f"--task: unknown task {a.task!r}; accepted: {', '.join(TASKS)}, all")
+    a.tasks = task_names(p, a.task, "--task")
     require(p, a, trials=">= 1", population=">= 1", epochs=">= 1", devices=">= 1", sigma_s=">= 0",
             sigma_q=">= 0", init_noise_deg=">= 0", init_noise_cm=">= 0", demo_sigma_scale="> 0",
             instance=">= 0", seed=">= 0")
@@ -138,7 +138,7 @@ def main(argv=None):
     from tqdm import tqdm
     from screwjax.engines import resolve_backend
     from screwjax.finetune import axis_errors, run_trial
-    from tasks import TASKS, get_task
+    from tasks import get_task
 
     main_proc = shard.is_main_process()
     mesh = None
@@ -155,7 +155,7 @@ def main(argv=None):
         print(f"note: --devices {a.devices} ignored: the MuJoCo C engine runs on CPU threads "
               f"(use --backend mjx to shard over devices)", flush=True)
 
-    names = list(TASKS) if a.task == "all" else [a.task]
+    names = a.tasks
     cfg = cem_config(a)
     tasks = []
     for n in names:

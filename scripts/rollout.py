@@ -36,7 +36,7 @@ if str(ROOT) not in sys.path:
     sys.path.insert(0, str(ROOT))
 
 import screwjax.render  # noqa: E402,F401  (chooses MUJOCO_GL before mujoco is imported)
-from screwjax.cli import require, require_writable, setup_jax, write_json  # noqa: E402
+from screwjax.cli import require, require_writable, setup_jax, task_names, write_json  # noqa: E402
 
 
 def _floats(n: int, what: str):
@@ -108,9 +108,7 @@ def _finite(v, what, p):
 
 
 def _check_args(a, p):
-    from tasks import TASKS
-    if a.task not in TASKS:
-        p.error(f"--task: unknown task {a.task!r}; accepted: {', '.join(TASKS)}")
+    [a.task] = task_names(p, a.task, "--task", allow_all=False, one=True)
     for what, v in (("--perturb-deg", a.perturb_deg), ("--perturb-cm", a.perturb_cm)):
         if not math.isfinite(v) or v < 0:
             p.error(f"{what} must be a finite number >= 0, got {v}")

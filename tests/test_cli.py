@@ -73,10 +73,14 @@ def test_task_names_accepts_lists_and_refuses_unknown_or_none(capsys):
     assert task_names(p, "stir, cut,stir") == ["stir", "cut"]
     assert task_names(p, ["open_bottle,stir", "cut"]) == ["open_bottle", "stir", "cut"]
     assert task_names(p, "all") == list(TASKS)
-    for names, msg in (("", "--tasks: give at least one task"), ("stir,open_jar", "--tasks: unknown task 'open_jar'"),
-                       ("all", "--task: unknown task 'all'")):
+    assert task_names(p, "cut,cut", one=True) == ["cut"]
+    one_task = {"flag": "--task", "allow_all": False, "one": True}
+    for names, kw, msg in (("", {}, "--tasks: give at least one task"),
+                           ("stir,open_jar", {}, "--tasks: unknown task 'open_jar'"),
+                           ("all", one_task, "--task: unknown task 'all'"),
+                           ("stir,cut", one_task, "--task: give one task, got 2 (stir, cut)")):
         with pytest.raises(SystemExit):
-            task_names(p, names, **({"flag": "--task", "allow_all": False} if names == "all" else {}))
+            task_names(p, names, **kw)
         assert msg in capsys.readouterr().err
 
 

@@ -55,9 +55,17 @@ def test_demo_spreads_widen_only_with_fit(runs):
     (["--population", "0"], "--population"),
     (["--sigma-s", "-1"], "--sigma-s"),
     (["--task", "juggle"], "unknown task"),
+    (["--task", "stir,juggle"], "--task: unknown task 'juggle'"),
     (["--demo-sigma-scale", "0"], "--demo-sigma-scale"),
     (["--init", "model"], "--checkpoint"),
     (["--tta", "0"], "argument --tta: must be an integer >= 1"),
 ])
 def test_bad_arguments_fail_before_compiling(script, argv, msg, capsys):
     assert msg in refused(script.parse, argv, capsys)
+
+
+def test_task_takes_one_a_list_or_all(script):
+    from tasks import TASKS
+    assert script.parse(["--task", "cut, stir,cut"])[1].tasks == ["cut", "stir"]
+    assert script.parse(["--task", "all"])[1].tasks == list(TASKS)
+    assert script.parse([])[1].tasks == ["open_bottle"]

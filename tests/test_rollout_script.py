@@ -56,6 +56,7 @@ def test_perturbed_axis_is_perturbed_by_the_requested_amount(script):
 
 @pytest.mark.parametrize("args, msg", [
     (["--task", "no_such_task"], "unknown task"),
+    (["--task", "stir,cut"], "--task: give one task"),
     (["--axis", "nan,0,1,0,0,0.1"], "finite"),
     (["--axis", "0,0,0,0,0,0.1"], "zero length"),
     (["--axis", "0,0,1"], "6 comma-separated"),
