@@ -155,10 +155,9 @@ def main(argv=None):
         print(f"note: --devices {a.devices} ignored: the MuJoCo C engine runs on CPU threads "
               f"(use --backend mjx to shard over devices)", flush=True)
 
-    names = a.tasks
     cfg = cem_config(a)
     tasks = []
-    for n in names:
+    for n in a.tasks:
         try:
             tasks.append(get_task(n))
         except ModuleNotFoundError as e:

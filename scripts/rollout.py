@@ -26,7 +26,6 @@ without it the video is written as .gif.
 from __future__ import annotations
 
 import argparse
-import math
 import pathlib
 import sys
 import time
@@ -109,9 +108,6 @@ def _finite(v, what, p):
 
 def _check_args(a, p):
     [a.task] = task_names(p, a.task, "--task", allow_all=False, one=True)
-    for what, v in (("--perturb-deg", a.perturb_deg), ("--perturb-cm", a.perturb_cm)):
-        if not math.isfinite(v) or v < 0:
-            p.error(f"{what} must be a finite number >= 0, got {v}")
     if a.axis != "gt":
         _finite(a.axis, "--axis", p)
         import numpy as np
@@ -123,7 +119,7 @@ def _check_args(a, p):
                              (a.video, "--video", (".mp4", ".gif"))):
         if suffix is not None and suffix.suffix.lower() not in ok:
             p.error(f"{flag}: expected a file ending in {' or '.join(ok)}, got {str(suffix)!r}")
-    require(p, a, seed=">= 0")
+    require(p, a, perturb_deg=">= 0", perturb_cm=">= 0", seed=">= 0")
     require_writable(p, a, out="file", plot="file", video="file")
 
 
