@@ -296,7 +296,7 @@ def build_model(cfg: PointNetConfig, seed: int = 0) -> nnx.Module:
 
 # ----------------------------------------------------------------------------- frames
 
-def normalize_cloud(cloud: Array, eps: float = 1e-6):
+def normalize_cloud(cloud: Array, eps: float = 1e-6) -> tuple[Array, Array, Array]:
     """Centre a cloud on its centroid and scale it into the unit sphere.
 
     ``cloud (..., N, 3)`` metres, any frame -> ``(cloud_n (..., N, 3), centroid (..., 3) m,
@@ -318,14 +318,14 @@ def canonical_axis_point(s_hat: Array, q_n: Array) -> Array:
     return q_n - jnp.sum(q_n * s, -1, keepdims=True) * s
 
 
-def to_normalized_axis(s_hat: Array, q: Array, centroid: Array, scale: Array):
+def to_normalized_axis(s_hat: Array, q: Array, centroid: Array, scale: Array) -> tuple[Array, Array]:
     """World axis (``s_hat (..., 3)``, ``q (..., 3)`` m) -> normalised-frame target."""
     s = s_hat / jnp.linalg.norm(s_hat, axis=-1, keepdims=True)
     q_n = (q - centroid) / scale[..., None]
     return s, canonical_axis_point(s, q_n)
 
 
-def denormalize_axis(out: Array, centroid: Array, scale: Array):
+def denormalize_axis(out: Array, centroid: Array, scale: Array) -> tuple[Array, Array]:
     """Regression output ``(..., 6)`` -> world axis ``(s_hat (..., 3) unit, q (..., 3) m)``."""
     s = out[..., :3] / jnp.maximum(jnp.linalg.norm(out[..., :3], axis=-1, keepdims=True), 1e-9)
     return s, out[..., 3:] * scale[..., None] + centroid

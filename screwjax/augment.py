@@ -70,7 +70,7 @@ def rot_axis(axis: Array, angle: Array) -> Array:
     return jnp.eye(3, dtype=k.dtype) + jnp.sin(angle) * K + (1 - jnp.cos(angle)) * (K @ K)
 
 
-def random_transform(key: Array, cfg: AugmentConfig):
+def random_transform(key: Array, cfg: AugmentConfig) -> tuple[Array, Array, Array]:
     """Draw ``(R (3, 3), t (3,) m, k ())``: tilt @ yaw rotation, translation, scale."""
     k_yaw, k_dir, k_tilt, k_t, k_sp, k_s = jax.random.split(key, 6)
     yaw = (jax.random.uniform(k_yaw) - 0.5) * cfg.yaw_range
@@ -85,7 +85,8 @@ def random_transform(key: Array, cfg: AugmentConfig):
     return R, t, k
 
 
-def apply_transform(R: Array, t: Array, k: Array, center: Array, cloud: Array, s_hat: Array, q: Array):
+def apply_transform(R: Array, t: Array, k: Array, center: Array, cloud: Array, s_hat: Array,
+                    q: Array) -> tuple[Array, Array, Array]:
     """Apply ``p -> center + t + k R (p - center)`` to ``cloud (N, 3)`` and the axis.
 
     Returns ``(cloud' (N, 3), s_hat' (3,), q' (3,))``; directions only rotate.
@@ -95,7 +96,7 @@ def apply_transform(R: Array, t: Array, k: Array, center: Array, cloud: Array, s
 
 
 def augment_example(key: Array, cloud: Array, labels: Array, s_hat: Array, q: Array,
-                    cfg: AugmentConfig = AugmentConfig()):
+                    cfg: AugmentConfig = AugmentConfig()) -> tuple[Array, Array, Array, Array]:
     """Randomly transform one example consistently (see module docstring).
 
     Args: ``cloud (N, 3)`` m, ``labels (N,)`` int, ``s_hat (3,)``, ``q (3,)`` m, world frame.
@@ -113,7 +114,7 @@ def augment_example(key: Array, cloud: Array, labels: Array, s_hat: Array, q: Ar
 
 
 def augment_batch(key: Array, cloud: Array, labels: Array, s_hat: Array, q: Array,
-                  cfg: AugmentConfig = AugmentConfig()):
+                  cfg: AugmentConfig = AugmentConfig()) -> tuple[Array, Array, Array, Array]:
     """``jax.vmap`` of :func:`augment_example` over a batch with one key per sample.
 
     Shapes: ``cloud (B, N, 3)``, ``labels (B, N)``, ``s_hat (B, 3)``, ``q (B, 3)``.
@@ -122,13 +123,14 @@ def augment_batch(key: Array, cloud: Array, labels: Array, s_hat: Array, q: Arra
     return jax.vmap(lambda kk, c, l, s, qq: augment_example(kk, c, l, s, qq, cfg))(keys, cloud, labels, s_hat, q)
 
 
-def subsample(key: Array, cloud: Array, labels: Array, n: int):
+def subsample(key: Array, cloud: Array, labels: Array, n: int) -> tuple[Array, Array]:
     """Random subset of ``n`` distinct points (jit-friendly; ``n <= N`` is static)."""
     idx = jax.random.permutation(key, cloud.shape[0])[:n]
     return cloud[idx], labels[idx]
 
 
-def resample_cloud(key: Array, cloud, labels=None, n: int = 2048, allow_repeat: bool = False):
+def resample_cloud(key: Array, cloud, labels=None, n: int = 2048,
+                   allow_repeat: bool = False) -> Array | tuple[Array, Array]:
     """Resample a cloud to exactly ``n`` points (host-side checks, then JAX sampling).
 
     Args:

@@ -454,7 +454,8 @@ def _task_id(name: str) -> int:
     return sum((i + 1) * ord(c) for i, c in enumerate(name))
 
 
-def make_sampler(setup: TrialSetup, rep: str, cfg: cem.CEMConfig, sigma_n: int = 1024):
+def make_sampler(setup: TrialSetup, rep: str, cfg: cem.CEMConfig,
+                 sigma_n: int = 1024) -> tuple[ScrewSampler | WaypointSampler, cem.CEMConfig, dict]:
     """The sampler and its CEM config for an action representation ``rep``."""
     t, inst = setup.task, setup.instance
     screw = ScrewSampler(t, setup.screw, setup.pose, cfg, inst)

@@ -36,13 +36,16 @@ from __future__ import annotations
 
 import dataclasses
 import functools
-from typing import NamedTuple, Optional, Sequence
+from typing import TYPE_CHECKING, NamedTuple, Optional, Sequence
 
 import jax
 import jax.numpy as jnp
 import numpy as np
 
 from tasks.base import Pose, Task, world_to_sim
+
+if TYPE_CHECKING:  # screwjax.learn imports this module
+    from screwjax.learn import Example
 
 TIAGO_FX, TIAGO_FY = 524.0, 524.5  # pixels at 640x480 (the authors' head camera)
 
@@ -111,7 +114,7 @@ class Observation(NamedTuple):
     depth: np.ndarray
 
 
-def ray_cylinder(size, pnt, vec):
+def ray_cylinder(size: jax.Array, pnt: jax.Array, vec: jax.Array) -> jax.Array:
     """Distance along ``vec`` (unit) from ``pnt`` to a cylinder (local frame, axis z,
     ``size = (radius, half_height)``), or ``inf``. Side and both caps; rays starting
     inside return ``inf`` (a camera is outside the objects)."""
@@ -311,7 +314,7 @@ class DepthCamera:
         return obs
 
 
-def contact_labels(points, g_l, g_r, radius: float):
+def contact_labels(points: jax.Array, g_l: jax.Array, g_r: jax.Array, radius: float) -> jax.Array:
     """Labels ``(n,)``: 1/2 for points within ``radius`` of the surface anchor of ``g_l``/``g_r``
     (the cloud point nearest to the grasp point), the nearer anchor winning; else 0.
     ``points (n, 3)``, ``g_l, g_r (3,)``, same frame (jit-able)."""
@@ -339,7 +342,7 @@ def observe(task: Task, poses: Sequence[Pose] | Pose, instance: int = 0, cfg: Ca
 
 
 def example(task: Task, pose: Pose, s_hat, q, instance: int = 0, cfg: CameraConfig = CameraConfig(),
-            seed: int = 0, grasps: Optional[tuple] = None):
+            seed: int = 0, grasps: Optional[tuple] = None) -> Example:
     """A :class:`screwjax.learn.Example` (world frame of ``pose``): the cloud at ``pose``,
     contact labels from the grasp points (default: the task's true ones) and the axis."""
     from screwjax.learn import Example

@@ -161,8 +161,9 @@ def ask(cfg: CEMConfig, st: CEMState) -> tuple[CEMState, Array]:
     return st.replace(key=key), eps
 
 
-def candidates(cfg: CEMConfig, init: Init, eps: Array):
-    """Perturbations ``(P, D)`` -> axis and grasp arrays ``(P, 3)`` (and pitch ``(P,)``)."""
+def candidates(cfg: CEMConfig, init: Init, eps: Array) -> tuple[Array, Array, Array, Array, Array]:
+    """Perturbations ``(P, D)`` -> ``(s_hat (P, 3) unit, q (P, 3) m, pitch (P,) m/rad, g_l (P, 3) m,
+    g_r (P, 3) m)`` in the frame of ``init``."""
     s = normalize(init.s_hat + eps[:, 0:3])
     if cfg.param == "plucker":
         m = jnp.cross(init.q, init.s_hat) + eps[:, 3:6]

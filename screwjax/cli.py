@@ -6,6 +6,7 @@ import os
 import pathlib
 import sys
 import time
+from typing import NoReturn
 
 
 def setup_jax(cache: bool = True) -> None:
@@ -125,6 +126,7 @@ MATMUL_PRECISIONS = ("default", "high", "highest")
 
 
 def add_precision_arg(p) -> None:
+    """Add ``--matmul-precision`` (one of :data:`MATMUL_PRECISIONS`) to parser ``p``."""
     p.add_argument("--matmul-precision", default="default", choices=MATMUL_PRECISIONS,
                    help="JAX float32 matmul precision for every jit in this run (default: JAX's default, "
                         "TF32 on recent NVIDIA GPUs; see benchmarks/engine_agreement.py)")
@@ -242,6 +244,8 @@ def check_pretrained(parser, args, width_scale: float) -> None:
 
 
 def device_info() -> dict:
+    """What ran a result, for its JSON: jax version, backend, devices, CPU count, machine, Python,
+    and ``XLA_FLAGS`` when set."""
     import jax
     import platform
     info = {"jax": jax.__version__, "backend": jax.default_backend(),
@@ -253,6 +257,8 @@ def device_info() -> dict:
 
 
 def write_json(path, obj) -> pathlib.Path:
+    """Write ``obj`` as indented JSON (numpy scalars and arrays as numbers and lists, NaN as
+    ``null``), creating the parent folder; returns the path."""
     p = pathlib.Path(path)
     p.parent.mkdir(parents=True, exist_ok=True)
     p.write_text(json.dumps(obj, indent=2, default=_default))
@@ -290,12 +296,14 @@ def task_names(parser, names, flag: str = "--tasks", allow_all: bool = True, one
     return list(names)
 
 
-def fail(parser, msg: str):
+def fail(parser, msg: str) -> NoReturn:
     """Exit with a clear argument error (no traceback)."""
     parser.error(msg)
 
 
 class Timer:
+    """``with Timer() as t: ...``; afterwards ``t.dt`` is the wall time in seconds."""
+
     def __enter__(self):
         self.t0 = time.perf_counter()
         return self
@@ -304,5 +312,6 @@ class Timer:
         self.dt = time.perf_counter() - self.t0
 
 
-def eprint(*a):
+def eprint(*a) -> None:
+    """Print to stderr, flushed (progress and warnings, apart from a script's results)."""
     print(*a, file=sys.stderr, flush=True)

@@ -23,11 +23,15 @@ BACKENDS = ("mjx", "c", "auto")
 
 
 class Trace(NamedTuple):
+    """A batch of recorded episodes: the sensors every ``Timing.record_every`` steps."""
+
     sensordata: jax.Array  # (B, R, nsensordata)
     finite: jax.Array  # (B, R) bool
 
 
 def resolve_backend(name: str) -> str:
+    """``mjx`` or ``c`` for a backend name; ``auto`` is MJX on a GPU or TPU, MuJoCo C on a CPU.
+    Raises ``ValueError`` listing the accepted names."""
     if name not in BACKENDS:
         raise ValueError(f"unknown backend {name!r}; accepted: {', '.join(BACKENDS)}")
     if name == "auto":
@@ -233,7 +237,7 @@ def _cached_engine(backend: str, m_id: int, m, timing: Timing, finger_open: floa
     return cls(m, timing, finger_open)
 
 
-def make_engine(backend: str, m, timing: Timing, finger_open: float):
+def make_engine(backend: str, m, timing: Timing, finger_open: float) -> MJXEngine | CEngine:
     """Engine for a compiled ``MjModel`` (cached, so jit compilations are shared)."""
     b = resolve_backend(backend)
     return _cached_engine(b, id(m), m, timing, finger_open)

@@ -168,6 +168,8 @@ def _to_frame(T: Array, s, q):
 
 
 class Controls(NamedTuple):
+    """What the engines apply at one physics step (simulation frame)."""
+
     ctrl: Array  # (nu,) finger targets: [l_fa, l_fb, r_fa, r_fb], m
     mocap_pos: Array  # (nmocap, 3) [obj_base, l_target, r_target]
     mocap_quat: Array  # (nmocap, 4)

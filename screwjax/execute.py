@@ -73,10 +73,13 @@ def _task_engine(task: Task, instance: int, backend: str):
 
 
 def rollout_plans(task: Task, plans: Plan, instance: int = 0, backend: str = "auto") -> Trace:
+    """Roll a batch of plans (fields ``(B, ...)``, simulation frame) out in one engine call."""
     return _task_engine(task, instance, resolve_backend(backend)).rollout(plans)
 
 
 def score(task: Task, trace: Trace, instance: int = 0, use_grasp: bool = True) -> Signals:
+    """What a batch of episodes sensed (fields ``(B,)``), read from their recorded traces;
+    ``use_grasp=False`` leaves the grasp-lost check out (an ablation)."""
     return _scorer(task, instance, use_grasp)(trace.sensordata, trace.finite)
 
 

@@ -862,7 +862,7 @@ class Predictor:
         return tuple(out)
 
 
-def yaw_turned_axes(fwd, clouds: Array, tta: int):
+def yaw_turned_axes(fwd, clouds: Array, tta: int) -> tuple[Array, Array, Array]:
     """Each of ``tta`` yaw turns' prediction, turned back: ``(s (K, B, 3), q (K, B, 3), c (B, 3))``.
 
     Turn ``k`` rotates ``clouds (B, N, 3)`` (m) by ``2 pi k / tta`` about the world z axis

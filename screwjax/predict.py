@@ -49,7 +49,7 @@ def _has_ckpt(d: str) -> bool:
 
 
 @functools.lru_cache(maxsize=16)
-def load(checkpoint_dir: str, net: str = "regression"):
+def load(checkpoint_dir: str, net: str = "regression") -> tuple[learn.Predictor, CameraConfig, int, dict]:
     """``(Predictor, CameraConfig of its training camera, points, meta)`` of ``checkpoint_dir/net`` (cached per path).
 
     Raises ``ValueError`` if there is no such checkpoint.
@@ -68,7 +68,7 @@ def load(checkpoint_dir: str, net: str = "regression"):
 
 
 def predict_axis(checkpoint_dir, task: Task, poses, instance: int = 0, seed: int = 0,
-                 tta: Optional[int] = None):
+                 tta: Optional[int] = None) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Predicted axes for a list of poses: ``(s_hat (B, 3), q (B, 3), clouds (B, n, 3))``, world.
 
     ``tta``: yaw turns of each cloud the prediction is averaged over

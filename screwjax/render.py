@@ -26,7 +26,7 @@ import importlib
 import os
 import pathlib
 import sys
-from typing import Iterator, NamedTuple
+from typing import TYPE_CHECKING, Iterator, NamedTuple
 
 import numpy as np
 
@@ -40,6 +40,9 @@ if ("MUJOCO_GL" not in os.environ and _NO_DISPLAY and sys.platform.startswith("l
 
 import mujoco  # noqa: E402  (after MUJOCO_GL is chosen: mujoco picks its GL context on import)
 
+if TYPE_CHECKING:  # imported lazily below: screwjax.episode pulls in jax
+    from screwjax.episode import Plan
+
 CAMERAS = ("front", "head")
 HINT = ("install OSMesa and select it: `apt-get install -y libosmesa6`, then set "
         "MUJOCO_GL=osmesa PYOPENGL_PLATFORM=osmesa (or MUJOCO_GL=egl on a GPU machine)")
@@ -50,6 +53,8 @@ class RenderUnavailable(RuntimeError):
 
 
 class Frame(NamedTuple):
+    """One rendered picture of an episode."""
+
     step: int  # physics steps done before this picture
     time: float  # s
     image: np.ndarray  # (H, W, 3) uint8
@@ -69,7 +74,7 @@ def _sync_gl_context() -> None:
             raise RenderUnavailable(f"cannot select MUJOCO_GL={want!r}: {e}; {HINT}") from None
 
 
-def make_renderer(model, width: int = 480, height: int = 360):
+def make_renderer(model, width: int = 480, height: int = 360) -> mujoco.Renderer:
     """A ``mujoco.Renderer`` or :class:`RenderUnavailable` with what to install. Close it."""
     _sync_gl_context()
     gl = os.environ.get("MUJOCO_GL", "(unset)")
@@ -130,7 +135,7 @@ def _as_action(action):
     raise TypeError(f"expected a ScrewAction, a Plan or an action dict, got {type(action).__name__}")
 
 
-def episode_plan(task, plan_or_action, pose, instance: int = 0):
+def episode_plan(task, plan_or_action, pose, instance: int = 0) -> Plan:
     """A batch of one :class:`~screwjax.episode.Plan` (fields ``(1, ...)``): for an action
     (world frame) at ``pose``, or the given plan (simulation frame; batched or not)."""
     import jax
@@ -325,7 +330,7 @@ def render_action_video(task, action_dict, pose_dict, path, instance: int = 0, c
 
 def render_still(task, pose=None, path=None, instance: int = 0, action=None, camera: str = "front",
                  width: int = 480, height: int = 360, fraction: float = 0.5, frame: str = "world",
-                 zoom: float = 1.0):
+                 zoom: float = 1.0) -> np.ndarray:
     """One picture of an episode: ``fraction`` of the way through its manipulation phase
     (0 = grasp closed, 1 = last waypoint), with ``action`` (default: the true action at
     ``pose``). ``zoom > 1`` renders ``zoom`` times larger and crops ``width x height``

@@ -58,7 +58,7 @@ def prismatic_twist(s_hat: ArrayLike) -> Array:
     return jnp.concatenate([jnp.zeros_like(s), s], -1)
 
 
-def twist_to_screw(xi: ArrayLike):
+def twist_to_screw(xi: ArrayLike) -> tuple[Array, Array, Array, Array]:
     """Exponential coordinates ``xi = S theta`` -> ``(s_hat, q, h, theta)`` (Lynch & Park 3.3.3).
 
     For ``|omega| > 0``: ``s = omega/|omega|``, ``theta = |omega|``, ``h = s.v/theta``,
@@ -77,7 +77,7 @@ def twist_to_screw(xi: ArrayLike):
     return s, q, h, t
 
 
-def plucker(s_hat: ArrayLike, q: ArrayLike):
+def plucker(s_hat: ArrayLike, q: ArrayLike) -> tuple[Array, Array]:
     """Plücker coordinates ``(s_hat, m = q x s_hat)`` of the line through ``q`` along ``s_hat``."""
     s = jnp.asarray(s_hat)
     return s, jnp.cross(jnp.asarray(q, s.dtype), s)
@@ -96,7 +96,7 @@ def closest_point_to(s_hat: ArrayLike, q: ArrayLike, p: ArrayLike) -> Array:
     return q + jnp.sum(d * s, -1, keepdims=True) * s
 
 
-def transform_axis(T: ArrayLike, s_hat: ArrayLike, q: ArrayLike):
+def transform_axis(T: ArrayLike, s_hat: ArrayLike, q: ArrayLike) -> tuple[Array, Array]:
     """Express the line ``(s_hat, q)`` given in frame B in frame A, with ``T = T_AB``."""
     T = jnp.asarray(T)
     R, p = T[..., :3, :3], T[..., :3, 3]
@@ -209,7 +209,7 @@ def validate_axis(s_hat, q, name: str = "axis") -> None:
 
 
 
-def perturb_axis(s_hat, q, deg: float, cm: float, rng: np.random.Generator):
+def perturb_axis(s_hat, q, deg: float, cm: float, rng: np.random.Generator) -> tuple[np.ndarray, np.ndarray]:
     """Rotate ``s_hat`` by ``deg`` degrees about a random axis normal to it and shift ``q``
     by ``cm`` centimetres in a random direction normal to ``s_hat`` (host side, numpy).
 

@@ -184,6 +184,7 @@ def population_sharding(mesh: Mesh) -> NamedSharding:
 
 
 def replicated(mesh: Mesh) -> NamedSharding:
+    """Every array whole on every device of ``mesh``."""
     return NamedSharding(mesh, PS())
 
 
@@ -245,7 +246,7 @@ Must work for any batch ``B`` (it sees ``Pp / n`` rows per device) and treat row
 
 def make_epoch(cfg: cem.CEMConfig, evaluate: Evaluate, mesh: Optional[Mesh] = None,
                n_args: int = 0, pad_fill: Optional[Callable[[cem.CEMState, Array], Array]] = None,
-               return_padded: bool = False):
+               return_padded: bool = False) -> Callable:
     """One CEM epoch ``(state, *args) -> (state, eps (P, D), signals (P,))`` as one jit call.
 
     Args:

@@ -5,6 +5,10 @@
 from __future__ import annotations
 
 import importlib
+from typing import TYPE_CHECKING
+
+if TYPE_CHECKING:  # a task's module is imported on first use
+    from tasks.base import Task
 
 TASKS = ("open_bottle", "close_laptop", "insert_roll", "close_zipper", "stir", "cut")
 _CLASSES = {"open_bottle": "OpenBottle", "close_laptop": "CloseLaptop", "insert_roll": "InsertRoll",
@@ -24,7 +28,7 @@ def available_tasks() -> tuple[str, ...]:
     return tuple(out)
 
 
-def get_task(name: str):
+def get_task(name: str) -> Task:
     """The task called ``name``; raises ``ValueError`` listing the accepted names."""
     if name not in TASKS:
         raise ValueError(f"unknown task {name!r}; accepted: {', '.join(TASKS)}")

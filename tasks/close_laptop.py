@@ -75,6 +75,11 @@ def _ry(a: float) -> np.ndarray:
 
 
 class CloseLaptop(Task):
+    """The ``close_laptop`` task: close a laptop's lid while the left hand holds its base.
+
+    Scene, success, thresholds and how a wrong axis fails: the module docstring.
+    """
+
     name = "close_laptop"
     kind = "revolute"
     theta_total = 1.7  # rad, close ~97 deg (the lid lags the hand by ~4 deg at the end)

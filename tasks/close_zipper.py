@@ -71,6 +71,12 @@ PINCH_DOWN = 0.014  # m, right pinch point below the tab's top
 
 
 class CloseZipper(Task):
+    """The ``close_zipper`` task: pull a zipper's slider along its track, the left hand holding
+    the jacket's bottom.
+
+    Scene, success, thresholds and how a wrong axis fails: the module docstring.
+    """
+
     name = "close_zipper"
     kind = "prismatic"
     theta_total = THETA

@@ -82,6 +82,12 @@ R_LEFT = np.array([[0, 1, 0], [1, 0, 0], [0, 0, -1]], float)  # left: from above
 
 
 class Cut(Task):
+    """The ``cut`` task: press a scraper knife down through a block of clay held by the left
+    hand.
+
+    Scene, success, thresholds and how a wrong axis fails: the module docstring.
+    """
+
     name = "cut"
     kind = "prismatic"
     theta_total = 0.072  # m: 58 mm of clay under the notch + ~2 cm the impedance hand lags behind

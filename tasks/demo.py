@@ -72,6 +72,7 @@ def simulated_demo(task: Task, pose: Pose, noise_level: int, rng: np.random.Gene
 
 
 def lie_np(R, p) -> np.ndarray:
+    """The ``(4, 4)`` homogeneous transform of rotation ``R (3, 3)`` and translation ``p (3,)`` m."""
     T = np.eye(4)
     T[:3, :3], T[:3, 3] = R, p
     return T

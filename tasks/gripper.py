@@ -79,12 +79,15 @@ def hand_body(p: str, pos: str = "0 0 0.5", quat: str = "1 0 0 0", rgba: str = "
 
 
 def hand_equalities(p: str) -> str:
+    """MJCF ``<equality>`` entry of hand ``p`` (``l`` or ``r``): the weld of its wrist to its mocap
+    target that acts as the impedance controller."""
     return (f'<weld name="{p}_impedance" body1="{p}_wrist" body2="{p}_target" '
             f'solref="{WELD_SOLREF[0]} {WELD_SOLREF[1]}" solimp="{WELD_IMPEDANCE} {WELD_IMPEDANCE} 0.001" '
             f'torquescale="{WELD_TORQUESCALE}"/>')
 
 
 def hand_actuators(p: str) -> str:
+    """MJCF ``<actuator>`` entries of hand ``p`` (``l`` or ``r``): a position servo per finger."""
     return "\n".join(
         f'<position name="{p}_{f}" joint="{p}_{f}" kp="{FINGER_KP}" ctrlrange="0 {FINGER_RANGE}" '
         f'forcerange="-{FINGER_FORCE} {FINGER_FORCE}"/>' for f in ("fa", "fb"))

@@ -67,6 +67,11 @@ EDGE_IN = 0.015  # m, right pinch point ahead of the roll's rear end
 
 
 class InsertRoll(Task):
+    """The ``insert_roll`` task: push a paper roll into a box held by the left hand.
+
+    Scene, success, thresholds and how a wrong axis fails: the module docstring.
+    """
+
     name = "insert_roll"
     kind = "prismatic"
     theta_total = THETA

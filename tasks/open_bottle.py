@@ -39,6 +39,11 @@ R_TOP = np.array([[-1, 0, 0], [0, 1, 0], [0, 0, -1]], float)  # approach downwar
 
 
 class OpenBottle(Task):
+    """The ``open_bottle`` task: twist a threaded cap off a bottle held by the left hand.
+
+    Scene, success, thresholds and how a wrong axis fails: the module docstring.
+    """
+
     name = "open_bottle"
     kind = "revolute"
     theta_total = 4.0  # rad, the authors' 0 -> 4.0 rad in 0.2 rad steps

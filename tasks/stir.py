@@ -92,6 +92,11 @@ def _geometry(p: dict) -> dict:
 
 
 class Stir(Task):
+    """The ``stir`` task: stir a pot with a ladle held by the right hand.
+
+    Scene, success, thresholds and how a wrong axis fails: the module docstring.
+    """
+
     name = "stir"
     kind = "revolute3d"
     theta_total = float(2 * np.pi)  # rad: one full turn of the bowl around the pot

@@ -28,7 +28,7 @@ CONTACT_WINDOW_PX = 40  # contact test looks this far (px) around each fingertip
 
 def fit_plane_ransac(points: np.ndarray, rng: np.random.Generator, n_iter: int = 300,
                      thresh: float = PLANE_THRESH_M, up: Optional[np.ndarray] = None,
-                     max_tilt_deg: float = MAX_TILT_DEG):
+                     max_tilt_deg: float = MAX_TILT_DEG) -> tuple[np.ndarray, float, np.ndarray]:
     """Dominant plane ``n . p + d = 0`` of ``points (N, 3)`` by RANSAC, then least squares.
 
     Args:

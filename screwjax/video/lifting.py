@@ -51,7 +51,8 @@ def transform_points(T: np.ndarray, p: np.ndarray) -> np.ndarray:
     return p @ T[:3, :3].T + T[:3, 3]
 
 
-def depth_to_points(depth: np.ndarray, K: np.ndarray, mask: Optional[np.ndarray] = None):
+def depth_to_points(depth: np.ndarray, K: np.ndarray,
+                    mask: Optional[np.ndarray] = None) -> tuple[np.ndarray, np.ndarray]:
     """Depth ``(H, W)`` m -> camera points ``(N, 3)`` m and their pixel indices ``(N, 2)`` (row, col).
 
     Only valid (finite, > 0) pixels, and only those inside ``mask (H, W)`` when given.

@@ -84,7 +84,7 @@ def fixed_reference(P: np.ndarray) -> np.ndarray:
     return np.broadcast_to(M, P.shape).copy()
 
 
-def axis_to_base(P: np.ndarray, s: np.ndarray, q: np.ndarray):
+def axis_to_base(P: np.ndarray, s: np.ndarray, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Axis ``(s, q)`` fixed in a hand's frame -> base frame, using every pose ``P (N, 4, 4)``.
 
     The joint's axis is fixed relative to both hands, so each frame ``k`` maps it to the same
