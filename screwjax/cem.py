@@ -58,6 +58,8 @@ class CEMConfig:
     use_wrench: bool = True  # mean-wrench tie-break (Table IV ablation when False)
 
     def validate(self) -> "CEMConfig":
+        """``self`` if every setting is in range, else ``ValueError`` naming the setting, its value
+        and what is accepted (before anything compiles)."""
         if self.population < 1:
             raise ValueError(f"population must be >= 1, got {self.population}")
         if not 1 <= self.elites <= self.population:
@@ -78,15 +80,18 @@ class CEMConfig:
 
     @property
     def dim(self) -> int:
+        """``D``, the perturbation's length: ``s_hat`` 3, ``q`` (or ``m``) 3, pitch 1, grasps 6."""
         return 6 + (1 if self.explore_pitch else 0) + (6 if self.explore_grasp else 0)
 
     def sigma0(self) -> Array:
+        """The first epoch's spreads ``(D,)``, in the units of the class docstring."""
         s = [self.sigma_s] * 3 + [self.sigma_q] * 3
         s += [self.sigma_h] if self.explore_pitch else []
         s += [self.sigma_g] * 6 if self.explore_grasp else []
         return jnp.asarray(s, jnp.float32)
 
     def floors(self) -> Array:
+        """The spreads' lower bounds ``(D,)`` (the pitch's and grasps' a tenth of their first spread)."""
         f = [self.floor_s] * 3 + [self.floor_q] * 3
         f += [0.1 * self.sigma_h] if self.explore_pitch else []
         f += [0.1 * self.sigma_g] * 6 if self.explore_grasp else []

@@ -122,6 +122,7 @@ class MJXEngine:
         return sd, ok
 
     def rollout(self, plans: Plan) -> Trace:
+        """Roll out plans ``(B, ...)`` (simulation frame) in one jit call (compiled per batch size)."""
         sd, ok = self._run(plans)
         return Trace(sd, ok)
 
@@ -208,6 +209,7 @@ class CEngine:
         return qpos.astype(np.float64), ctrl.astype(np.float64)
 
     def rollout(self, plans: Plan) -> Trace:
+        """Roll out plans ``(B, ...)`` (simulation frame) with ``mujoco.rollout`` on ``nthread`` threads."""
         mj, m, tm = self.mujoco, self.m, self.timing
         qpos, ctrl = self.controls(plans)
         B = qpos.shape[0]

@@ -55,14 +55,17 @@ class Timing:
 
     @property
     def manip_start(self) -> int:
+        """The physics step at which the manipulation (waypoint 0) starts."""
         return self.approach + self.close
 
     @property
     def nstep(self) -> int:
+        """Physics steps in an episode."""
         return self.manip_start + self.settle * self.waypoints
 
     @property
     def nrecord(self) -> int:
+        """``R``, the sensor records in an episode's trace."""
         return self.nstep // self.record_every
 
     def record_waypoint(self) -> np.ndarray:

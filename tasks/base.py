@@ -15,7 +15,7 @@ from __future__ import annotations
 
 import dataclasses
 import functools
-from typing import Any, Callable
+from typing import TYPE_CHECKING, Any, Callable
 
 import jax.numpy as jnp
 import numpy as np
@@ -24,6 +24,9 @@ from screwjax.episode import Timing
 from screwjax.reward import SensorLayout, Thresholds
 from screwjax.screw import ScrewAction
 from tasks import gripper
+
+if TYPE_CHECKING:  # imported where a model is built
+    import mujoco
 
 # Workspace: grasp points must lie in this box (world frame, m) or the action is refused.
 WORKSPACE_LO = np.array([-0.2, -0.6, 0.0])
@@ -39,6 +42,7 @@ class Pose:
     yaw: float = 0.0
 
     def matrix(self) -> np.ndarray:
+        """``T_world_object`` ``(4, 4)``: rotation by ``yaw`` about z, translation ``(x, y, 0)`` m."""
         c, s = np.cos(self.yaw), np.sin(self.yaw)
         T = np.eye(4)
         T[:3, :3] = [[c, -s, 0], [s, c, 0], [0, 0, 1]]
@@ -46,6 +50,7 @@ class Pose:
         return T
 
     def quat(self) -> np.ndarray:
+        """The yaw as a unit quaternion ``(4,)`` (w, x, y, z; MuJoCo's order)."""
         return np.array([np.cos(self.yaw / 2), 0.0, 0.0, np.sin(self.yaw / 2)])
 
 
@@ -79,6 +84,8 @@ class Task:
 
     # ----- to implement -------------------------------------------------------------
     def object_parts(self, p: dict) -> ObjectParts:
+        """The object's MJCF for instance parameters ``p`` (one entry of ``instances``), in the
+        object frame (the mocap body ``obj_base``; metres)."""
         raise NotImplementedError
 
     def true_action_local(self, p: dict) -> ScrewAction:
@@ -99,12 +106,14 @@ class Task:
 
     # ----- provided -------------------------------------------------------------------
     def params(self, instance: int = 0) -> dict:
+        """A copy of instance ``instance``'s parameters; raises ``ValueError`` naming the valid range."""
         if not 0 <= instance < len(self.instances):
             raise ValueError(f"task {self.name!r} has instances 0..{len(self.instances) - 1}, "
                              f"got {instance}")
         return dict(self.instances[instance])
 
     def xml(self, instance: int = 0) -> str:
+        """The whole scene's MJCF (table, both hands, the object at the origin, solver caps)."""
         parts = self.object_parts(self.params(instance))
         return gripper.scene_xml(self.name, parts.body, parts.pairs, parts.equality, parts.sensors,
                                  solver=self.solver_caps)
@@ -121,23 +130,28 @@ class Task:
         return self.solver_iterations or gripper.SOLVER_ITERATIONS
 
     @functools.lru_cache(maxsize=None)
-    def model(self, instance: int = 0):
+    def model(self, instance: int = 0) -> "mujoco.MjModel":
+        """The compiled scene of ``instance`` (cached: the engines' compilations key on it)."""
         import mujoco
         return mujoco.MjModel.from_xml_string(self.xml(instance))
 
     @functools.lru_cache(maxsize=None)
     def layout(self, instance: int = 0) -> SensorLayout:
+        """Where the F/T, grasp and object sensors sit in ``sensordata``."""
         return SensorLayout.from_model(self.model(instance), self.obj_sensors)
 
     def success_fn(self, instance: int = 0) -> Callable:
+        """:meth:`success` with instance ``instance``'s parameters bound: ``(R, n_obj) -> (R,)``."""
         p = self.params(instance)
         return lambda obj: self.success(obj, p)
 
     def progress_fn(self, instance: int = 0) -> Callable:
+        """:meth:`progress` with instance ``instance``'s parameters bound: ``(R, n_obj) -> (R,)``."""
         p = self.params(instance)
         return lambda obj: self.progress(obj, p)
 
     def sample_pose(self, rng: np.random.Generator) -> Pose:
+        """A uniform object pose in ``pose_range`` (x, y in metres, yaw in radians)."""
         r = self.pose_range
         return Pose(*(float(rng.uniform(*r[k])) for k in ("x", "y", "yaw")))
 
@@ -146,7 +160,8 @@ class Task:
         a = self.true_action_local(self.params(instance))
         return transform_action(a, pose.matrix())
 
-    def grasp_rotations(self, pose: Pose = Pose(), instance: int = 0):
+    def grasp_rotations(self, pose: Pose = Pose(), instance: int = 0) -> tuple[np.ndarray, np.ndarray]:
+        """The hands' orientations ``(R_l, R_r)`` ``(3, 3)`` in the world frame for an object at ``pose``."""
         R_l, R_r = self.grasp_rotations_local(self.params(instance))
         Rz = pose.matrix()[:3, :3]
         return Rz @ R_l, Rz @ R_r
@@ -189,6 +204,7 @@ class Task:
         return self._what_if(self.thresholds, None if caps == gripper.SOLVER_ITERATIONS else caps)
 
     def describe(self) -> dict[str, Any]:
+        """The task's settings for a result's JSON (name, kind, travel, thresholds, instances, caps)."""
         d = {"name": self.name, "kind": self.kind, "theta_total": self.theta_total,
              "thresholds": dataclasses.asdict(self.thresholds),
              "instances": list(self.instances)}
