@@ -80,10 +80,12 @@ class PointNetConfig:
             raise ValueError("a regression PointNet predicts (s_hat, q): num_outputs must be 6")
 
     def to_dict(self) -> dict:
+        """JSON-ready settings (stored in a checkpoint's metadata)."""
         return dataclasses.asdict(self)
 
     @classmethod
     def from_dict(cls, d: dict) -> "PointNetConfig":
+        """The inverse of :meth:`to_dict` (JSON lists back to tuples)."""
         d = dict(d)
         for k in ("point_widths", "head_widths", "tnet_point_widths", "tnet_head_widths"):
             if k in d:

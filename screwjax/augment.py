@@ -49,6 +49,7 @@ class AugmentConfig:
     jitter_clip: float = 0.005
 
     def to_dict(self) -> dict:
+        """JSON-ready settings (stored with a training config)."""
         return dataclasses.asdict(self)
 
 

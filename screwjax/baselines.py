@@ -103,16 +103,20 @@ class WaypointCEMConfig(cem.CEMConfig):
 
     @property
     def dim(self) -> int:
+        """``D = 6 K`` for ``K`` waypoints."""
         return 6 * self.waypoints
 
-    def sigma0(self):
+    def sigma0(self) -> jax.Array:
+        """The first epoch's spreads ``(6 K,)``: ``sigma_rot`` rad, then ``sigma_pos`` m, per waypoint."""
         return jnp.tile(jnp.asarray([self.sigma_rot] * 3 + [self.sigma_pos] * 3, jnp.float32),
                         self.waypoints)
 
-    def floors(self):
+    def floors(self) -> jax.Array:
+        """The spreads' lower bounds ``(6 K,)``: ``floor_frac`` of :meth:`sigma0`."""
         return self.floor_frac * self.sigma0()
 
     def validate(self) -> "WaypointCEMConfig":
+        """The screw CEM's checks, then the waypoint settings' (``ValueError`` naming the setting)."""
         super().validate()
         if self.waypoints < 1:
             raise ValueError(f"waypoints must be >= 1, got {self.waypoints}")
@@ -159,11 +163,12 @@ class ScrewSampler:
             h=jnp.asarray(self.init.h, jnp.float32), g_l=jnp.asarray(self.init.g_l, jnp.float32),
             g_r=jnp.asarray(self.init.g_r, jnp.float32)))
 
-    def axes(self, eps):
+    def axes(self, eps) -> tuple[jax.Array, jax.Array, jax.Array, jax.Array, jax.Array]:
         """``(s_hat, q, h, g_l, g_r)`` of the candidates (world frame)."""
         return cem.candidates(self.cfg, self._ini, jnp.asarray(eps, jnp.float32))
 
     def plans(self, eps) -> Plan:
+        """Plans ``(P, ...)`` (simulation frame) for perturbations ``eps (P, D)``."""
         return _screw_plans(self.cfg, self.init.kind, float(self.task.theta_total), self.task.timing,
                             self._ini, jnp.asarray(eps, jnp.float32), self._consts)
 
@@ -187,6 +192,7 @@ class WaypointSampler:
     cfg: WaypointCEMConfig
 
     def plans(self, eps) -> Plan:
+        """Plans ``(P, ...)`` (simulation frame) for perturbations ``eps (P, 6 K)``."""
         return _perturb_waypoints(self.base, jnp.asarray(eps, jnp.float32))
 
 

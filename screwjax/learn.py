@@ -437,11 +437,13 @@ class TrainConfig:
             raise ValueError(f"encoder_lr_scale must be a finite number >= 0, got {self.encoder_lr_scale}")
 
     def to_dict(self) -> dict:
+        """JSON-ready settings (stored in a checkpoint's metadata)."""
         d = dataclasses.asdict(self)
         return d
 
     @classmethod
     def from_dict(cls, d: dict) -> "TrainConfig":
+        """The inverse of :meth:`to_dict`."""
         d = dict(d)
         d["augment"] = aug.AugmentConfig(**d.get("augment", {}))
         return cls(**d)
@@ -502,6 +504,7 @@ class Trainer:
 
     # -- state ---------------------------------------------------------------------
     def init_state(self) -> TrainState:
+        """Step 0: the network's initial parameters (seeded), a fresh optimiser state and PRNG key."""
         p = self._init_params
         return TrainState(jnp.zeros((), jnp.int32), jax.random.PRNGKey(self.cfg.seed + 1), p, self._init_rest,
                           self.tx.init(p))
@@ -624,6 +627,7 @@ class Trainer:
 
     # -- checkpoints -------------------------------------------------------------------
     def meta(self, state: TrainState, extra: Optional[dict] = None) -> dict:
+        """A checkpoint's metadata: format, step, both configs, the loss history, ``extra``."""
         return dict(format=CHECKPOINT_FORMAT, step=int(state.step), model_config=self.model_cfg.to_dict(),
                     train_config=self.cfg.to_dict(), losses=list(self.history[: int(state.step)]),
                     **(extra or {}))
@@ -807,7 +811,7 @@ class Predictor:
         """Whether the net was trained with yaw augmentation over the full circle (TTA allowed)."""
         return self.trained_yaw_range >= 2 * math.pi - 1e-6
 
-    def axes(self, clouds: Array, tta: int = 1):
+    def axes(self, clouds: Array, tta: int = 1) -> tuple[Array, Array]:
         """Regression: ``(s_hat (B, 3) unit, q (B, 3) m)`` in the clouds' frame.
 
         ``tta > 1``: test-time augmentation over the training augmentation's yaw group. Each
@@ -821,7 +825,8 @@ class Predictor:
         """
         return self.axes_and_unturned(clouds, tta)[0]
 
-    def axes_and_unturned(self, clouds: Array, tta: int = 1):
+    def axes_and_unturned(self, clouds: Array,
+                          tta: int = 1) -> tuple[tuple[Array, Array], tuple[Array, Array]]:
         """``((s_hat, q), (s_hat_0, q_0))``: :meth:`axes` with ``tta`` turns and the unturned
         prediction (k = 0) from the same forward pass, each ``(B, 3)`` in the clouds' frame
         (unit, m); with ``tta = 1`` both are the one plain prediction. Evaluation reports both
@@ -846,10 +851,10 @@ class Predictor:
                              f"augmentation over {math.degrees(self.trained_yaw_range):.0f} deg only; use tta=1")
         return int(tta)
 
-    def contacts(self, clouds: Array):
-        """Segmentation: labels ``(B, N)`` and predicted grasp points ``g_l, g_r (B, 3)`` m
-        (mean of the points of each class) with ``valid_l, valid_r (B,)`` (False: no point
-        of that class was predicted, and the grasp point is the cloud centroid)."""
+    def contacts(self, clouds: Array) -> tuple[Array, Array, Array, Array, Array]:
+        """Segmentation: ``(labels (B, N), g_l (B, 3) m, valid_l (B,), g_r (B, 3) m, valid_r (B,))``;
+        a grasp point is the mean of the points of its class, and ``valid`` False means no point
+        of that class was predicted (the grasp point is then the cloud centroid)."""
         clouds = jnp.asarray(clouds, jnp.float32)
         logp, c, _ = self._fwd(clouds)
         lab = jnp.argmax(logp, -1)

@@ -61,6 +61,8 @@ class SensorLayout:
 
     @staticmethod
     def from_model(m, obj_sensors: tuple[str, ...]) -> "SensorLayout":
+        """The columns of a scene's sensors in ``MjModel`` ``m``; ``obj_sensors`` are the task's object
+        sensors, in the order its ``success`` and ``progress`` read them."""
         import mujoco
 
         def cols(*names):

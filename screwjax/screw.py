@@ -150,7 +150,8 @@ class ScrewAxis:
             return prismatic_twist(self.s_hat)
         return screw_to_twist(self.s_hat, self.q, self.h)
 
-    def plucker(self):
+    def plucker(self) -> tuple[Array, Array]:
+        """``(s_hat, m = q x s_hat)``: the axis line's Plücker coordinates (unit, m)."""
         return plucker(self.s_hat, self.q)
 
 
@@ -178,6 +179,7 @@ class ScrewAction:
 
     @property
     def axis(self) -> ScrewAxis:
+        """The action's screw axis without its grasp points."""
         return ScrewAxis(self.s_hat, self.q, self.h, self.kind)
 
     def to_dict(self) -> dict:
@@ -189,6 +191,8 @@ class ScrewAction:
 
     @classmethod
     def from_dict(cls, d: dict) -> "ScrewAction":
+        """The inverse of :meth:`to_dict` (``s_hat`` renormalised, ``h`` 0 if absent); raises
+        ``ValueError`` for an unknown ``kind``."""
         kind_code(d["kind"])
         return cls(g_l=jnp.asarray(d["g_l"], jnp.float32), g_r=jnp.asarray(d["g_r"], jnp.float32),
                    s_hat=normalize(jnp.asarray(d["s_hat"], jnp.float32)),
