@@ -66,10 +66,14 @@ class CEMConfig:
             raise ValueError(f"elites must be in 1..population ({self.population}), got {self.elites}")
         if self.epochs < 1:
             raise ValueError(f"epochs must be >= 1, got {self.epochs}")
-        for k in ("sigma_s", "sigma_q", "sigma_h", "sigma_g", "floor_s", "floor_q"):
+        # Upper bounds: a spread of 2 per component of a unit direction already covers every
+        # direction, and 1 m (or 1 m/rad of pitch) more than any scene; larger values (1e39 is
+        # inf in float32) only mean a typo.
+        for k, top, unit in (("sigma_s", 2.0, ""), ("floor_s", 2.0, ""), ("sigma_q", 1.0, " m"),
+                             ("floor_q", 1.0, " m"), ("sigma_g", 1.0, " m"), ("sigma_h", 1.0, " m/rad")):
             v = getattr(self, k)
-            if not (v >= 0) or v != v:
-                raise ValueError(f"{k} must be a non-negative number, got {v}")
+            if not 0 <= v <= top:
+                raise ValueError(f"{k} must be a number in [0, {top:g}]{unit}, got {v}")
         if not 0.0 < self.smoothing <= 1.0:
             raise ValueError(f"smoothing must be in (0, 1], got {self.smoothing}")
         if self.elite_pool not in ("all", "epoch"):
@@ -190,7 +194,12 @@ def candidates(cfg: CEMConfig, init: Init, eps: Array) -> tuple[Array, Array, Ar
 
 def tell(cfg: CEMConfig, st: CEMState, eps: Array, waypoints: Array, mean_wrench: Array,
          failure: Array) -> CEMState:
-    """Rank this epoch's episodes (with the archive if ``elite_pool="all"``) and refit."""
+    """Rank this epoch's episodes (with the archive if ``elite_pool="all"``) and refit.
+
+    ``eps`` ``(P, D)`` are the epoch's perturbations, ``waypoints`` / ``mean_wrench`` (N) /
+    ``failure`` ``(P,)`` their episodes' signals. Diverged episodes (``FAIL_NAN``) never enter
+    the refit. The archive holds ``cfg.epochs`` epochs: call at most that many times per state.
+    """
     cost = rank_key(waypoints, mean_wrench, failure, cfg.use_wrench)
     P = cfg.population
     start = st.epoch * P
@@ -203,13 +212,24 @@ def tell(cfg: CEMConfig, st: CEMState, eps: Array, waypoints: Array, mean_wrench
     # Stable sort: equal costs keep their order (earlier episodes first).
     order = jnp.argsort(pool_cost, stable=True)[: cfg.elites]
     elite = pool_eps[order]
-    mu = jnp.mean(elite, 0)
-    std = jnp.std(elite, 0)
+    # Diverged rollouts (cost +inf) rank last but still fill the elite set when fewer than
+    # `elites` episodes are finite; only the finite ones may move the distribution. The
+    # all-finite case keeps the plain mean / std (bitwise the same as without the mask).
+    valid = jnp.isfinite(pool_cost[order])
+    n = jnp.sum(valid)
+    wgt = (valid / jnp.maximum(n, 1)).astype(elite.dtype)[:, None]
+    mu_v = jnp.sum(wgt * elite, 0)
+    std_v = jnp.sqrt(jnp.sum(wgt * (elite - mu_v) ** 2, 0))
+    every = n == cfg.elites
+    mu = jnp.where(every, jnp.mean(elite, 0), mu_v)
+    std = jnp.where(every, jnp.std(elite, 0), std_v)
     sigma = jnp.maximum(cfg.floors(), cfg.smoothing * std + (1.0 - cfg.smoothing) * st.sigma)
-    ok = jnp.all(jnp.isfinite(mu)) & jnp.all(jnp.isfinite(sigma))
-    # A non-finite refit (all candidates NaN) keeps the old distribution.
-    mu = jnp.where(ok, mu, st.mu)
-    sigma = jnp.where(ok, sigma, st.sigma)
+    # No finite episode: keep the distribution; too few for a spread (one of several elites):
+    # move the mean, keep sigma. Non-finite perturbations themselves also keep the old one.
+    ok_mu = (n >= 1) & jnp.all(jnp.isfinite(mu))
+    ok_sigma = ok_mu & (n >= min(2, cfg.elites)) & jnp.all(jnp.isfinite(sigma))
+    mu = jnp.where(ok_mu, mu, st.mu)
+    sigma = jnp.where(ok_sigma, sigma, st.sigma)
     return st.replace(epoch=st.epoch + 1, mu=mu, sigma=sigma, archive_eps=a_eps, archive_cost=a_cost)
 
 

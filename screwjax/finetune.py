@@ -21,6 +21,7 @@ from screwjax.engines import make_engine, resolve_backend
 from screwjax.episode import FAILURES
 from screwjax.execute import _plans, _scorer
 from screwjax.metrics import axis_angle_error_deg, line_distance
+from screwjax.reward import rank_key
 from screwjax.screw import ScrewAction
 from tasks import gripper
 from tasks.base import Pose, Task, world_to_sim
@@ -142,8 +143,9 @@ def run_trial(task: Task, init: ScrewAction, pose: Pose, cfg: cem.CEMConfig, key
         st, eps, sig = step(st, ini, consts)
         sig = jax.tree.map(np.asarray, sig)
         s, q, h, gl, gr = jax.tree.map(np.asarray, cem.candidates(cfg, ini, jnp.asarray(eps)))
-        order = np.lexsort((np.nan_to_num(sig.mean_wrench, nan=1e9, posinf=1e9), -sig.waypoints))
-        i_best = int(order[0])
+        # The epoch's best as CEM ranks it (a diverged rollout ranks last, however far it got).
+        i_best = int(np.argmin(np.asarray(rank_key(sig.waypoints, sig.mean_wrench, sig.failure,
+                                                   cfg.use_wrench))))
         ang, cm = axis_errors(task, s[i_best], q[i_best], pose, instance)
         mean_s, mean_q = (np.asarray(x)[0] for x in cem.candidates(cfg, ini, st.mu[None])[:2])
         ang_mu, cm_mu = axis_errors(task, mean_s, mean_q, pose, instance)

@@ -129,11 +129,13 @@ def episode_signals(trace: Array, finite: Array, lay: SensorLayout, th: Threshol
     K = timing.waypoints
     wp = jnp.asarray(timing.record_waypoint())
     tare = timing.manip_start // timing.record_every - 1
-    safe = jnp.where(finite[:, None], trace, 0.0)
+    # A record with any non-finite value is zeroed: a NaN left in would spread through the
+    # per-waypoint means below and hide an earlier low-force stop.
+    nan_r = ~finite | ~jnp.all(jnp.isfinite(trace), -1)
+    safe = jnp.where(nan_r[:, None], 0.0, trace)
     w = wrench_norm(safe, lay, tare)
     manip = wp >= 0
 
-    nan_r = ~finite | ~jnp.all(jnp.isfinite(trace), -1)
     high_r = manip & (w > th.high_force)
     gap_l = jnp.sum(safe[:, jnp.array(lay.gap_l)], -1)
     gap_r = jnp.sum(safe[:, jnp.array(lay.gap_r)], -1)
@@ -172,14 +174,14 @@ def episode_signals(trace: Array, finite: Array, lay: SensorLayout, th: Threshol
 
 
 def rank_key(waypoints: Array, mean_wrench: Array, failure: Array, use_wrench: bool = True) -> Array:
-    """Scalar cost, lower is better: fewer waypoints first, then higher mean wrench.
+    """Scalar cost ``(P,)``, lower is better: more waypoints first, then lower mean wrench (N).
 
-    NaN rollouts (and any NaN/inf wrench) rank last, as mujoco_mpc maps NaN costs to +inf.
-    ``use_wrench=False`` drops the mean-wrench tie-break (paper Table IV ablation).
+    NaN rollouts (and any NaN/inf wrench) cost +inf and rank last, as mujoco_mpc maps NaN
+    costs to +inf. ``use_wrench=False`` drops the mean-wrench tie-break (paper Table IV ablation).
     """
     w = jnp.clip(jnp.where(jnp.isfinite(mean_wrench), mean_wrench, 1e6), 0.0, 1e6)
     # w / (w + 50) is monotone, in [0, 1), and keeps ~1e-3 resolution between 1 N and 1.1 N
     # in float32, so a tie-break never outweighs one waypoint.
     tie = w / (w + 50.0) if use_wrench else 0.0
     cost = -waypoints.astype(jnp.float32) + tie
-    return jnp.where(failure == FAIL_NAN, jnp.inf, cost)
+    return jnp.where((failure == FAIL_NAN) | ~jnp.isfinite(mean_wrench), jnp.inf, cost)

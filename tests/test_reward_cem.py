@@ -51,6 +51,13 @@ def test_success_and_failures():
     assert s.failure == FAIL_NAN and s.waypoints == 1 and np.isinf(s.mean_wrench)
 
 
+def test_a_nan_record_does_not_hide_an_earlier_low_force_stop():
+    lo = trace(np.where(np.arange(12) >= 8, 0.1, 5.0) * (np.arange(12) >= 4))
+    lo[11, 2] = np.nan  # a non-finite reading in a record the engine flagged finite
+    s = score(lo)
+    assert s.failure == FAIL_LOW and s.waypoints == 2
+
+
 def test_rank_key_ties_and_nan():
     wp = jnp.array([10, 10, 12, 3, 20])
     w = jnp.array([5.0, 4.0, 30.0, 1.0, jnp.nan])
@@ -62,6 +69,9 @@ def test_rank_key_ties_and_nan():
     # A 0.1 N difference still breaks a tie in float32, and never outweighs one waypoint.
     c = np.asarray(rank_key(jnp.array([5, 5, 4]), jnp.array([1.0, 1.1, 0.0]), jnp.zeros(3, int)))
     assert c[0] < c[1] < c[2]
+    # A non-finite wrench ranks last even without a NaN failure code.
+    c = np.asarray(rank_key(jnp.array([10, 9]), jnp.array([jnp.inf, 1.0]), jnp.array([FAIL_HIGH, FAIL_HIGH])))
+    assert c[1] < c[0] == np.inf
 
 
 def test_cem_sampling_statistics():
@@ -110,6 +120,20 @@ def test_cem_elite_refit_and_nan():
     # An all-NaN epoch keeps the distribution finite.
     st3 = cem.tell(cfg, st, jnp.full((6, 6), jnp.nan), wp, w, jnp.full(6, FAIL_NAN))
     assert np.all(np.isfinite(st3.mu)) and np.all(np.isfinite(st3.sigma))
+    # Diverged rollouts have finite perturbations: with none finite the distribution stays put,
+    # with fewer finite than elites only the finite ones refit it.
+    for pool in ("epoch", "all"):
+        cfg = cem.CEMConfig(population=5, elites=3, epochs=2, elite_pool=pool)
+        st = cem.init_state(cfg, jax.random.PRNGKey(1))
+        st, eps = cem.ask(cfg, st)
+        wp5, w5 = jnp.array([4, 4, 9, 9, 9]), jnp.array([1.0, 2.0, jnp.inf, jnp.inf, jnp.inf])
+        none = cem.tell(cfg, st, eps, wp5, w5, jnp.full(5, FAIL_NAN))
+        np.testing.assert_array_equal(none.mu, st.mu)
+        np.testing.assert_array_equal(none.sigma, st.sigma)
+        two = cem.tell(cfg, st, eps, wp5, w5, jnp.array([FAIL_HIGH, FAIL_HIGH, FAIL_NAN, FAIL_NAN, FAIL_NAN]))
+        np.testing.assert_allclose(two.mu, eps[:2].mean(0), rtol=1e-6)
+        want = np.maximum(cfg.floors(), cfg.smoothing * eps[:2].std(0) + (1 - cfg.smoothing) * st.sigma)
+        np.testing.assert_allclose(two.sigma, want, rtol=1e-5)
 
 
 def test_cem_archive_pool():
@@ -128,7 +152,8 @@ def test_cem_archive_pool():
 
 @pytest.mark.parametrize("kw,msg", [(dict(population=0), "population"), (dict(population=3, elites=4), "elites"),
                                     (dict(sigma_q=-1.0), "sigma_q"), (dict(epochs=0), "epochs"),
-                                    (dict(elite_pool="best"), "elite_pool")])
+                                    (dict(elite_pool="best"), "elite_pool"), (dict(sigma_s=1e39), r"sigma_s .*\[0, 2\]"),
+                                    (dict(sigma_q=float("inf")), "sigma_q"), (dict(floor_q=float("nan")), "floor_q")])
 def test_cem_invalid_config(kw, msg):
     with pytest.raises(ValueError, match=msg):
         cem.CEMConfig(**kw).validate()
