@@ -2,7 +2,8 @@
 """How wrong may a screw axis be and still succeed? Success rate against axis error per task.
 
 For each task, at one novel pose: the true axis is rotated by exactly ``a`` degrees about a
-random direction normal to it and (rotational kinds) shifted by exactly ``d`` cm normal to
+random direction normal to it (about its stored point ``q``, or with ``--pivot grasp`` about
+its point nearest the right grasp, where the tilt alone does not move the line at the hand) and (rotational kinds) shifted by exactly ``d`` cm normal to
 it, ``--directions`` random directions per grid cell; every such action is rolled out
 (grasps at the true grasp points) and scored as CEM would score it. Prints per cell the
 success count and the failure modes, writes JSON and a PNG heat map (success fraction over
@@ -30,6 +31,9 @@ def main(argv=None):
     add_grid_args(p, "0,2,4,6,9,12", "0,1,2", 12)
     p.add_argument("--high-force-scale", type=float, default=1.0,
                    help="multiply each task's high_force threshold (a what-if; 1 = the task's own)")
+    p.add_argument("--pivot", default="axis", choices=["axis", "grasp"],
+                   help="the tilt turns the true line about its stored point q (axis, default) or about "
+                        "its point nearest the right grasp (grasp): see screwjax.screw.perturb_axis")
     add_solver_arg(p)
     p.add_argument("--backend", default="c", choices=["c", "mjx", "auto"],
                    help="rollout engine: c (MuJoCo C, default), mjx, auto (MJX on a GPU/TPU, C on a CPU)")
@@ -55,7 +59,7 @@ def main(argv=None):
         task = get_task(name).with_high_force_scale(a.high_force_scale).with_solver(a.solver)
         pose = task.sample_pose(rng)
         true = task.true_action(pose)
-        act, rows = perturbation_grid(true, angles, offsets, a.directions, rng)
+        act, rows = perturbation_grid(true, angles, offsets, a.directions, rng, a.pivot)
         sig_all = jax.tree.map(np.asarray, execute(task, act, [pose] * len(rows), backend=a.backend))
         cells = []
         for i in range(0, len(rows), a.directions):
@@ -97,6 +101,8 @@ def plot(res, angles, offsets, path):
     axes[0][0].set_ylabel("axis shift (cm)")
     solver = res["config"].get("solver")
     what = f"high_force x {res['config']['high_force_scale']:g}" + (f", solver caps {solver[0]},{solver[1]}" if solver else "")
+    if res["config"].get("pivot", "axis") == "grasp":
+        what += ", tilted about the grasp"
     fig.suptitle(f"success fraction vs axis error ({what})", fontsize=10)
     fig.tight_layout()
     fig.savefig(path, dpi=110)

@@ -18,7 +18,7 @@ from jax.typing import ArrayLike
 __all__ = ["axis_angle_error_deg", "line_distance", "offset_at_point", "PARALLEL_EPS"]
 
 # |s1 x s2| below this (i.e. angle below ~1e-6 rad) counts as parallel: the skew-line
-# formula divides by |s1 x s2| and loses all precision there.
+# formula divides by |s1 x s2|, which float32 (about 1e-7 relative) no longer resolves there.
 PARALLEL_EPS = 1e-6
 
 
@@ -31,11 +31,13 @@ def axis_angle_error_deg(s1: ArrayLike, s2: ArrayLike) -> Array:
     """Angle between two axis directions ignoring sign, ``arccos(|s1 . s2|)``, in degrees.
 
     ``s1, s2 (..., 3)`` (any length, normalised here) -> ``(...)`` in ``[0, 90]`` degrees.
+    Computed as ``atan2(|s1 x s2|, |s1 . s2|)``: ``arccos`` near 1 reads small angles low in
+    float32 (0.01 deg as 0, 0.1 deg 3 % low).
     """
     a = _unit(jnp.asarray(s1))
     b = _unit(jnp.asarray(s2, a.dtype))
-    c = jnp.clip(jnp.abs(jnp.sum(a * b, -1)), 0.0, 1.0)
-    return jnp.degrees(jnp.arccos(c))
+    sin = jnp.linalg.norm(jnp.cross(a, b), axis=-1)
+    return jnp.degrees(jnp.arctan2(sin, jnp.abs(jnp.sum(a * b, -1))))
 
 
 def _parallel_distance(s1: Array, q1: Array, q2: Array) -> Array:
@@ -43,10 +45,12 @@ def _parallel_distance(s1: Array, q1: Array, q2: Array) -> Array:
     return jnp.linalg.norm(jnp.cross(s1, q2 - q1), axis=-1)
 
 
-def _skew_distance(s1: Array, m1: Array, s2: Array, m2: Array, cross_norm: Array) -> Array:
-    """Plücker distance of non-parallel lines: ``|s1 . m2 + s2 . m1| / |s1 x s2|``."""
-    recip = jnp.sum(s1 * m2, -1) + jnp.sum(s2 * m1, -1)
-    return jnp.abs(recip) / cross_norm
+def _skew_distance(s1: Array, q1: Array, s2: Array, q2: Array, cross_norm: Array) -> Array:
+    """Distance of non-parallel lines: the reciprocal product ``|s1 . m2 + s2 . m1|`` (with
+    ``m_i = q_i x s_i``) over ``|s1 x s2|``, evaluated as ``|(q2 - q1) . (s1 x s2)| / |s1 x s2|``
+    (the same quantity; subtracting the points first avoids cancelling two terms of size
+    ``|q|``, which costs float32 centimetres between nearly parallel lines)."""
+    return jnp.abs(jnp.sum((q2 - q1) * jnp.cross(s1, s2), -1)) / cross_norm
 
 
 def line_distance(s1: ArrayLike, q1: ArrayLike, s2: ArrayLike, q2: ArrayLike) -> Array:
@@ -62,14 +66,12 @@ def line_distance(s1: ArrayLike, q1: ArrayLike, s2: ArrayLike, q2: ArrayLike) ->
     s2 = _unit(jnp.asarray(s2, dt))
     q1 = jnp.asarray(q1, dt)
     q2 = jnp.asarray(q2, dt)
-    m1 = jnp.cross(q1, s1)
-    m2 = jnp.cross(q2, s2)
     cross_norm = jnp.linalg.norm(jnp.cross(s1, s2), axis=-1)
     parallel = cross_norm < PARALLEL_EPS
     # Double where: the skew branch must not see a zero denominator even when unused.
     safe = jnp.where(parallel, jnp.ones_like(cross_norm), cross_norm)
     return jnp.where(parallel, _parallel_distance(s1, q1, q2),
-                     _skew_distance(s1, m1, s2, m2, safe))
+                     _skew_distance(s1, q1, s2, q2, safe))
 
 
 def offset_at_point(s_est: ArrayLike, q_est: ArrayLike, s_true: ArrayLike, q_true: ArrayLike,

@@ -213,15 +213,25 @@ def validate_axis(s_hat, q, name: str = "axis") -> None:
 
 
 
-def perturb_axis(s_hat, q, deg: float, cm: float, rng: np.random.Generator) -> tuple[np.ndarray, np.ndarray]:
+def perturb_axis(s_hat, q, deg: float, cm: float, rng: np.random.Generator,
+                 pivot=None) -> tuple[np.ndarray, np.ndarray]:
     """Rotate ``s_hat`` by ``deg`` degrees about a random axis normal to it and shift ``q``
     by ``cm`` centimetres in a random direction normal to ``s_hat`` (host side, numpy).
+
+    The line turns about its point ``q``: the axis point as given (default), or with
+    ``pivot`` ``(3,)`` (m, the frame of ``q``, e.g. the right grasp) the line's point nearest
+    it. Where the tilted line passes the hand depends on that choice: a tilt ``a`` about a
+    point ``L`` metres along the axis from the hand's foot moves the line there by about
+    ``L sin a``. The shift is normal to the original direction, so the tilted line passes
+    ``d cos a`` to ``d`` from the pivot. The random draws do not depend on ``pivot``.
 
     Returns ``(s_hat', q')`` as float64 arrays ``(3,)``.
     """
     s = np.asarray(s_hat, np.float64)
     s = s / np.linalg.norm(s)
     qq = np.asarray(q, np.float64)
+    if pivot is not None:
+        qq = qq + np.dot(np.asarray(pivot, np.float64) - qq, s) * s
     def normal_dir():
         v = rng.normal(size=3)
         v -= v.dot(s) * s
@@ -233,21 +243,26 @@ def perturb_axis(s_hat, q, deg: float, cm: float, rng: np.random.Generator) -> t
 
 
 def perturbation_grid(true: "ScrewAction", angles_deg, offsets_cm, directions: int,
-                      rng: np.random.Generator) -> tuple["ScrewAction", list[tuple[float, float]]]:
+                      rng: np.random.Generator, pivot: str = "axis") -> tuple["ScrewAction", list[tuple[float, float]]]:
     """Screw actions around a true one: for each tilt ``a`` in ``angles_deg`` (deg) and shift
     ``d`` in ``offsets_cm`` (cm; a prismatic action only takes 0), ``directions`` copies of
-    the true axis tilted by exactly ``a`` and shifted by exactly ``d`` in random directions
-    normal to it (:func:`perturb_axis`); grasps stay the true ones (world frame).
+    the true axis tilted by exactly ``a`` and its point shifted by exactly ``d`` in random
+    directions normal to it (:func:`perturb_axis`); grasps stay the true ones (world frame).
+    ``pivot``: the tilt turns the line about the true ``q`` (``"axis"``) or about its point
+    nearest the right grasp ``g_r`` (``"grasp"``, where the hand meets the axis).
 
     Returns the batched action (``B = cells x directions``, cell-major) and the ``(a, d)`` of
     each of its rows.
     """
+    if pivot not in ("axis", "grasp"):
+        raise ValueError(f"pivot must be 'axis' or 'grasp', got {pivot!r}")
+    at = None if pivot == "axis" else np.asarray(true.g_r)
     offs = [0.0] if true.kind == "prismatic" else list(offsets_cm)
     rows, cells = [], []
     for ang in angles_deg:
         for off in offs:
-            rows += [perturb_axis(true.s_hat, true.q, ang, off, rng) for _ in range(directions)]
+            rows += [perturb_axis(true.s_hat, true.q, ang, off, rng, at) for _ in range(directions)]
             cells += [(float(ang), float(off))] * directions
     s = jnp.asarray(np.stack([x[0] for x in rows]), jnp.float32)
     q = jnp.asarray(np.stack([x[1] for x in rows]), jnp.float32)
-    return ScrewAction(kind=true.kind, s_hat=s, q=q, g_l=true.g_l, g_r=true.g_r), cells
+    return true.replace(s_hat=s, q=q), cells

@@ -101,3 +101,43 @@ def test_perturbation_grid_tilts_and_shifts_exactly(kind, ncells):
         dq = q2 - np.array([0.1, 0.2, 0.3])
         assert 100 * np.linalg.norm(dq) == pytest.approx(off, abs=1e-4) and abs(dq @ s) < 1e-6
     np.testing.assert_array_equal(np.asarray(act.g_r), np.ones(3))
+
+
+def test_perturbation_grid_pivots_about_the_grasp():
+    # q sits 0.5 m along the axis from the grasp's foot: a tilt about q moves the line at the
+    # hand by ~0.5 m x sin(tilt); a tilt about the grasp's foot does not move it there.
+    from screwjax.metrics import offset_at_point
+    from screwjax.screw import ScrewAction, perturbation_grid
+    true = ScrewAction(g_l=jnp.zeros(3), g_r=jnp.asarray([0.1, 0.0, 0.0]), s_hat=jnp.asarray([0.0, 0.0, 1.0]),
+                       q=jnp.asarray([0.0, 0.0, 0.5]), h=jnp.asarray(0.01), kind="revolute")
+    at = {}
+    for pivot in ("axis", "grasp"):
+        act, _ = perturbation_grid(true, [6.0], [0.0], 8, np.random.default_rng(0), pivot)
+        at[pivot] = np.asarray(offset_at_point(act.s_hat, act.q, true.s_hat, true.q, true.g_r))
+        assert float(act.h) == 0.01  # the rest of the action is kept
+    np.testing.assert_allclose(at["axis"], 0.5 * np.sin(np.radians(6.0)), rtol=1e-3)
+    np.testing.assert_allclose(at["grasp"], 0.0, atol=1e-6)
+    with pytest.raises(ValueError, match="pivot"):
+        perturbation_grid(true, [6.0], [0.0], 1, np.random.default_rng(0), "hand")
+
+
+def test_axis_errors_keep_float32_precision_near_zero():
+    from screwjax import metrics
+    for deg in (0.01, 0.1, 2.0):
+        t = np.radians(deg)
+        s2 = jnp.asarray([np.sin(t), 0.0, -np.cos(t)], jnp.float32)  # sign ignored
+        assert float(metrics.axis_angle_error_deg(jnp.asarray([0.0, 0.0, 1.0]), s2)) == pytest.approx(deg, rel=1e-3)
+    # Nearly parallel lines 1 cm apart, 0.5 m from the origin: float32 against float64.
+    rng = np.random.default_rng(0)
+    for _ in range(50):
+        s1 = rng.normal(size=3)
+        s1 /= np.linalg.norm(s1)
+        n = np.cross(s1, rng.normal(size=3))
+        n /= np.linalg.norm(n)
+        s2 = np.cos(1e-5) * s1 + 1e-5 * np.cross(n, s1)
+        q1 = 0.5 * rng.normal(size=3)
+        q2 = q1 + 0.01 * n
+        f = [np.float32(x) for x in (s1, q1, s2, q2)]
+        c = np.cross(f[0].astype(float) / np.linalg.norm(f[0]), f[2].astype(float) / np.linalg.norm(f[2]))
+        exact = abs((f[3].astype(float) - f[1].astype(float)) @ c) / np.linalg.norm(c)
+        assert abs(float(metrics.line_distance(*f)) - exact) < 1e-3
