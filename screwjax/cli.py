@@ -37,20 +37,25 @@ _BOUNDS = {">= 0": (0.0, False), "> 0": (0.0, True), ">= 1": (1.0, False)}
 def require(parser, args, **rules: str) -> None:
     """Refuse out-of-range numeric flags with ``parser.error`` (exit 2, before any compile).
 
-    ``rules``: attribute name -> ``">= 0"``, ``"> 0"`` or ``">= 1"``; the flag is
-    ``--name-with-dashes``. Unset (``None``) flags are skipped; NaN and inf are refused
-    (``float("nan") < 0`` is False, so a plain comparison would let NaN through).
+    ``rules``: attribute name -> ``">= 0"``, ``"> 0"``, ``">= 1"`` or an inclusive range
+    ``"LOW..HIGH"`` (e.g. ``"0..180"``); the flag is ``--name-with-dashes``. Unset (``None``)
+    flags are skipped; NaN and inf are refused (``float("nan") < 0`` is False, so a plain
+    comparison would let NaN through).
     """
     import math
     for name, rule in rules.items():
         v = getattr(args, name)
         if v is None:
             continue
-        low, strict = _BOUNDS[rule]
-        ok = math.isfinite(v) and (v > low if strict else v >= low)
+        if ".." in rule:
+            low, high = (float(x) for x in rule.split(".."))
+            ok, text = math.isfinite(v) and low <= v <= high, f"in [{rule.replace('..', ', ')}]"
+        else:
+            low, strict = _BOUNDS[rule]
+            ok, text = math.isfinite(v) and (v > low if strict else v >= low), rule
         if not ok:
             what = "an integer" if isinstance(v, int) else "a finite number"
-            parser.error(f"--{name.replace('_', '-')} must be {what} {rule}, got {v}")
+            parser.error(f"--{name.replace('_', '-')} must be {what} {text}, got {v}")
 
 
 def require_writable(parser, args, **kinds: str) -> None:
@@ -59,14 +64,18 @@ def require_writable(parser, args, **kinds: str) -> None:
 
     ``kinds``: attribute name -> ``"dir"`` (a folder, created by the script if missing) or
     ``"file"`` (its folder is created if missing; it must not be a folder itself). The flag is
-    ``--name-with-dashes``; unset (``None``) flags are skipped. Nothing is created here: the
-    nearest existing folder above the path must be a writable folder.
+    ``--name-with-dashes``; unset (``None``) flags are skipped, an empty one is refused. Nothing
+    is left behind: the nearest existing folder above the path must take a test file, written
+    and removed at once (``os.access`` says yes to root everywhere, even in ``/proc``).
     """
+    import tempfile
     for name, kind in kinds.items():
         v = getattr(args, name)
         if v is None:
             continue
         flag, path = f"--{name.replace('_', '-')}", pathlib.Path(v)
+        if not str(v).strip():
+            parser.error(f"{flag}: empty path; give a {'folder' if kind == 'dir' else 'file name'}")
         if kind == "dir" and path.exists() and not path.is_dir():
             parser.error(f"{flag}: {path} is a file; give a folder for the results (created if missing)")
         if kind == "file" and path.is_dir():
@@ -75,8 +84,11 @@ def require_writable(parser, args, **kinds: str) -> None:
         existing = next(d for d in (folder, *folder.parents) if d.exists())
         if not existing.is_dir():
             parser.error(f"{flag}: cannot create the folder {folder}: {existing} is a file")
-        if not os.access(existing, os.W_OK | os.X_OK):
-            parser.error(f"{flag}: cannot write in {existing} (permission denied)")
+        try:
+            with tempfile.TemporaryFile(dir=existing):
+                pass
+        except OSError as e:
+            parser.error(f"{flag}: cannot write in {existing} ({e.strerror or e})")
 
 
 def number_list(parser, flag: str, values, typ: type = float, minimum: float = 0.0,
@@ -105,9 +117,9 @@ def number_list(parser, flag: str, values, typ: type = float, minimum: float = 0
 def add_grid_args(p, angles: str, offsets: str, directions: int) -> None:
     """``--angles-deg``, ``--offsets-cm``, ``--directions``, ``--seed``: the grid of actions around
     a task's true axis (:func:`screwjax.screw.perturbation_grid`) that the benchmarks roll out."""
-    p.add_argument("--angles-deg", default=angles, help=f"axis tilts (deg; default {angles})")
+    p.add_argument("--angles-deg", default=angles, help=f"axis tilts (deg, 0-180; default {angles})")
     p.add_argument("--offsets-cm", default=offsets,
-                   help=f"axis shifts (cm; prismatic tasks use 0 only; default {offsets})")
+                   help=f"axis shifts (cm, 0-100; prismatic tasks use 0 only; default {offsets})")
     p.add_argument("--directions", type=int, default=directions,
                    help=f"random directions per cell (>= 1; default {directions})")
     p.add_argument("--seed", type=int, default=0, help="seeds the poses and perturbation directions (default 0)")
@@ -117,7 +129,9 @@ def grid_args(parser, args) -> tuple[list[float], list[float]]:
     """The tilts (deg) and shifts (cm) of :func:`add_grid_args`, checked (``parser.error``), and
     its ``--seed``."""
     require(parser, args, directions=">= 1", seed=">= 0")
-    return number_list(parser, "--angles-deg", args.angles_deg), number_list(parser, "--offsets-cm", args.offsets_cm)
+    # A tilt past 180 deg would wrap round to a smaller one; a shift past 1 m leaves any scene.
+    return (number_list(parser, "--angles-deg", args.angles_deg, maximum=180.0),
+            number_list(parser, "--offsets-cm", args.offsets_cm, maximum=100.0))
 
 
 # JAX's float32 matmul precisions (``jax.default_matmul_precision``): on an NVIDIA GPU since
@@ -257,12 +271,26 @@ def device_info() -> dict:
 
 
 def write_json(path, obj) -> pathlib.Path:
-    """Write ``obj`` as indented JSON (numpy scalars and arrays as numbers and lists, NaN as
-    ``null``), creating the parent folder; returns the path."""
+    """Write ``obj`` as indented JSON (numpy scalars and arrays as numbers and lists, NaN and
+    +-inf as ``null``, so that every JSON reader takes the file), creating the parent folder;
+    returns the path."""
     p = pathlib.Path(path)
     p.parent.mkdir(parents=True, exist_ok=True)
-    p.write_text(json.dumps(obj, indent=2, default=_default))
+    p.write_text(json.dumps(_finite(json.loads(json.dumps(obj, default=_default))), indent=2,
+                            allow_nan=False))
     return p
+
+
+def _finite(o):
+    """``o`` (parsed JSON) with non-finite floats replaced by ``None``."""
+    import math
+    if isinstance(o, float):
+        return o if math.isfinite(o) else None
+    if isinstance(o, dict):
+        return {k: _finite(v) for k, v in o.items()}
+    if isinstance(o, list):
+        return [_finite(v) for v in o]
+    return o
 
 
 def _default(o):
@@ -271,8 +299,6 @@ def _default(o):
         return o.item()
     if isinstance(o, np.ndarray):
         return o.tolist()
-    if isinstance(o, float) and o != o:
-        return None
     raise TypeError(f"not JSON serialisable: {type(o)}")
 
 
@@ -286,6 +312,9 @@ def task_names(parser, names, flag: str = "--tasks", allow_all: bool = True, one
     if allow_all and names == ["all"]:
         return list(TASKS)
     accepted = ", ".join(TASKS) + (", all" if allow_all else "")
+    if allow_all and "all" in names:
+        parser.error(f"{flag}: 'all' already means every task; give it alone or list tasks "
+                     f"({', '.join(TASKS)})")
     if not names:
         parser.error(f"{flag}: give at least one task; accepted: {accepted}")
     for t in names:

@@ -4,6 +4,7 @@ import of the heavy parts or any compile."""
 from __future__ import annotations
 
 import argparse
+import pathlib
 
 import pytest
 
@@ -35,6 +36,15 @@ def test_require_refuses(argv, msg, capsys):
         require(p, a, steps=">= 1", lr="> 0", noise_deg=">= 0", devices=">= 1")
     assert e.value.code == 2
     assert msg in capsys.readouterr().err
+
+
+def test_require_range(capsys):
+    p = _parser()
+    assert require(p, p.parse_args(["--noise-deg", "180"]), noise_deg="0..180") is None
+    for v in ("180.5", "-1", "nan"):
+        with pytest.raises(SystemExit) as e:
+            require(p, p.parse_args(["--noise-deg", v]), noise_deg="0..180")
+        assert e.value.code == 2 and "--noise-deg must be a finite number in [0, 180]" in capsys.readouterr().err
 
 
 def test_require_accepts_bounds_and_skips_unset(capsys):
@@ -78,6 +88,7 @@ def test_task_names_accepts_lists_and_refuses_unknown_or_none(capsys):
     for names, kw, msg in (("", {}, "--tasks: give at least one task"),
                            ("stir,open_jar", {}, "--tasks: unknown task 'open_jar'"),
                            ("all", one_task, "--task: unknown task 'all'"),
+                           ("all,stir", {}, "--tasks: 'all' already means every task"),
                            ("stir,cut", one_task, "--task: give one task, got 2 (stir, cut)")):
         with pytest.raises(SystemExit):
             task_names(p, names, **kw)
@@ -140,6 +151,28 @@ def test_require_writable_refuses(argv, msg, a_file, tmp_path, capsys):
     with pytest.raises(SystemExit) as e:
         require_writable(p, p.parse_args(argv), out="dir", json="file")
     assert e.value.code == 2 and msg.format(file=a_file, tmp=tmp_path) in capsys.readouterr().err
+
+
+def test_require_writable_tries_a_write_and_refuses_empty_paths(tmp_path, capsys):
+    # os.access says yes to root everywhere; a write into /proc fails for root too.
+    p = _out_parser()
+    cases = [(["--out", ""], "--out: empty path; give a folder"), (["--json", " "], "--json: empty path")]
+    if pathlib.Path("/proc/self").exists():
+        cases.append((["--out", "/proc/screwjax_out"], "--out: cannot write in /proc"))
+    for argv, msg in cases:
+        with pytest.raises(SystemExit) as e:
+            require_writable(p, p.parse_args(argv), out="dir", json="file")
+        assert e.value.code == 2 and msg in capsys.readouterr().err
+
+
+def test_write_json_writes_non_finite_numbers_as_null(tmp_path):
+    import json
+
+    import numpy as np
+    from screwjax.cli import write_json
+    f = write_json(tmp_path / "r.json", {"a": float("inf"), "b": np.float32("nan"), "c": [np.arange(2), -np.inf]})
+    assert json.loads(f.read_text(), parse_constant=lambda c: pytest.fail(f"{c} in the JSON")) == {
+        "a": None, "b": None, "c": [[0, 1], None]}
 
 
 def test_require_writable_accepts_new_paths_and_creates_nothing(tmp_path):
