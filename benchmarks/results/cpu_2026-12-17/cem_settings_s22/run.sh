@@ -12,3 +12,7 @@ python probe.py issue_floors floor_s=0.03 floor_q=0.008 "seeds=(0,)" trials=3
 python probe.py issue_baseline "seeds=(0,)" trials=3
 # results: see output.txt. Defaults: smoothing 0.7, floor_s 0.01, floor_q 0.004, elites 3, mean
 # included, demo_sigma_scale 2. All 124-137/180 (69-76 %); the issue's command 12/18 for both.
+# Session 28 (2026-12-18, another machine of the same kind): the default again (129 there, as in
+# sessions 8-20) and elites 1 (125).
+python probe.py baseline
+python probe.py elites1 elites=1
