@@ -48,6 +48,24 @@ if TYPE_CHECKING:  # screwjax.learn imports this module
     from screwjax.learn import Example
 
 TIAGO_FX, TIAGO_FY = 524.0, 524.5  # pixels at 640x480 (the authors' head camera)
+MAX_SIZE = 4096  # pixels a side: one ray per pixel per scene, so a larger window only exhausts memory
+
+
+def parse_size(text: str) -> tuple[int, int]:
+    """``"WxH"`` (the scripts' ``--camera-size``, e.g. ``"160x160"``) -> ``(W, H)`` pixels.
+
+    Raises ``ValueError`` saying what is accepted (width and height integers ``1..MAX_SIZE``)
+    for anything else: ``"0x0"``, ``"-5x5"``, ``"100000x100000"``, ``"abc"``.
+    """
+    want = f"expected WxH with width and height integers 1..{MAX_SIZE} (e.g. 160x160), got {text!r}"
+    parts = str(text).strip().lower().split("x")
+    try:
+        w, h = (int(v) for v in parts)
+    except ValueError:  # not two parts, or not integers
+        raise ValueError(want) from None
+    if not (1 <= w <= MAX_SIZE and 1 <= h <= MAX_SIZE):
+        raise ValueError(want)
+    return w, h
 
 
 @dataclasses.dataclass(frozen=True)
@@ -84,8 +102,8 @@ class CameraConfig:
     max_depth: float = 4.0
 
     def __post_init__(self):
-        if self.width < 1 or self.height < 1:
-            raise ValueError(f"camera size must be positive, got {self.width}x{self.height}")
+        if not (1 <= self.width <= MAX_SIZE and 1 <= self.height <= MAX_SIZE):
+            raise ValueError(f"camera size must be 1..{MAX_SIZE} pixels a side, got {self.width}x{self.height}")
         if self.fx <= 0 or self.fy <= 0:
             raise ValueError(f"focal lengths must be positive, got fx={self.fx}, fy={self.fy}")
         if self.aim not in ("object", "fixed"):

@@ -83,6 +83,8 @@ def parse(argv=None):
             depth_noise=">= 0", mask_bleed=">= 0", seed=">= 0")
     require_elites(p, a.elites, a.population)
     require_writable(p, a, out="dir")
+    from train import check_camera_size
+    check_camera_size(p, a)
     check_pretrained(p, a, a.width_scale)
     if a.new_instance < 1:
         p.error("--new-instance must be >= 1 (0 is the training object)")
@@ -103,9 +105,12 @@ def train_model(examples, a, out_dir, cam_cfg, seed):
     st = tr.init_state()
     if a.pretrained:
         st = tr.set_model(st, learn.load_pretrained_encoder(tr.model(st), a.pretrained, cfg))
-    st = tr.train(st, a.steps, a.steps_per_call, checkpoint_dir=ckpt, save_every=a.steps,
-                  extra_meta=dict(source=dict(source="self_improve", camera=dataclasses.asdict(cam_cfg)),
-                                  pretrained=a.pretrained))
+    try:
+        st = tr.train(st, a.steps, a.steps_per_call, checkpoint_dir=ckpt, save_every=a.steps,
+                      extra_meta=dict(source=dict(source="self_improve", camera=dataclasses.asdict(cam_cfg)),
+                                      pretrained=a.pretrained))
+    except FloatingPointError as e:  # the loss diverged (learn.Trainer.train checks every chunk)
+        raise SystemExit(f"training {os.path.basename(os.path.normpath(out_dir))}: {e} (--lr {a.lr:g})") from None
     return dict(steps=int(st.step), examples=len(examples), wall_s=round(time.time() - t0, 1),
                 final_loss_mean_last_50=float(np.mean(tr.history[-50:])), checkpoint=os.path.dirname(ckpt),
                 pretrained=a.pretrained)

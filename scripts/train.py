@@ -23,31 +23,113 @@ sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), ".."
 
 import numpy as np  # noqa: E402
 
-from screwjax.cli import add_camera_args, add_pretrained_args, check_pretrained, require, require_writable  # noqa: E402
+from screwjax.cli import (add_camera_args, add_pretrained_args, check_pretrained, require, require_writable,  # noqa: E402
+                          task_names)
+
+
+DEMO_HINT = "the output folder of scripts/extract_demo.py, holding cloud.npy and screw_action.json"
+DEMO_ACTION_KEYS = "kind (prismatic, revolute or revolute3d), s_hat and q (3 numbers each), g_l and g_r (3 numbers or null)"
+NETS = ("regression", "segmentation")
+
+
+def _demo_cloud(path: str) -> np.ndarray:
+    """``cloud.npy`` of a demo folder: an ``(N, 3)`` array of finite real points (metres), or
+    ``ValueError`` saying what is wrong. Never unpickles (``allow_pickle=False``)."""
+    want = "expected one (N, 3) array of finite float points in metres, N >= 1 (numpy.save of a float array)"
+    try:
+        c = np.load(path, allow_pickle=False)
+    except (ValueError, OSError, EOFError) as e:  # pickled / object array, not a .npy file, empty, truncated
+        raise ValueError(f"{path}: cannot read it as a .npy array ({e}); {want}") from None
+    if not isinstance(c, np.ndarray):  # an .npz archive saved under the name cloud.npy
+        c.close()
+        raise ValueError(f"{path}: is an .npz archive, not one array; {want}")
+    if c.dtype.kind not in "fiu":
+        raise ValueError(f"{path}: holds {c.dtype} values; {want}")
+    if c.ndim != 2 or c.shape[0] < 1 or c.shape[1] != 3:
+        raise ValueError(f"{path}: has shape {c.shape}; {want}")
+    bad = int(np.sum(~np.all(np.isfinite(c), axis=1)))
+    if bad:
+        raise ValueError(f"{path}: {bad} of {len(c)} points hold NaN/inf; {want} (drop invalid depth pixels)")
+    return c.astype(np.float32)
+
+
+def _demo_action(path: str) -> tuple[str, np.ndarray, np.ndarray, np.ndarray | None, np.ndarray | None]:
+    """``screw_action.json`` of a demo folder: ``(kind, s_hat (unit), q, g_l, g_r)`` (grasp
+    points ``None`` where absent or null), or ``ValueError`` saying what is wrong."""
+    import math
+    from screwjax.screw import KINDS
+    want = f"expected a JSON object with keys {DEMO_ACTION_KEYS}"
+    try:
+        with open(path, encoding="utf-8") as f:
+            act = json.load(f)
+    except (ValueError, UnicodeDecodeError) as e:  # json.JSONDecodeError is a ValueError
+        raise ValueError(f"{path}: not valid JSON ({e}); {want}") from None
+    except OSError as e:
+        raise ValueError(f"{path}: cannot read it ({e.strerror or e})") from None
+    if not isinstance(act, dict):
+        raise ValueError(f"{path}: holds a JSON {type(act).__name__}; {want}")
+    missing = [k for k in ("kind", "s_hat", "q") if k not in act]
+    if missing:
+        raise ValueError(f"{path}: lacks the keys {', '.join(missing)}; {want}")
+    if not isinstance(act["kind"], str) or act["kind"] not in KINDS:
+        raise ValueError(f"{path}: kind {act['kind']!r} is not one of {', '.join(KINDS)}")
+
+    def vec3(key, optional=False):
+        v = act.get(key)
+        if v is None and optional:
+            return None
+        ok = (isinstance(v, list) and len(v) == 3
+              and all(isinstance(x, (int, float)) and not isinstance(x, bool) and math.isfinite(x) for x in v))
+        if not ok:
+            raise ValueError(f"{path}: {key} must be a list of 3 finite numbers (metres, robot base frame)"
+                             f"{' or null' if optional else ''}, got {v!r}")
+        return np.asarray(v, np.float64)
+
+    s, q = vec3("s_hat"), vec3("q")
+    if np.linalg.norm(s) < 1e-9:
+        raise ValueError(f"{path}: s_hat {act['s_hat']!r} has zero length; give the axis direction, e.g. [0, 0, 1]")
+    g_l, g_r = vec3("g_l", True), vec3("g_r", True)
+    f32 = (lambda x: None if x is None else x.astype(np.float32))
+    return act["kind"], (s / np.linalg.norm(s)).astype(np.float32), q.astype(np.float32), f32(g_l), f32(g_r)
+
+
+def load_demo_dir(folder: str, grasp_radius: float = 0.03):
+    """The training example of a real demonstration folder (scripts/extract_demo.py's ``--out``):
+    ``(Example, kind)``, world (robot base) frame. ``cloud.npy`` is the ``(N, 3)`` m object
+    cloud, ``screw_action.json`` holds kind, s_hat, q, g_l, g_r; the contact labels are the
+    points within ``grasp_radius`` m of g_l / g_r.
+
+    Raises ``ValueError`` naming the file and what it should hold when the folder or either
+    file is missing or malformed (shape, dtype, NaN/inf, pickled data, bad JSON, missing keys,
+    an axis that is not 3 finite numbers or has zero length, an unknown kind).
+    """
+    from screwjax import learn
+    if not os.path.isdir(folder):
+        raise ValueError(f"no such folder; give {DEMO_HINT}")
+    missing = [f for f in ("cloud.npy", "screw_action.json") if not os.path.isfile(os.path.join(folder, f))]
+    if missing:
+        raise ValueError(f"no {' or '.join(missing)} in it; give {DEMO_HINT}")
+    cloud = _demo_cloud(os.path.join(folder, "cloud.npy"))
+    kind, s, q, g_l, g_r = _demo_action(os.path.join(folder, "screw_action.json"))
+    labels = learn.labels_from_grasps(cloud, g_l, g_r, grasp_radius)
+    return learn.Example(cloud, labels, s, q, g_l, g_r), kind
 
 
 def load_training_example(args) -> tuple[list, dict]:
     """The training set (list of :class:`screwjax.learn.Example`, world frame) and its source.
 
-    Sources: ``--demo-dir DIR`` (``cloud.npy`` (N, 3) m and ``screw_action.json`` with keys
-    kind, s_hat, q, g_l, g_r, as written by scripts/extract_demo.py; contact labels are the
-    points within ``--grasp-radius`` of g_l / g_r), ``--synthetic bottle``, or ``--task NAME``
-    (simulated camera; see the hook below).
+    Sources: ``--demo-dir DIR`` (:func:`load_demo_dir`: ``cloud.npy`` (N, 3) m and
+    ``screw_action.json`` with keys kind, s_hat, q, g_l, g_r, as written by
+    scripts/extract_demo.py; contact labels are the points within ``--grasp-radius`` of
+    g_l / g_r), ``--synthetic bottle``, or ``--task NAME`` (simulated camera; see the hook below).
     """
     from screwjax import learn
     if args.demo_dir:
-        cloud = np.load(os.path.join(args.demo_dir, "cloud.npy"))
-        with open(os.path.join(args.demo_dir, "screw_action.json")) as f:
-            act = json.load(f)
-        missing = {"kind", "s_hat", "q"} - set(act)
-        if missing:
-            raise ValueError(f"{args.demo_dir}/screw_action.json lacks keys {sorted(missing)}")
-        g_l = np.asarray(act["g_l"], np.float32) if act.get("g_l") is not None else None
-        g_r = np.asarray(act["g_r"], np.float32) if act.get("g_r") is not None else None
-        labels = learn.labels_from_grasps(cloud, g_l, g_r, args.grasp_radius)
-        ex = learn.Example(np.asarray(cloud, np.float32), labels, np.asarray(act["s_hat"], np.float32),
-                           np.asarray(act["q"], np.float32), g_l, g_r)
-        return [ex], dict(source="demo_dir", path=os.path.abspath(args.demo_dir), kind=act["kind"])
+        try:
+            ex, kind = load_demo_dir(args.demo_dir, args.grasp_radius)
+        except ValueError as e:
+            raise SystemExit(f"--demo-dir {args.demo_dir}: {e}") from None
+        return [ex], dict(source="demo_dir", path=os.path.abspath(args.demo_dir), kind=kind)
     if args.synthetic:
         if args.synthetic != "bottle":
             raise ValueError(f"unknown --synthetic {args.synthetic!r}; available: bottle")
@@ -65,16 +147,65 @@ def load_training_example(args) -> tuple[list, dict]:
     raise SystemExit("give a data source: --task NAME, --synthetic bottle or --demo-dir DIR")
 
 
+def check_camera_size(parser, args) -> tuple[int, int]:
+    """``--camera-size WxH`` as ``(W, H)``, or ``parser.error`` (exit 2) saying what is accepted;
+    for the scripts to call right after parsing, before any camera compile."""
+    from screwjax.camera import parse_size
+    try:
+        return parse_size(args.camera_size)
+    except ValueError as e:
+        parser.error(f"--camera-size: {e}")
+
+
 def camera_config(args):
     """The virtual depth camera of ``--camera-size WxH``, ``--depth-noise`` and ``--mask-bleed``
-    (Tiago intrinsics, see screwjax.camera)."""
-    from screwjax.camera import CameraConfig
+    (Tiago intrinsics, see screwjax.camera). A bad ``--camera-size`` exits with a message
+    (:func:`check_camera_size` refuses it at parse time)."""
+    from screwjax.camera import CameraConfig, parse_size
     try:
-        w, h = (int(v) for v in args.camera_size.lower().split("x"))
+        w, h = parse_size(args.camera_size)
     except ValueError as e:
-        raise SystemExit(f"--camera-size must look like 160x160, got {args.camera_size!r}") from e
+        raise SystemExit(f"--camera-size: {e}") from None
     return CameraConfig(width=w, height=h, points=max(args.points, 2048), grasp_radius=args.grasp_radius,
                         depth_noise=args.depth_noise, mask_bleed=args.mask_bleed)
+
+
+def check_args(p, args) -> list[str]:
+    """Refuse (``parser.error``, exit 2) what main would otherwise trip on or silently ignore,
+    before any import of the nets or any compile: data sources given together (or none, or one
+    with ``--pretrain``), a bad ``--camera-size``, an empty or unknown ``--nets`` list, and a
+    ``--demo-dir`` that is not a readable demo (:func:`load_demo_dir`). Returns the nets."""
+    given = [f for f, v in (("--task", args.task), ("--demo-dir", args.demo_dir), ("--synthetic", args.synthetic))
+             if v is not None]
+    if args.pretrain and given:
+        p.error(f"--pretrain trains the encoder on its own shapes (--pretrain-data) and takes no data source; "
+                f"drop {' and '.join(given)}")
+    if len(given) > 1:
+        p.error(f"give one data source, not {' and '.join(given)}: --task NAME, --synthetic bottle or --demo-dir DIR")
+    if not args.pretrain and not given:
+        p.error("give a data source: --task NAME, --synthetic bottle or --demo-dir DIR (or --pretrain)")
+    if args.task is not None:
+        task_names(p, args.task, "--task", allow_all=False, one=True)
+    check_camera_size(p, args)
+    nets = list(dict.fromkeys(n.strip() for n in args.nets.split(",") if n.strip()))
+    if not nets:
+        p.error(f"--nets: give at least one net, comma-separated; accepted: {', '.join(NETS)}, got {args.nets!r}")
+    for n in nets:
+        if n not in NETS:
+            p.error(f"--nets: unknown net {n!r}; accepted: {', '.join(NETS)}")
+    if args.demo_dir is not None:
+        try:
+            ex, _ = load_demo_dir(args.demo_dir, args.grasp_radius)
+        except ValueError as e:
+            p.error(f"--demo-dir {args.demo_dir}: {e}")
+        if len(ex.cloud) < args.points:
+            p.error(f"--points {args.points}: the cloud of --demo-dir {args.demo_dir} holds only {len(ex.cloud)} "
+                    "points; lower --points")
+        if "segmentation" in nets and not np.any(ex.labels > 0):
+            p.error(f"--nets segmentation: no point of {args.demo_dir}/cloud.npy lies within --grasp-radius "
+                    f"{args.grasp_radius} m of g_l / g_r of screw_action.json, so there are no contact labels "
+                    "to learn; raise --grasp-radius, check the grasp points or use --nets regression")
+    return nets
 
 
 def task_demo_example(name: str, seed: int, noise_level: int, cam_cfg, instance: int = 0):
@@ -214,6 +345,7 @@ def main(argv=None) -> int:
             lr="> 0", lr_halve_every=">= 1", width_scale="> 0", grasp_radius="> 0", pretrain_views=">= 1",
             depth_noise=">= 0", mask_bleed=">= 0", seed=">= 0")
     require_writable(p, args, out="dir")
+    nets = check_args(p, args)
     check_pretrained(p, args, args.width_scale)
 
     from tqdm import tqdm
@@ -222,10 +354,6 @@ def main(argv=None) -> int:
     from screwjax import learn
 
     os.makedirs(args.out, exist_ok=True)
-    nets = [n.strip() for n in args.nets.split(",") if n.strip()]
-    for n in nets:
-        if n not in ("regression", "segmentation"):
-            raise SystemExit(f"unknown net {n!r} in --nets")
 
     held_out_pool = None
     if args.pretrain:
@@ -298,8 +426,12 @@ def main(argv=None) -> int:
                                      or step == args.steps):
                 print(f"[{name}] step {step}/{args.steps} loss {loss:.4g} ({time.time() - t0:.1f} s)", flush=True)
                 logged[0] = step
-        state = tr.train(state, args.steps, args.steps_per_call, checkpoint_dir=ckpt, save_every=args.save_every,
-                         progress=progress, extra_meta=dict(source=source, pretrained=args.pretrained))
+        try:
+            state = tr.train(state, args.steps, args.steps_per_call, checkpoint_dir=ckpt, save_every=args.save_every,
+                             progress=progress, extra_meta=dict(source=source, pretrained=args.pretrained))
+        except FloatingPointError as e:  # the loss diverged (learn.Trainer.train checks every chunk)
+            bar.close()
+            raise SystemExit(f"{name}: {e} (--lr {args.lr:g})") from None
         bar.close()
         info = dict(steps=int(state.step), resumed_from=start, wall_s=round(time.time() - t0, 2),
                     final_loss_mean_last_50=float(np.mean(tr.history[-50:])) if tr.history else None,
