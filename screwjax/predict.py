@@ -48,18 +48,69 @@ def _has_ckpt(d: str) -> bool:
     return os.path.isdir(d) and any(x.isdigit() for x in os.listdir(d))
 
 
+# What a checkpoint flag takes, for the messages of :func:`checkpoint_problem`.
+CHECKPOINT_HINT = ("give a scripts/train.py --out folder (holding regression/, optionally segmentation/) "
+                   "or a regression checkpoint folder itself")
+
+
+def net_dir(checkpoint: str, net: str = "regression") -> str:
+    """The folder of ``net``'s checkpoint under ``checkpoint``: ``checkpoint/net`` (a train.py
+    ``--out`` folder), or for the regression net ``checkpoint`` itself when it has no
+    ``regression/`` (a regression checkpoint folder given directly)."""
+    sub = os.path.join(str(checkpoint), net)
+    return sub if os.path.isdir(sub) or net != "regression" else str(checkpoint)
+
+
+def checkpoint_problem(checkpoint, net: str = "regression") -> Optional[str]:
+    """What is wrong with ``checkpoint`` as the source of a ``net`` (``"regression"`` or
+    ``"segmentation"``) PointNet, or ``None`` when it looks loadable.
+
+    Cheap, for scripts to call while checking their arguments: no network is built and nothing
+    compiles; only the latest step's JSON metadata is read (orbax). It catches a missing path, a
+    plain file, a folder without numbered step folders, a step folder that is not a screwjax
+    checkpoint (no metadata, another format, no saved weights), and a checkpoint of another
+    kind of net (e.g. a train.py output's ``segmentation/`` given where the regression net is
+    needed).
+    """
+    path = str(checkpoint)
+    if not os.path.exists(path):
+        return f"no checkpoint at {path} (no such file or folder); {CHECKPOINT_HINT}"
+    if not os.path.isdir(path):
+        return f"no checkpoint at {path}: it is a file, not a checkpoint folder; {CHECKPOINT_HINT}"
+    d = net_dir(path, net)
+    steps = sorted(int(x) for x in os.listdir(d) if x.isdigit()) if os.path.isdir(d) else []
+    if not steps:
+        return f"no {net} checkpoint in {d} (no numbered step folder); {CHECKPOINT_HINT}"
+    try:
+        meta = learn.read_meta(d)
+    except Exception as e:  # orbax raises KeyError, FileNotFoundError, ... for a folder that is not its own
+        detail = str(e).strip().splitlines()[0] if str(e).strip() else type(e).__name__
+        return (f"no readable checkpoint in {d}: its latest step folder ({steps[-1]}) is not a screwjax "
+                f"checkpoint ({detail}); {CHECKPOINT_HINT}")
+    step = meta.get("step", steps[-1])
+    kind = (meta.get("model_config") or {}).get("kind")
+    if kind != net:
+        hint = ""
+        if os.path.basename(os.path.normpath(d)) in ("segmentation", "classification", "regression"):
+            parent = os.path.dirname(os.path.abspath(d))
+            if _has_ckpt(os.path.join(parent, net)):
+                hint = f"; give the train.py --out folder {parent} (its {net}/ is used)"
+        return f"{d} holds a {kind} net, not the {net} net this needs{hint or '; ' + CHECKPOINT_HINT}"
+    if not os.path.isdir(os.path.join(d, str(step), "state")):
+        return f"no usable checkpoint in {d}: step {step} has metadata but no saved weights (state/); {CHECKPOINT_HINT}"
+    return None
+
+
 @functools.lru_cache(maxsize=16)
 def load(checkpoint_dir: str, net: str = "regression") -> tuple[learn.Predictor, CameraConfig, int, dict]:
     """``(Predictor, CameraConfig of its training camera, points, meta)`` of ``checkpoint_dir/net`` (cached per path).
 
-    Raises ``ValueError`` if there is no such checkpoint.
+    Raises ``ValueError`` (the message of :func:`checkpoint_problem`) if there is no such checkpoint.
     """
-    d = os.path.join(checkpoint_dir, net)
-    if not _has_ckpt(d):
-        if net == "regression" and _has_ckpt(checkpoint_dir):
-            d = checkpoint_dir
-        else:
-            raise ValueError(f"no {net} checkpoint under {checkpoint_dir} (train one with scripts/train.py)")
+    problem = checkpoint_problem(checkpoint_dir, net)
+    if problem:
+        raise ValueError(problem)
+    d = net_dir(checkpoint_dir, net)
     meta = learn.read_meta(d)
     tr, st = learn.load_trained(d)
     cam = (meta.get("source") or {}).get("camera")

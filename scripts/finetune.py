@@ -30,12 +30,15 @@ def parse(argv=None):
     p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("--task", default="open_bottle",
                    help=f"a task, a comma-separated list, or 'all' ({', '.join(TASKS)})")
-    p.add_argument("--budget", choices=["paper", "batched", "custom"], default="paper",
+    p.add_argument("--budget", choices=["paper", "batched", "custom"], default=None,
                    help="paper: 5 epochs x 5 episodes, 3 elites; batched: 5 x 256, 26 elites; "
-                        "custom: use --population/--epochs/--elites (default: paper)")
-    p.add_argument("--population", type=int, help="episodes per epoch (overrides --budget)")
-    p.add_argument("--epochs", type=int, help="CEM epochs (overrides --budget)")
-    p.add_argument("--elites", type=int, help="elite set size (overrides --budget)")
+                        "custom: --population/--epochs/--elites, each defaulting to the paper's. Default: "
+                        "paper, or custom when any of those three is given. A named budget (paper, batched) "
+                        "is exactly that budget: giving it together with --population/--epochs/--elites "
+                        "is refused, so the JSON's budget is always what ran")
+    p.add_argument("--population", type=int, help="episodes per epoch (a custom budget; default 5)")
+    p.add_argument("--epochs", type=int, help="CEM epochs (a custom budget; default 5)")
+    p.add_argument("--elites", type=int, help="elite set size (a custom budget; default 3)")
     add_cem_search_args(p)
     p.add_argument("--antithetic", action="store_true",
                    help="sample candidates in mirrored pairs mu +- d around the current mean (not the paper's)")
@@ -45,20 +48,23 @@ def parse(argv=None):
                    help="demo (default, the paper's Table I): fit_screw on a simulated noisy human "
                         "demo; gt: true axis perturbed by --init-noise-*; model: a trained predictor "
                         "(--checkpoint)")
-    p.add_argument("--init-noise-deg", type=float, default=10.0,
-                   help="--init gt: tilt of the initial axis from the truth, deg (default 10)")
-    p.add_argument("--init-noise-cm", type=float, default=2.0,
-                   help="--init gt: shift of the initial axis normal to itself, cm (default 2)")
-    p.add_argument("--demo-noise-level", type=int, default=3, choices=[0, 1, 2, 3, 4, 5],
+    p.add_argument("--init-noise-deg", type=float, default=None,
+                   help="--init gt only: tilt of the initial axis from the truth, deg, 0-180 (default 10)")
+    p.add_argument("--init-noise-cm", type=float, default=None,
+                   help="--init gt only: shift of the initial axis normal to itself, cm, 0-100 (default 2)")
+    p.add_argument("--demo-noise-level", type=int, default=None, choices=[0, 1, 2, 3, 4, 5],
                    help="--init demo: noise of the simulated demo's hand poses, the paper's appendix "
                         "levels (1: 1.0 cm / 2.5 deg .. 5: 3.0 cm / 12.5 deg per frame; 0: none; default 3)")
-    p.add_argument("--demo-sigma", choices=["fit", "fixed"], default="fit",
+    p.add_argument("--demo-sigma", choices=["fit", "fixed"], default=None,
                    help="--init demo: fit (default) widens the first CEM spreads to the demo's own "
                         "axis uncertainty (a bootstrap of its fit, screwjax.extract.axis_uncertainty), "
                         "never below --sigma-s/--sigma-q; fixed: always --sigma-s/--sigma-q")
-    p.add_argument("--demo-sigma-scale", type=float, default=2.0,
-                   help="--demo-sigma fit: spreads = this many bootstrap standard deviations (default 2: about the 95 %% region)")
-    p.add_argument("--checkpoint", type=pathlib.Path, help="predictor checkpoint dir for --init model")
+    p.add_argument("--demo-sigma-scale", type=float, default=None,
+                   help="--demo-sigma fit only: spreads = this many bootstrap standard deviations, in (0, 100] "
+                        "(default 2: about the 95 %% region)")
+    p.add_argument("--checkpoint", type=pathlib.Path,
+                   help="--init model only (needed there): the predictor, a scripts/train.py --out folder "
+                        "or its regression/ checkpoint folder")
     add_tta_arg(p)
     p.add_argument("--backend", choices=["auto", "mjx", "c"], default="auto",
                    help="auto: MJX on a GPU/TPU, MuJoCo C on a CPU")
@@ -71,20 +77,71 @@ def parse(argv=None):
     p.add_argument("--no-plot", action="store_true", help="skip the progress PNG")
     p.add_argument("--video", action="store_true", help="render the first successful episode (needs a GL backend)")
     a = p.parse_args(argv)
-    budgets = {"paper": (5, 5, 3), "batched": (256, 5, 26), "custom": (5, 5, 3)}
-    P, E, T = budgets[a.budget]
+    _check_budget(p, a)
+    a.tasks = task_names(p, a.task, "--task")
+    _check_init_flags(p, a)
+    require(p, a, trials=">= 1", population=">= 1", epochs=">= 1", devices=">= 1", sigma_s=">= 0",
+            sigma_q=">= 0", init_noise_deg="0..180", init_noise_cm="0..100", demo_sigma_scale="> 0",
+            instance=">= 0", seed=">= 0")
+    require(p, a, demo_sigma_scale="0..100")  # > 0 above; a scale past 100 only means a typo
+    require_elites(p, a.elites, a.population)
+    require_writable(p, a, out="dir")
+    if a.init == "model":
+        if a.checkpoint is None:
+            p.error("--init model needs --checkpoint DIR (from scripts/train.py)")
+        from screwjax.predict import checkpoint_problem
+        problem = checkpoint_problem(a.checkpoint)
+        if problem:
+            p.error(f"--checkpoint {a.checkpoint}: {problem}")
+    try:  # the CEM settings' own bounds (screwjax.cem.CEMConfig.validate), before anything compiles
+        cem_config(a)
+    except ValueError as e:
+        name = str(e).split()[0]
+        flag = _CEM_FLAGS.get(name)
+        p.error(f"{flag}{str(e)[len(name):]}" if flag else f"CEM settings: {e}")
+    return p, a
+
+
+# The paper's Table I budget and the batched one: (population, epochs, elites).
+BUDGETS = {"paper": (5, 5, 3), "batched": (256, 5, 26)}
+# CEMConfig fields -> the flags that set them, for CEMConfig.validate()'s messages.
+_CEM_FLAGS = {"population": "--population", "elites": "--elites", "epochs": "--epochs", "sigma_s": "--sigma-s",
+              "sigma_q": "--sigma-q", "elite_pool": "--elite-pool", "param": "--param"}
+# Flags of one --init source only: (attribute, flag, the --init it belongs to, its default).
+_INIT_FLAGS = (("init_noise_deg", "--init-noise-deg", "gt", 10.0), ("init_noise_cm", "--init-noise-cm", "gt", 2.0),
+               ("demo_noise_level", "--demo-noise-level", "demo", 3), ("demo_sigma", "--demo-sigma", "demo", "fit"),
+               ("demo_sigma_scale", "--demo-sigma-scale", "demo", 2.0), ("checkpoint", "--checkpoint", "model", None),
+               ("tta", "--tta", "model", None))
+
+
+def _check_budget(p, a) -> None:
+    """Fill in --population/--epochs/--elites from --budget; a named budget with any of them
+    given is a contradiction (refused), none named with one given is a custom budget."""
+    given = [f"--{k}" for k in ("population", "epochs", "elites") if getattr(a, k) is not None]
+    if a.budget in BUDGETS and given:
+        P, E, T = BUDGETS[a.budget]
+        p.error(f"--budget {a.budget} is {E} epochs x {P} episodes, {T} elites; it cannot be combined with "
+                f"{', '.join(given)} (use --budget custom, or leave --budget out, to set them)")
+    if a.budget is None:
+        a.budget = "custom" if given else "paper"
+    P, E, T = BUDGETS.get(a.budget, BUDGETS["paper"])
     a.population = a.population if a.population is not None else P
     a.epochs = a.epochs if a.epochs is not None else E
     a.elites = a.elites if a.elites is not None else T
-    a.tasks = task_names(p, a.task, "--task")
-    require(p, a, trials=">= 1", population=">= 1", epochs=">= 1", devices=">= 1", sigma_s=">= 0",
-            sigma_q=">= 0", init_noise_deg=">= 0", init_noise_cm=">= 0", demo_sigma_scale="> 0",
-            instance=">= 0", seed=">= 0")
-    require_elites(p, a.elites, a.population)
-    require_writable(p, a, out="dir")
-    if a.init == "model" and a.checkpoint is None:
-        p.error("--init model needs --checkpoint DIR (from scripts/train.py)")
-    return p, a
+
+
+def _check_init_flags(p, a) -> None:
+    """Refuse a flag of another --init source than the chosen one (it would be silently
+    ignored); then give the unset ones their documented defaults."""
+    for attr, flag, init, default in _INIT_FLAGS:
+        if getattr(a, attr) is not None and a.init != init:
+            p.error(f"{flag} applies to --init {init} only, not to --init {a.init}; drop it or use --init {init}")
+    if a.demo_sigma_scale is not None and a.demo_sigma == "fixed":
+        p.error("--demo-sigma-scale applies to --demo-sigma fit only; --demo-sigma fixed always uses "
+                "--sigma-s/--sigma-q")
+    for attr, _, _, default in _INIT_FLAGS:
+        if getattr(a, attr) is None:
+            setattr(a, attr, default)
 
 
 def initial_action(task, pose, a, rng):

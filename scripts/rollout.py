@@ -74,18 +74,19 @@ def parser() -> argparse.ArgumentParser:
     p.add_argument("--task", default="open_bottle", help=f"task name ({', '.join(TASKS)}); default open_bottle")
     p.add_argument("--axis", type=_axis, default="gt", metavar="gt|sx,sy,sz,qx,qy,qz",
                    help="'gt' (the task's true axis, default) or a custom axis in the object frame: "
-                        "direction s (any length > 0) and a point q on the line (m)")
+                        "direction s (any length > 0) and a point q on the line (m, within 5 m of the object)")
     p.add_argument("--grasp", type=_floats(6, "--grasp"), metavar="lx,ly,lz,rx,ry,rz",
                    help="custom grasp points of the left and right hand, object frame, m "
                         "(default: the task's grasp points)")
     p.add_argument("--perturb-deg", type=float, default=0.0, metavar="X",
-                   help="rotate the axis direction by X degrees about a random normal (default 0)")
+                   help="rotate the axis direction by X degrees about a random normal, 0-180 (default 0)")
     p.add_argument("--perturb-cm", type=float, default=0.0, metavar="Y",
-                   help="shift the axis line by Y cm in a random direction normal to it (default 0)")
+                   help="shift the axis line by Y cm in a random direction normal to it, 0-100 (default 0)")
     p.add_argument("--batch", type=_positive_int, default=1, metavar="B",
                    help="number of rollouts, each at its own random pose (and perturbation)")
     p.add_argument("--pose", type=_floats(3, "--pose"), metavar="x,y,yaw",
-                   help="fix the object pose (m, m, rad) for every rollout instead of sampling")
+                   help="fix the object pose (m, m, rad) for every rollout instead of sampling "
+                        "(x, y within 5 m of the origin)")
     p.add_argument("--seed", type=int, default=0, help="seed for poses and perturbations (default 0)")
     p.add_argument("--instance", type=int, default=0, help="object instance (0 = training object)")
     p.add_argument("--backend", choices=BACKENDS, default="auto",
@@ -100,10 +101,30 @@ def parser() -> argparse.ArgumentParser:
     return p
 
 
+# How far (m) an axis point from the object, or an object from the origin, may be: every scene
+# is a table top; past this only a typo (and float32 plans lose the centimetres, then give NaN).
+MAX_DISTANCE_M = 5.0
+
+
 def _finite(v, what, p):
+    """Refuse NaN or inf, also values that only become inf in float32 (the rollouts' precision,
+    |x| > 3.4e38)."""
     import numpy as np
-    if v is not None and not np.all(np.isfinite(np.asarray(v, float))):
+    if v is None:
+        return
+    x = np.asarray(v, float)
+    if not np.all(np.isfinite(x)):
         p.error(f"{what} must be finite (got NaN or inf): {v}")
+    if np.any(np.abs(x) > np.finfo(np.float32).max):
+        p.error(f"{what} must be finite in float32 (|value| <= 3.4e38; the rollouts run in float32): {v}")
+
+
+def _near(xyz, what, origin, p):
+    """Refuse a position more than :data:`MAX_DISTANCE_M` from ``origin``."""
+    import numpy as np
+    d = float(np.linalg.norm(np.asarray(xyz, float)))
+    if d > MAX_DISTANCE_M:
+        p.error(f"{what} is {d:g} m from {origin}; accepted: within {MAX_DISTANCE_M:g} m")
 
 
 def _check_args(a, p):
@@ -113,13 +134,19 @@ def _check_args(a, p):
         import numpy as np
         if np.linalg.norm(a.axis[:3]) < 1e-9:
             p.error(f"--axis: the direction (sx,sy,sz) has zero length: {a.axis[:3]}; give e.g. 0,0,1,...")
+        _near(a.axis[3:], f"--axis: the point q (qx,qy,qz) = {a.axis[3:]}", "the object (object frame, "
+              "origin at its base; give a point of the line near it)", p)
     _finite(a.grasp, "--grasp", p)
     _finite(a.pose, "--pose", p)
+    if a.pose is not None:
+        _near(a.pose[:2], f"--pose: the position (x,y) = {a.pose[:2]}", "the origin (world frame)", p)
     for suffix, flag, ok in ((a.out, "--out", (".json",)), (a.plot, "--plot", (".png", ".pdf", ".svg")),
                              (a.video, "--video", (".mp4", ".gif"))):
         if suffix is not None and suffix.suffix.lower() not in ok:
             p.error(f"{flag}: expected a file ending in {' or '.join(ok)}, got {str(suffix)!r}")
     require(p, a, perturb_deg=">= 0", perturb_cm=">= 0", seed=">= 0")
+    # A tilt past 180 deg would wrap round to a smaller one; a shift past 1 m leaves any scene.
+    require(p, a, perturb_deg="0..180", perturb_cm="0..100")
     require_writable(p, a, out="file", plot="file", video="file")
 
 
