@@ -31,10 +31,10 @@ def gpu_name() -> str:
 def main(argv=None):
     p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("--tasks", default="open_bottle", help="comma-separated task names or 'all' (default open_bottle)")
-    p.add_argument("--populations", default="64,256,512,1024,4096",
+    p.add_argument("--populations", default=None,
                    help="comma-separated CEM populations (episodes per epoch) to time; elites max(1, P // 10) "
                         "(default 64,256,512,1024,4096; --quick: 4)")
-    p.add_argument("--epochs", type=int, default=5,
+    p.add_argument("--epochs", type=int, default=None,
                    help="MJX epochs timed after compiling, per population (default 5; --quick: 2)")
     p.add_argument("--c-populations", default=None,
                    help="populations for the C engine (default: same; 'none': no C rows)")
@@ -45,17 +45,22 @@ def main(argv=None):
     add_solver_arg(p)
     add_precision_arg(p)
     p.add_argument("--skip-mjx", action="store_true", help="no MJX compile or timing: MuJoCo C rows only")
-    p.add_argument("--quick", action="store_true", help="tiny CPU smoke run")
+    p.add_argument("--quick", action="store_true",
+                   help="tiny CPU smoke run: --populations 4, --epochs 2, --c-repeats 1 unless given")
     p.add_argument("--compile-only", action="store_true",
                    help="compile and run each MJX epoch once, time nothing: fills the persistent "
                         "compilation cache (several of these can run side by side)")
-    p.add_argument("--out", type=pathlib.Path, default=pathlib.Path("runs/bench_cem.json"),
+    p.add_argument("--out", default="runs/bench_cem.json",
                    help="output JSON file: device and one row per (task, population), rewritten after "
                         "every row (default runs/bench_cem.json)")
     a = p.parse_args(argv)
     require_writable(p, a, out="file")
-    if a.quick:
-        a.populations, a.epochs = "4", 2
+    a.out = pathlib.Path(a.out)
+    # --quick changes the defaults only: a value given with it is kept (and checked below).
+    if a.populations is None:
+        a.populations = "4" if a.quick else "64,256,512,1024,4096"
+    if a.epochs is None:
+        a.epochs = 2 if a.quick else 5
     if a.c_repeats is None:
         a.c_repeats = 1 if a.quick else 3
 
@@ -67,6 +72,12 @@ def main(argv=None):
         p.error(f"--epochs must be >= 1, got {a.epochs}")
     if a.c_repeats < 1:
         p.error(f"--c-repeats must be >= 1, got {a.c_repeats}")
+    if a.skip_mjx and a.compile_only:
+        p.error("--skip-mjx and --compile-only contradict each other: --compile-only compiles the MJX epochs "
+                "that --skip-mjx leaves out; give one of them")
+    if a.skip_mjx and not cpops:
+        p.error("--skip-mjx with --c-populations none: nothing to time (no MJX rows, no C rows); "
+                "drop one of them")
     setup_jax()
     set_precision(a)
     import jax

@@ -181,25 +181,32 @@ def bench_torch(args) -> dict:
 
 def main(argv=None) -> int:
     p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    p.add_argument("--steps", type=int, default=2000,
-                   help="JAX steps timed in scan calls (default 2000); per-step jit and PyTorch time "
-                        "steps // 10 (5..200)")
-    p.add_argument("--batch", type=int, default=16, help="clouds per training batch (default 16)")
-    p.add_argument("--points", type=int, default=2048, help="points per cloud (default 2048, the paper's)")
-    p.add_argument("--width-scale", type=float, default=1.0,
-                   help="multiply all layer widths, min 4 (default 1.0: the paper's net)")
-    p.add_argument("--steps-per-call", type=int, default=500,
-                   help="JAX training steps per jit call (lax.scan), at most --steps (default 500)")
+    # Defaults are None: --quick fills only the flags not given (an explicit value is kept and checked).
+    p.add_argument("--steps", type=int, default=None,
+                   help="JAX steps timed in scan calls (>= 1; default 2000, --quick 10); per-step jit and "
+                        "PyTorch time steps // 10 (5..200)")
+    p.add_argument("--batch", type=int, default=None, help="clouds per training batch (>= 1; default 16, --quick 4)")
+    p.add_argument("--points", type=int, default=None,
+                   help="points per cloud (>= 1; default 2048, the paper's; --quick 128)")
+    p.add_argument("--width-scale", type=float, default=None,
+                   help="multiply all layer widths, min 4 (> 0; default 1.0: the paper's net; --quick 1/16)")
+    p.add_argument("--steps-per-call", type=int, default=None,
+                   help="JAX training steps per jit call (lax.scan), at most --steps (>= 1; default 500, --quick 5)")
     p.add_argument("--no-tnets", action="store_true", help="drop both T-Nets (a lighter network, for comparison)")
     p.add_argument("--no-torch", action="store_true", help="skip the PyTorch comparison")
-    p.add_argument("--quick", action="store_true", help="CPU smoke test: 10 steps, batch 4, 128 points, tiny widths")
+    p.add_argument("--quick", action="store_true",
+                   help="CPU smoke test: 10 steps, batch 4, 128 points, tiny widths (for the flags not given)")
     p.add_argument("--out", default="bench_pointnet.json",
                    help="output JSON file: args, devices, JAX and PyTorch timings (default bench_pointnet.json)")
     args = p.parse_args(argv)
-    from screwjax.cli import require_writable
+    from screwjax.cli import require, require_writable
+    require(p, args, steps=">= 1", batch=">= 1", points=">= 1", width_scale="> 0", steps_per_call=">= 1")
     require_writable(p, args, out="file")
-    if args.quick:
-        args.steps, args.batch, args.points, args.width_scale, args.steps_per_call = 10, 4, 128, 1 / 16, 5
+    sizes = dict(steps=10, batch=4, points=128, width_scale=1 / 16, steps_per_call=5) if args.quick else \
+        dict(steps=2000, batch=16, points=2048, width_scale=1.0, steps_per_call=500)
+    for k, v in sizes.items():
+        if getattr(args, k) is None:
+            setattr(args, k, v)
     import jax
     res = dict(args=vars(args), devices=[str(d) for d in jax.devices()], jax=jax.__version__,
                python=platform.python_version(), host_cpus=os.cpu_count())

@@ -18,12 +18,60 @@ import sys
 CELLS = ("same object M1", "same object M2", "new object M2", "new object M3")
 
 
-def load(paths) -> list[dict]:
+def _exit(msg: str):
+    raise SystemExit(msg)
+
+
+def _number(v) -> bool:
+    return isinstance(v, (int, float)) and not isinstance(v, bool)
+
+
+def _check(r) -> str:
+    """What keeps ``r`` (a parsed file) from being a self_improve.json this script reads; '' if nothing."""
+    if not isinstance(r, dict):
+        return f"a JSON {type(r).__name__}, not an object"
+    missing = [k for k in ("config", "stages", "table", "demo") if k not in r]
+    if missing:
+        return f"lacks {', '.join(missing)}"
+    c, d, t, st = r["config"], r["demo"], r["table"], r["stages"]
+    if not isinstance(c, dict) or [k for k in ("task", "seed", "epochs", "population") if k not in c]:
+        return "config lacks " + (", ".join(k for k in ("task", "seed", "epochs", "population") if k not in c)
+                                  if isinstance(c, dict) else "everything (not an object)")
+    if not all(_number(c[k]) for k in ("seed", "epochs", "population")):
+        return "config's seed, epochs and population must be numbers"
+    if not isinstance(d, dict) or not _number(d.get("demo_axis_error_deg")):
+        return "demo lacks the number demo_axis_error_deg"
+    if not isinstance(t, dict) or [k for k in CELLS if not isinstance(t.get(k), str)]:
+        return f"table must map {', '.join(CELLS)} to text"
+    if not isinstance(st, list) or len(st) != len(CELLS):
+        return f"stages must be a list of {len(CELLS)} stages"
+    for i, x in enumerate(st):
+        if not isinstance(x, dict) or not isinstance(x.get("success"), bool) or not all(
+                _number(x.get(k)) for k in ("episodes", "init_axis_error_deg")):
+            return f"stage {i} lacks success (true/false), episodes or init_axis_error_deg (numbers)"
+    return ""
+
+
+def load(paths, fail=_exit) -> list[dict]:
+    """The runs of ``self_improve.json`` files; a file that is missing, a folder, not JSON or
+    without what the table reads goes to ``fail`` (default: exit with the message)."""
+    what = "a self_improve.json written by scripts/self_improve.py"
     runs = []
     for path in paths:
-        r = json.load(open(path))
-        if not all(k in r for k in ("config", "stages", "table", "demo")):
-            raise SystemExit(f"{path}: not a self_improve.json (needs config, stages, table, demo)")
+        try:
+            with open(path) as f:
+                r = json.load(f)
+        except FileNotFoundError:
+            fail(f"{path}: no such file; give {what}")
+        except IsADirectoryError:
+            fail(f"{path}: is a folder; give {what} (e.g. RUN/self_improve.json)")
+        except (OSError, UnicodeDecodeError) as e:
+            fail(f"{path}: cannot be read ({getattr(e, 'strerror', None) or e}); give {what}")
+        except ValueError as e:
+            fail(f"{path}: not JSON ({e}); give {what}")
+        why = _check(r)
+        if why:
+            fail(f"{path}: not {what} ({why})")
         c = r["config"]
         runs.append(dict(task=c["task"], seed=c["seed"], arm="pretrained" if c.get("pretrained") else "scratch",
                          label_deg=r["demo"]["demo_axis_error_deg"], table=r["table"], stages=r["stages"],
@@ -56,8 +104,8 @@ def table(runs: list[dict]) -> str:
 
 def main(argv=None) -> int:
     p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    p.add_argument("files", nargs="+", help="self_improve.json files")
-    print(table(load(p.parse_args(argv).files)))
+    p.add_argument("files", nargs="+", help="self_improve.json files (written by scripts/self_improve.py)")
+    print(table(load(p.parse_args(argv).files, fail=p.error)))
     return 0
 
 

@@ -28,15 +28,59 @@ from typing import Optional, Sequence
 import numpy as np
 
 
-def rows_of(root: str, runs: str = "*", unseen_instances: Optional[Sequence[int]] = None) -> list[tuple]:
+def _exit(msg: str):
+    raise SystemExit(msg)
+
+
+EVAL = "an eval.json written by scripts/evaluate.py"
+
+
+def _number(v) -> bool:
+    return v is None or (isinstance(v, (int, float)) and not isinstance(v, bool))
+
+
+def read_eval(path: str, plain: bool, fail=_exit) -> dict:
+    """``path`` parsed, or ``fail`` (default: exit with the message) naming the file when it is
+    a folder, unreadable, not JSON, or lacks the ``per_instance`` errors (and, with ``plain``,
+    the ``tta`` K > 1 and each instance's ``no_tta`` errors) that the tables read."""
+    try:
+        with open(path) as f:
+            r = json.load(f)
+    except IsADirectoryError:
+        fail(f"{path}: is a folder, not {EVAL}")
+    except (OSError, UnicodeDecodeError) as e:
+        fail(f"{path}: cannot be read ({getattr(e, 'strerror', None) or e}); expected {EVAL}")
+    except ValueError as e:
+        fail(f"{path}: not JSON ({e}); expected {EVAL}")
+    if not isinstance(r, dict):
+        fail(f"{path}: a JSON {type(r).__name__}, not {EVAL}")
+    tta = r.get("tta", 1)
+    if isinstance(tta, bool) or not isinstance(tta, int):
+        fail(f"{path}: tta is {tta!r}, expected an integer (evaluate.py --tta K); not {EVAL}?")
+    if plain and tta < 2:
+        fail(f"{path}: evaluated without --tta K > 1, so it holds no plain/TTA pair")
+    pi = r.get("per_instance")
+    if not isinstance(pi, dict) or not pi:
+        fail(f"{path}: lacks per_instance (errors per evaluated object); not {EVAL} --tta K > 1")
+    for name, v in pi.items():
+        for x, where in ((v, ""), *(((v.get("no_tta") if isinstance(v, dict) else None, ".no_tta"),) if plain else ())):
+            if not isinstance(x, dict) or not all(k in x and _number(x[k]) for k in ("axis_error_deg", "axis_error_cm")):
+                fail(f"{path}: per_instance[{name!r}]{where} lacks the numbers axis_error_deg and axis_error_cm; "
+                     f"expected {EVAL} --tta K > 1")
+    if not _number(r.get("checkpoint_step")) or not isinstance(r.get("label_vs_truth") or {}, dict):
+        fail(f"{path}: checkpoint_step or label_vs_truth of the wrong type; expected {EVAL}")
+    return r
+
+
+def rows_of(root: str, runs: str = "*", unseen_instances: Optional[Sequence[int]] = None,
+            fail=_exit) -> list[tuple]:
     """``(run, step, label_deg, 8 errors)`` per ``root/RUNS/eval.json``; errors in the order
     training plain (deg, cm), training TTA, unseen plain, unseen TTA. ``unseen_instances``
-    (1-based, in evaluation order) restricts the unseen mean to those instances; default all."""
+    (1-based, in evaluation order) restricts the unseen mean to those instances; default all.
+    A malformed file goes to ``fail`` (:func:`read_eval`)."""
     out = []
     for path in sorted(glob.glob(os.path.join(root, runs, "eval.json"))):
-        r = json.load(open(path))
-        if r.get("tta", 1) < 2:
-            raise SystemExit(f"{path}: evaluated without --tta K > 1, so it holds no plain/TTA pair")
+        r = read_eval(path, True, fail)
         pi = r["per_instance"]
         first, *unseen = pi.values()
         if unseen_instances is not None:
@@ -54,10 +98,11 @@ def rows_of(root: str, runs: str = "*", unseen_instances: Optional[Sequence[int]
     return out
 
 
-def instance_means(root: str, runs: str = "*") -> tuple[list[str], np.ndarray, int]:
+def instance_means(root: str, runs: str = "*", fail=_exit) -> tuple[list[str], np.ndarray, int]:
     """Per evaluated instance, the TTA errors' mean over the runs ``root/RUNS/eval.json``:
     ``(instance names, (I, 2) [deg, cm], number of runs)``; no runs: ``([], empty, 0)``."""
-    evals = [json.load(open(p))["per_instance"] for p in sorted(glob.glob(os.path.join(root, runs, "eval.json")))]
+    evals = [read_eval(p, False, fail)["per_instance"]
+             for p in sorted(glob.glob(os.path.join(root, runs, "eval.json")))]
     if not evals:
         return [], np.zeros((0, 2)), 0
     errs = [[(v["axis_error_deg"], v["axis_error_cm"]) for v in pi.values()] for pi in evals]
@@ -126,14 +171,38 @@ def arm_tables(conditions: list[tuple[str, str]], arms=ARMS, first_col: str = "c
     return "\n".join(lines)
 
 
-def _rows_or_exit(folders: Sequence[str]) -> list[tuple]:
+def _rows_or_exit(folders: Sequence[str], fail=_exit) -> list[tuple]:
     rows = []
     for folder in folders:
-        found = rows_of(folder)
+        if not os.path.isdir(folder):
+            fail(f"{folder}: {'is a file' if os.path.exists(folder) else 'no such folder'}; give a folder "
+                 f"holding RUN/eval.json files (scripts/evaluate.py --tta K > 1)")
+        found = rows_of(folder, fail=fail)
         if not found:
-            raise SystemExit(f"{folder}: no */eval.json found")
+            fail(f"{folder}: no */eval.json found (scripts/evaluate.py --tta K > 1 writes RUN/eval.json)")
         rows += found
     return rows
+
+
+class Refused(SystemExit):
+    """argparse's usage error (exit status 2) that keeps its message as its text."""
+
+    def __init__(self, msg: str):
+        super().__init__(2)
+        self.msg = msg
+
+    def __str__(self) -> str:
+        return self.msg
+
+
+def _parser_fail(p):
+    """``fail`` for main: argparse's usage and message on stderr, exit status 2."""
+    def fail(msg):
+        try:
+            p.error(msg)
+        except SystemExit:
+            raise Refused(msg) from None
+    return fail
 
 
 def main(argv=None) -> int:
@@ -142,11 +211,12 @@ def main(argv=None) -> int:
                                              "split over sessions or machines)")
     p.add_argument("--paired", metavar="FOLDER", nargs="+", help="second arm's folder(s), compared seed by seed")
     args = p.parse_args(argv)
-    rows = _rows_or_exit(args.folder)
+    fail = _parser_fail(p)
+    rows = _rows_or_exit(args.folder, fail)
     if args.paired:
-        print(paired(rows, _rows_or_exit(args.paired)))
+        print(paired(rows, _rows_or_exit(args.paired, fail)))
         return 0
-    k = json.load(open(glob.glob(os.path.join(args.folder[0], "*", "eval.json"))[0]))["tta"]
+    k = json.load(open(sorted(glob.glob(os.path.join(args.folder[0], "*", "eval.json")))[0]))["tta"]
     cell = "{:.2f} deg, {:.2f} cm".format
     lab = lambda x: "-" if x is None else f"{x:.2f}"  # noqa: E731
     print(f"| run | step | label vs truth (deg) | training object, plain | training object, TTA {k} "

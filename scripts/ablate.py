@@ -50,11 +50,14 @@ def parse(argv=None):
     p.add_argument("--tables", default="III,IV", help="comma-separated: III, IV (default both)")
     p.add_argument("--seeds", type=int, default=3, help="trials per (method, task); seed i = pose, demo, CEM key")
     p.add_argument("--seed0", type=int, default=0, help="first seed")
-    p.add_argument("--budget", choices=["paper", "batched"], default="paper",
-                   help="paper: 5 epochs x 5 episodes, 3 elites; batched: 5 epochs x 256, 26 elites")
-    p.add_argument("--population", type=int, help="override the budget's episodes per epoch")
-    p.add_argument("--epochs", type=int, help="override the budget's epochs")
-    p.add_argument("--elites", type=int, help="override the budget's elite set size")
+    p.add_argument("--budget", choices=["paper", "batched"], default=None,
+                   help="paper (default): 5 epochs x 5 episodes, 3 elites; batched: 5 epochs x 256, 26 elites. "
+                        "A named budget is exactly that budget (--population, --epochs, --elites refused); "
+                        "those flags alone change the paper budget's numbers, recorded in ablate.json as "
+                        "budget 'custom' with budget_base and budget_overrides (as scripts/finetune.py)")
+    p.add_argument("--population", type=int, help="override the budget's episodes per epoch (>= 1)")
+    p.add_argument("--epochs", type=int, help="override the budget's epochs (>= 1)")
+    p.add_argument("--elites", type=int, help="override the budget's elite set size (1..population)")
     p.add_argument("--demo-noise-level", type=int, default=5, choices=[0, 1, 2, 3, 4, 5],
                    help="tracker noise of the simulated human demo (the paper's levels; 5 = 3 cm, 12.5 deg)")
     p.add_argument("--axis-noise-deg", type=float, default=10.0,
@@ -63,13 +66,17 @@ def parse(argv=None):
                    help="shift the extracted axis by this distance (paper Q1: 1.42 cm)")
     p.add_argument("--backend", choices=["auto", "mjx", "c"], default="c",
                    help="rollout engine; c (MuJoCo C, threads over the batch) is the fast one on a CPU")
-    p.add_argument("--out", type=pathlib.Path, default=pathlib.Path("runs/ablate"),
+    p.add_argument("--out", default="runs/ablate",
                    help="output folder: ablate.json (rewritten after every trial), ablate.png (default runs/ablate)")
     p.add_argument("--no-plot", action="store_true", help="skip ablate.png (bar charts of the tables)")
     a = p.parse_args(argv)
     from screwjax.baselines import TABLE_TASKS
+    a.tables_text = a.tables
     a.tasks = task_names(p, a.tasks, allow_all=False)
-    a.tables = [t.strip().upper() for t in a.tables.split(",") if t.strip()]
+    a.tables = list(dict.fromkeys(t.strip().upper() for t in a.tables.split(",") if t.strip()))
+    if not a.tables:
+        p.error(f"--tables: give at least one table, got {a.tables_text!r}; accepted: III, IV "
+                "(comma-separated, default both)")
     for t in a.tables:
         if t not in TABLE_TASKS:
             p.error(f"--tables: unknown table {t!r}; accepted: III, IV")
@@ -78,8 +85,42 @@ def parse(argv=None):
                 f"(III: {', '.join(TABLE_TASKS['III'])}; IV: {', '.join(TABLE_TASKS['IV'])})")
     require(p, a, seeds=">= 1", seed0=">= 0", population=">= 1", epochs=">= 1", elites=">= 1",
             axis_noise_deg=">= 0", axis_noise_cm=">= 0")
+    cem_config(p, a)
     require_writable(p, a, out="dir")
+    a.out = pathlib.Path(a.out)
+    del a.tables_text
     return p, a
+
+
+def overrides(a) -> dict:
+    """The budget numbers given on the command line (--population, --epochs, --elites)."""
+    return {k: getattr(a, k) for k in ("population", "epochs", "elites") if getattr(a, k) is not None}
+
+
+def cem_config(parser, a):
+    """The CEM settings of ``--budget`` with the explicit --population / --epochs / --elites
+    over it; an elite set that does not fit the population is refused naming the flags."""
+    import dataclasses
+    from screwjax import baselines as B
+    over = overrides(a)
+    if a.budget is not None and over:
+        parser.error(f"--budget {a.budget} is exactly {'5 epochs x 5 episodes, 3 elites' if a.budget == 'paper' else '5 epochs x 256 episodes, 26 elites'}; "
+                     f"drop {', '.join('--' + k for k in over)} or drop --budget (those flags alone change the "
+                     "paper budget's numbers)")
+    base = a.budget or "paper"
+    cfg = B.budget_config(base)
+    P = over.get("population", cfg.population)
+    if a.elites is not None and a.elites > P:
+        parser.error(f"--elites {a.elites} is more than the population ({P}"
+                     + (", --population" if a.population is not None else ", the paper budget's")
+                     + f"); give --elites between 1 and {P}")
+    if a.elites is None and cfg.elites > P:
+        parser.error(f"--population {P} is smaller than the paper budget's {cfg.elites} elites; "
+                     f"also give --elites between 1 and {P}, or a --population of at least {cfg.elites}")
+    try:
+        return dataclasses.replace(cfg, **over).validate()
+    except ValueError as e:
+        parser.error(str(e))
 
 
 def jobs(a):
@@ -106,13 +147,12 @@ def main(argv=None):
     from tasks import get_task
 
     rows, runs = jobs(a)
-    import dataclasses
-    cfg = B.budget_config(a.budget)
-    over = {k: getattr(a, k) for k in ("population", "epochs", "elites") if getattr(a, k) is not None}
-    try:
-        cfg = dataclasses.replace(cfg, **over).validate()
-    except ValueError as e:
-        parser.error(str(e))
+    cfg = cem_config(parser, a)
+    over = overrides(a)
+    if over:
+        tqdm.write("note: the paper budget with " + ", ".join(f"--{k} {v}" for k, v in over.items())
+                   + f": running {cfg.epochs} epochs x {cfg.population} episodes, {cfg.elites} elites "
+                   "(recorded as budget 'custom')", file=sys.stderr)
     budget = cfg.population * cfg.epochs
     results, setups, t0 = {}, {}, time.time()
     out_rows = []
@@ -155,6 +195,11 @@ def _config(a, cfg, wall):
     import dataclasses
     from screwjax.engines import resolve_backend
     c = {k: (str(v) if isinstance(v, pathlib.Path) else v) for k, v in vars(a).items()}
+    over = overrides(a)
+    if over:  # the preset's name alone would misstate what ran
+        c.update(budget="custom", budget_base="paper", budget_overrides=over)
+    else:
+        c["budget"] = a.budget or "paper"
     c.update(cem=dataclasses.asdict(cfg), backend_resolved=resolve_backend(a.backend), wall_s=wall,
              device=device_info())
     return c

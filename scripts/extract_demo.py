@@ -103,10 +103,25 @@ def plot_result(res, path: Path, title: str = "") -> None:
     plt.close(fig)
 
 
+def check_png(ap, args) -> None:
+    """``--png``: a file name with a picture format matplotlib writes, in a writable place."""
+    from matplotlib.backend_bases import FigureCanvasBase
+
+    from screwjax.cli import require_writable
+    if not args.png.strip():
+        ap.error("--png: empty file name; give one like demo.png")
+    kinds = FigureCanvasBase.get_supported_filetypes()
+    ext = Path(args.png).suffix.lower().lstrip(".")
+    if ext not in kinds:
+        ap.error(f"--png {args.png}: unknown picture format {ext or '(no extension)'!r}; "
+                 f"accepted: {', '.join(sorted(kinds))}")
+    require_writable(ap, argparse.Namespace(png=args.out / args.png), png="file")
+
+
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("folder", type=Path, help="recording folder (color/, depth/, camera.json)")
-    ap.add_argument("--out", type=Path, required=True, help="output directory (created if missing)")
+    ap.add_argument("--out", required=True, help="output directory (created if missing)")
     ap.add_argument("--seed", type=int, default=0, help="seed of RANSAC and cloud resampling (default 0)")
     ap.add_argument("--no-progress", action="store_true", help="hide the tqdm progress bars")
     ap.add_argument("--no-object-prior", action="store_true",
@@ -117,6 +132,14 @@ def main(argv=None) -> int:
     from screwjax.cli import require, require_writable
     require(ap, args, seed=">= 0")
     require_writable(ap, args, out="dir")
+    args.out = Path(args.out)
+    check_png(ap, args)
+
+    from screwjax.video.recording import load_recording
+    try:  # the whole folder, camera.json and every frame's header, before the hand tracker loads
+        load_recording(args.folder)
+    except ValueError as e:
+        ap.error(str(e))
 
     from screwjax.video.pipeline import extract_demo
 
@@ -129,6 +152,7 @@ def main(argv=None) -> int:
     args.out.mkdir(parents=True, exist_ok=True)
     (args.out / "screw_action.json").write_text(json.dumps(res.report, indent=1))
     np.save(args.out / "cloud.npy", res.cloud.astype(np.float32))
+    (args.out / args.png).parent.mkdir(parents=True, exist_ok=True)
     plot_result(res, args.out / args.png, title=args.folder.name)
     dg = res.report["diagnostics"]
     print(f"{args.folder.name}: kind={res.kind} scores={ {k: round(v, 3) for k, v in res.scores.items()} }")

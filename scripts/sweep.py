@@ -79,7 +79,7 @@ def parse(argv: Optional[list[str]] = None) -> tuple[argparse.ArgumentParser, ar
     p.add_argument("--devices", type=int, default=None,
                    help="devices to shard each population over (MJX only; default: all local devices)")
     p.add_argument("--instance", type=int, default=0, help="object instance (0 = training object)")
-    p.add_argument("--out", type=pathlib.Path, default=pathlib.Path("runs/sweep"),
+    p.add_argument("--out", default="runs/sweep",
                    help="output folder: cells/*.json (one per cell), sweep.csv, sweep.json, sweep.png "
                         "(default runs/sweep)")
     p.add_argument("--force", action="store_true", help="recompute cells that are already written")
@@ -97,6 +97,7 @@ def parse(argv: Optional[list[str]] = None) -> tuple[argparse.ArgumentParser, ar
             instance=">= 0")
     require_elites(p, a.elites, min(a.populations), "the smallest population")
     require_writable(p, a, out="dir")
+    a.out = pathlib.Path(a.out)
     return p, a
 
 
@@ -154,6 +155,46 @@ def run_cell(task_name: str, level: int, seed: int, population: int, a: argparse
             "init_kind": init.kind, "init_axis_error_deg": ang0, "init_axis_error_cm": cm0,
             "axis_error_deg": r["axis_error_deg"], "axis_error_cm": r["axis_error_cm"], "wall_s": wall,
             "trial": r}
+
+
+# What a cell file must hold for the resume check and the summary (run_cell's record).
+CELL_KEYS = {"task": str, "noise_level": int, "seed": int, "population": int, "success": bool,
+             "episodes": int, "epochs": int, "init_axis_error_deg": float, "axis_error_deg": float,
+             "axis_error_cm": float}
+
+
+def read_cell(parser, f: pathlib.Path, cell: tuple, summarize_only: bool) -> dict:
+    """The record in cell file ``f`` of grid cell ``(task, level, seed, population)``, or
+    ``parser.error`` naming the file, what is wrong with it and what to do: a file cut short by
+    a killed copy, hand-edited or of another grid must not stop the sweep with a traceback."""
+    def bad(why: str):
+        todo = ("delete it, then rerun without --summarize-only to recompute the cell" if summarize_only
+                else "delete it or rerun with --force (recomputes every cell)")
+        parser.error(f"{f.parent.name}/{f.name} is not a valid cell file ({why}); {todo}")
+    try:
+        c = json.loads(f.read_text())
+    except (OSError, UnicodeDecodeError) as e:
+        bad(f"cannot be read: {e.strerror or e}" if isinstance(e, OSError) else f"not text: {e}")
+    except ValueError as e:
+        bad(f"not JSON: {e}")
+    if not isinstance(c, dict):
+        bad(f"a JSON {type(c).__name__}, expected an object written by scripts/sweep.py")
+    missing = [k for k in ("settings", *CELL_KEYS) if k not in c]
+    if missing:
+        bad(f"lacks {', '.join(missing)}")
+    if not isinstance(c["settings"], dict):
+        bad(f"settings is a {type(c['settings']).__name__}, expected an object")
+    for k, typ in CELL_KEYS.items():
+        v = c[k]
+        ok = (isinstance(v, bool) if typ is bool else
+              v is None or (isinstance(v, (int, float)) and not isinstance(v, bool)) if typ is float else
+              isinstance(v, typ) and not isinstance(v, bool))
+        if not ok:
+            bad(f"{k} is {v!r}, expected {'true/false' if typ is bool else 'a number' if typ is float else 'an integer' if typ is int else 'a string'}")
+    got = (c["task"], c["noise_level"], c["seed"], c["population"])
+    if got != tuple(cell):
+        bad(f"it holds cell {cell_name(*got)}, not {cell_name(*cell)}")
+    return c
 
 
 def settings_of(a: argparse.Namespace, backend: str, population: int) -> dict:
@@ -272,8 +313,8 @@ def main(argv: Optional[list[str]] = None) -> Optional[dict]:
     if main_proc and not a.force:
         for i, (t, L, s, P) in enumerate(grid):
             f = cell_dir / f"{cell_name(t, L, s, P)}.json"
-            if f.exists():
-                old = json.loads(f.read_text()).get("settings", {})
+            if f.exists() or f.is_symlink():
+                old = read_cell(parser, f, (t, L, s, P), a.summarize_only)["settings"]
                 new = json.loads(json.dumps(settings_of(a, backend, P)))
                 diff = {k: (old.get(k), v) for k, v in new.items() if old.get(k) != v}
                 if diff:
@@ -336,7 +377,7 @@ def main(argv: Optional[list[str]] = None) -> Optional[dict]:
     for t, L, s, P in grid:
         if cell_name(t, L, s, P) in failed:
             continue
-        c = json.loads((cell_dir / f"{cell_name(t, L, s, P)}.json").read_text())
+        c = read_cell(parser, cell_dir / f"{cell_name(t, L, s, P)}.json", (t, L, s, P), a.summarize_only)
         c.pop("trial", None)
         cells.append(c)
     rows = summarise(cells)

@@ -17,6 +17,7 @@ nothing malformed reaches the tracker.
 from __future__ import annotations
 
 import json
+import math
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -67,50 +68,98 @@ class Recording:
         """Frame ``i`` as ``(H, W, 3)`` uint8 RGB."""
         from PIL import Image
 
-        with Image.open(self.color_paths[i]) as im:
-            return np.asarray(im.convert("RGB"))
+        try:
+            with Image.open(self.color_paths[i]) as im:
+                return np.asarray(im.convert("RGB"))
+        except OSError as e:  # a file whose header reads but whose data is cut short or corrupt
+            raise ValueError(f"{self.color_paths[i]}: cannot decode the colour frame ({e})") from None
 
     def depth_m(self, i: int) -> np.ndarray:
         """Depth of frame ``i`` as ``(H, W)`` float32 metres; ``0`` marks a missing reading."""
         from PIL import Image
 
-        with Image.open(self.depth_paths[i]) as im:
-            raw = np.asarray(im)
+        try:
+            with Image.open(self.depth_paths[i]) as im:
+                raw = np.asarray(im)
+        except OSError as e:
+            raise ValueError(f"{self.depth_paths[i]}: cannot decode the depth frame ({e})") from None
         if raw.ndim != 2:
             raise ValueError(f"{self.depth_paths[i]}: depth must be a single-channel image, got shape {raw.shape}")
         return raw.astype(np.float32) * np.float32(self.intrinsics.depth_unit_m)
 
 
 def _list_images(d: Path) -> list[Path]:
-    return sorted(p for p in d.iterdir() if p.suffix.lower() in _IMAGE_EXT)
+    paths = sorted(p for p in d.iterdir() if p.suffix.lower() in _IMAGE_EXT)
+    for p in paths:
+        if not p.is_file():
+            raise ValueError(f"{p} is a folder, not an image; a frame must be a file "
+                             f"({', '.join(_IMAGE_EXT)}): move or rename it")
+    return paths
+
+
+def _finite(path: Path, field: str, v, positive: bool = False) -> float:
+    """``v`` (a JSON value) as a finite float, or ``ValueError`` naming ``path`` and ``field``."""
+    what = "a finite number" + (" > 0" if positive else "")
+    if isinstance(v, bool) or not isinstance(v, (int, float)):
+        raise ValueError(f"{path}: {field} must be {what}, got {v!r}")
+    try:
+        x = float(v)
+    except OverflowError:
+        raise ValueError(f"{path}: {field} must be {what}, got a number too large for a float") from None
+    if not math.isfinite(x) or (positive and x <= 0):
+        raise ValueError(f"{path}: {field} must be {what}, got {v!r}")
+    return x
+
+
+def _size(path: Path, field: str, v) -> int:
+    if isinstance(v, float) and v.is_integer():
+        v = int(v)
+    if isinstance(v, bool) or not isinstance(v, int) or v < 1:
+        raise ValueError(f"{path}: {field} must be an integer >= 1 (pixels), got {v!r}")
+    return v
 
 
 def _read_camera(path: Path) -> tuple[Intrinsics, np.ndarray]:
     if not path.is_file():
-        raise ValueError(f"{path} is missing: a recording needs camera.json with 'intrinsics' and 'camera_to_base'")
+        what = "is a folder" if path.is_dir() else "is missing"
+        raise ValueError(f"{path} {what}: a recording needs camera.json with 'intrinsics' and 'camera_to_base'")
     try:
         cam = json.loads(path.read_text())
-    except json.JSONDecodeError as e:
+    except (json.JSONDecodeError, UnicodeDecodeError) as e:
         raise ValueError(f"{path} is not valid JSON: {e}") from None
+    except OSError as e:
+        raise ValueError(f"{path} cannot be read: {e.strerror or e}") from None
     if not isinstance(cam, dict) or "intrinsics" not in cam:
         raise ValueError(f"{path} has no 'intrinsics' entry (need fx, fy, cx, cy in pixels)")
     intr = cam["intrinsics"]
+    if not isinstance(intr, dict):
+        raise ValueError(f"{path}: intrinsics must be an object {{fx, fy, cx, cy, [width, height, depth_unit_m]}}, "
+                         f"got {type(intr).__name__} {intr!r:.60}")
     missing = [k for k in ("fx", "fy", "cx", "cy") if k not in intr]
     if missing:
         raise ValueError(f"{path}: intrinsics lack {', '.join(missing)} (pinhole fx, fy, cx, cy in pixels)")
-    try:
-        K = Intrinsics(fx=float(intr["fx"]), fy=float(intr["fy"]), cx=float(intr["cx"]), cy=float(intr["cy"]),
-                       width=int(intr.get("width", 0)), height=int(intr.get("height", 0)),
-                       depth_unit_m=float(intr.get("depth_unit_m", 0.001)))
-    except (TypeError, ValueError) as e:
-        raise ValueError(f"{path}: intrinsics must be numbers ({e})") from None
-    if not (K.fx > 0 and K.fy > 0 and K.depth_unit_m > 0):
-        raise ValueError(f"{path}: fx, fy and depth_unit_m must be positive, got {K}")
+    f = {k: _finite(path, f"intrinsics.{k}", intr[k], positive=k in ("fx", "fy")) for k in ("fx", "fy", "cx", "cy")}
+    unit = _finite(path, "intrinsics.depth_unit_m", intr.get("depth_unit_m", 0.001), positive=True)
+    if ("width" in intr) != ("height" in intr):
+        raise ValueError(f"{path}: intrinsics give {'width' if 'width' in intr else 'height'} without "
+                         f"{'height' if 'width' in intr else 'width'}; give both (pixels) or neither")
+    w, h = ((_size(path, "intrinsics.width", intr["width"]), _size(path, "intrinsics.height", intr["height"]))
+            if "width" in intr else (0, 0))
+    K = Intrinsics(fx=f["fx"], fy=f["fy"], cx=f["cx"], cy=f["cy"], width=w, height=h, depth_unit_m=unit)
     if "camera_to_base" not in cam:
         raise ValueError(f"{path} has no 'camera_to_base' (4x4 pose of the optical frame in the robot base frame)")
-    T = np.asarray(cam["camera_to_base"], dtype=np.float64)
+    raw = cam["camera_to_base"]
+    rows_ok = (isinstance(raw, list) and len(raw) == 4
+               and all(isinstance(r, list) and len(r) == 4 for r in raw))
+    if not rows_ok or not all(isinstance(x, (int, float)) and not isinstance(x, bool) for r in raw for x in r):
+        raise ValueError(f"{path}: camera_to_base must be a 4x4 matrix, a list of 4 rows of 4 numbers "
+                         f"(T_base_camera, metres), got {json.dumps(raw)[:80]}")
+    try:
+        T = np.asarray(raw, dtype=np.float64)
+    except OverflowError:
+        T = np.full((4, 4), np.inf)
     if T.shape != (4, 4) or not np.all(np.isfinite(T)):
-        raise ValueError(f"{path}: camera_to_base must be a finite 4x4 matrix, got shape {T.shape}")
+        raise ValueError(f"{path}: camera_to_base must be a finite 4x4 matrix, got {json.dumps(raw)[:80]}")
     R = T[:3, :3]
     # A non-rigid extrinsic would silently shear every lifted point; reject it up front.
     if np.abs(R.T @ R - np.eye(3)).max() > 1e-3 or abs(np.linalg.det(R) - 1) > 1e-3 or np.abs(T[3] - [0, 0, 0, 1]).max() > 1e-9:
@@ -118,13 +167,27 @@ def _read_camera(path: Path) -> tuple[Intrinsics, np.ndarray]:
     return K, T
 
 
+def _header(path: Path, what: str) -> tuple[tuple[int, int], str]:
+    """``(size (W, H), mode)`` of an image file from its header, or ``ValueError`` naming it."""
+    from PIL import Image, UnidentifiedImageError
+
+    try:
+        with Image.open(path) as im:
+            return im.size, im.mode
+    except UnidentifiedImageError:
+        raise ValueError(f"{path}: not a readable image (corrupt or not {what})") from None
+    except OSError as e:
+        raise ValueError(f"{path}: cannot be read as {what} ({e.strerror or e})") from None
+
+
 def load_recording(folder: str | Path) -> Recording:
     """Validate a recording folder and return a :class:`Recording`.
 
     Raises ``ValueError`` (with the offending path) for: a missing folder, a missing or
-    empty ``color/`` or ``depth/``, different colour/depth frame counts or names, a
-    ``camera.json`` without intrinsics or extrinsics, or images whose size differs
-    from each other or from the intrinsics.
+    empty ``color/`` or ``depth/``, a folder named like a frame, different colour/depth frame
+    counts or names, a ``camera.json`` that is not JSON, lacks intrinsics or extrinsics or holds
+    a field of the wrong type or a non-finite number, an unreadable (corrupt) image, or images
+    whose size differs from each other or from the intrinsics.
     """
     folder = Path(folder)
     if not folder.is_dir():
@@ -146,19 +209,20 @@ def load_recording(folder: str | Path) -> Recording:
         bad = next(i for i, (a, b) in enumerate(zip(cs, ds)) if a != b)
         raise ValueError(f"{folder}: colour and depth frame names differ at position {bad} ({colors[bad].name} vs {depths[bad].name})")
     K, T = _read_camera(folder / "camera.json")
-    from PIL import Image
-
-    # Check sizes of the first frame only: reading every header is cheap but the
-    # first mismatch is what matters, and per-frame reads re-check the depth shape.
-    with Image.open(colors[0]) as im:
-        wc, hc = im.size
-    with Image.open(depths[0]) as im:
-        wd, hd = im.size
-        mode = im.mode
-    if (wc, hc) != (wd, hd):
-        raise ValueError(f"{folder}: colour is {wc}x{hc} but depth is {wd}x{hd}; depth must be aligned to colour")
-    if mode not in ("I;16", "I;16B", "I;16L", "I", "L"):
-        raise ValueError(f"{depths[0]}: depth must be a 16-bit single-channel PNG, got mode {mode}")
+    # Every frame's header (cheap): a corrupt file or one frame of another size must be refused
+    # here, naming the file, not as a traceback from the tracker or the lifting halfway through.
+    (wc, hc), _ = _header(colors[0], "a colour image")
+    for p in colors[1:]:
+        size, _ = _header(p, "a colour image")
+        if size != (wc, hc):
+            raise ValueError(f"{p}: colour frame is {size[0]}x{size[1]} but {colors[0].name} is {wc}x{hc}; "
+                             "every frame must have one size")
+    for p in depths:
+        (wd, hd), mode = _header(p, "a 16-bit depth PNG")
+        if (wd, hd) != (wc, hc):
+            raise ValueError(f"{p}: depth is {wd}x{hd} but colour is {wc}x{hc}; depth must be aligned to colour")
+        if mode not in ("I;16", "I;16B", "I;16L", "I", "L"):
+            raise ValueError(f"{p}: depth must be a 16-bit single-channel PNG, got mode {mode}")
     if K.width and K.height and (K.width, K.height) != (wc, hc):
         raise ValueError(f"{folder}: intrinsics are for {K.width}x{K.height} but frames are {wc}x{hc}")
     if not K.width:

@@ -1,0 +1,216 @@
+"""Bad input to the tools (sweep, ablate, extract_demo, the benchmarks and their table
+readers): each is refused with argparse's exit status 2 and a message naming the flag or
+file, what is wrong and what is accepted, before any compile."""
+from __future__ import annotations
+
+import json
+import sys
+
+import numpy as np
+import pytest
+from PIL import Image
+
+from scripts_util import ROOT, load_script
+
+sys.path.insert(0, str(ROOT / "benchmarks"))
+
+
+def _refused(main, argv, capsys) -> str:
+    with pytest.raises(SystemExit) as e:
+        main(argv)
+    assert e.value.code == 2, f"{argv}: exit status {e.value.code!r}, expected 2"
+    return capsys.readouterr().err
+
+
+# ------------------------------------------------------------------ sweep.py: malformed cell files
+
+@pytest.mark.parametrize("body, why", [
+    ("{not json", "not JSON"),
+    ("[1, 2]", "a JSON list"),
+    ('{"settings": {}, "task": "open_bottle"}', "lacks noise_level"),
+])
+@pytest.mark.parametrize("summarize", [True, False])
+def test_sweep_refuses_a_bad_cell_file(body, why, summarize, tmp_path, capsys):
+    sweep = load_script("sweep")
+    (tmp_path / "cells").mkdir()
+    (tmp_path / "cells" / "open_bottle__L1__s0__P5.json").write_text(body)
+    argv = ["--noise-levels", "1", "--out", str(tmp_path), "--no-progress"] + (["--summarize-only"] if summarize else [])
+    err = _refused(sweep.main, argv, capsys)
+    assert "cells/open_bottle__L1__s0__P5.json is not a valid cell file (" in err and why in err
+    assert ("rerun without --summarize-only" if summarize else "rerun with --force") in err
+
+
+# ------------------------------------------------------------------ ablate.py
+
+@pytest.mark.parametrize("argv, msg", [
+    (["--tables", ","], "--tables: give at least one table, got ','; accepted: III, IV"),
+    (["--tables", ""], "--tables: give at least one table, got ''; accepted: III, IV"),
+    (["--population", "2"], "--population 2 is smaller than the paper budget's 3 elites; also give --elites "
+                            "between 1 and 2"),
+    (["--budget", "paper", "--population", "64"], "--budget paper is exactly 5 epochs x 5 episodes, 3 elites; "
+                                                  "drop --population or drop --budget"),
+    (["--population", "2", "--elites", "3"], "--elites 3 is more than the population (2, --population)"),
+])
+def test_ablate_bad_arguments(argv, msg, tmp_path, capsys):
+    ablate = load_script("ablate")
+    assert msg in _refused(ablate.parse, argv + ["--out", str(tmp_path)], capsys)
+
+
+def test_ablate_records_an_overridden_budget(tmp_path):
+    ablate = load_script("ablate")
+    _, a = ablate.parse(["--population", "64", "--out", str(tmp_path)])
+    cfg = ablate.cem_config(None, a)
+    c = ablate._config(a, cfg, 0.0)
+    assert (c["budget"], c["budget_base"], c["budget_overrides"]) == ("custom", "paper", {"population": 64})
+    assert c["cem"]["population"] == 64 and c["cem"]["elites"] == 3
+    _, a = ablate.parse(["--out", str(tmp_path)])
+    assert ablate._config(a, ablate.cem_config(None, a), 0.0)["budget"] == "paper"
+
+
+# ------------------------------------------------------------------ extract_demo.py: recordings
+
+CAM = {"camera_to_base": np.eye(4).tolist(), "intrinsics": {"fx": 50.0, "fy": 50.0, "cx": 32.0, "cy": 24.0}}
+
+
+def _rec(root, cam=CAM):
+    (root / "color").mkdir(parents=True)
+    (root / "depth").mkdir()
+    for i in range(3):
+        Image.fromarray(np.zeros((48, 64, 3), np.uint8)).save(root / "color" / f"{i:04d}.jpg")
+        Image.fromarray(np.full((48, 64), 800, np.uint16)).save(root / "depth" / f"{i:04d}.png")
+    (root / "camera.json").write_text(cam if isinstance(cam, str) else json.dumps(cam))
+    return root
+
+
+def _cam(**intr):
+    return {"camera_to_base": np.eye(4).tolist(), "intrinsics": {**CAM["intrinsics"], **intr}}
+
+
+@pytest.mark.parametrize("cam, msg", [
+    ({"camera_to_base": {"a": 1}, "intrinsics": CAM["intrinsics"]}, "camera_to_base must be a 4x4 matrix"),
+    ({"camera_to_base": [[1, 0, 0, 0], [0, 1, 0], [0, 0, 1, 0], [0, 0, 0, 1]], "intrinsics": CAM["intrinsics"]},
+     "camera_to_base must be a 4x4 matrix"),
+    ({"camera_to_base": [["a"] * 4] * 4, "intrinsics": CAM["intrinsics"]}, "camera_to_base must be a 4x4 matrix"),
+    ({"camera_to_base": np.eye(4).tolist(), "intrinsics": 5}, "intrinsics must be an object"),
+    ('{"camera_to_base": [[1,0,0,0],[0,1,0,0],[0,0,1,0],[0,0,0,1]], "intrinsics": '
+     '{"fx": 1' + "0" * 400 + ', "fy": 50, "cx": 32, "cy": 24}}', "intrinsics.fx must be a finite number > 0"),
+    (_cam(cx=float("nan")), "intrinsics.cx must be a finite number, got nan"),
+    (_cam(fx=float("inf")), "intrinsics.fx must be a finite number > 0, got inf"),
+    (_cam(depth_unit_m=float("nan")), "intrinsics.depth_unit_m must be a finite number > 0"),
+    (_cam(width=64.5, height=48), "intrinsics.width must be an integer >= 1 (pixels), got 64.5"),
+])
+def test_extract_demo_refuses_a_bad_camera_json(cam, msg, tmp_path, capsys):
+    ex = load_script("extract_demo")
+    rec = _rec(tmp_path / "rec", cam)
+    err = _refused(ex.main, [str(rec), "--out", str(tmp_path / "out")], capsys)
+    assert "camera.json" in err and msg in err
+
+
+def test_extract_demo_refuses_bad_frames(tmp_path, capsys):
+    ex = load_script("extract_demo")
+    rec = _rec(tmp_path / "size")
+    Image.fromarray(np.zeros((40, 64, 3), np.uint8)).save(rec / "color" / "0002.jpg")
+    assert "0002.jpg: colour frame is 64x40 but 0000.jpg is 64x48" in _refused(
+        ex.main, [str(rec), "--out", str(tmp_path / "o")], capsys)
+    rec = _rec(tmp_path / "corrupt")
+    (rec / "color" / "0001.jpg").write_bytes(b"not an image")
+    assert "color/0001.jpg: not a readable image" in _refused(ex.main, [str(rec), "--out", str(tmp_path / "o")], capsys)
+    rec = _rec(tmp_path / "corruptdepth")
+    (rec / "depth" / "0001.png").write_bytes(b"\x89PNG junk")
+    assert "depth/0001.png: not a readable image" in _refused(ex.main, [str(rec), "--out", str(tmp_path / "o")], capsys)
+    rec = _rec(tmp_path / "dir")
+    (rec / "color" / "0003.jpg").mkdir()
+    assert "color/0003.jpg is a folder, not an image" in _refused(
+        ex.main, [str(rec), "--out", str(tmp_path / "o")], capsys)
+
+
+def test_extract_demo_checks_its_outputs(tmp_path, capsys):
+    ex = load_script("extract_demo")
+    rec = _rec(tmp_path / "rec")
+    assert "--out: empty path" in _refused(ex.main, [str(rec), "--out", ""], capsys)
+    (tmp_path / "f").write_text("")
+    assert "--out: " in _refused(ex.main, [str(rec), "--out", str(tmp_path / "f")], capsys)
+    assert "--png: empty file name" in _refused(ex.main, [str(rec), "--out", str(tmp_path / "o"), "--png", ""], capsys)
+    (tmp_path / "o" / "pic.png").mkdir(parents=True)
+    assert "--png: " in _refused(ex.main, [str(rec), "--out", str(tmp_path / "o"), "--png", "pic.png"], capsys)
+    assert "unknown picture format 'xyz'" in _refused(
+        ex.main, [str(rec), "--out", str(tmp_path / "o"), "--png", "a.xyz"], capsys)
+
+
+# ------------------------------------------------------------------ bench_pointnet.py
+
+@pytest.mark.parametrize("argv, msg", [
+    (["--steps", "0"], "--steps must be an integer >= 1, got 0"),
+    (["--steps", "-5"], "--steps must be an integer >= 1, got -5"),
+    (["--steps-per-call", "0"], "--steps-per-call must be an integer >= 1, got 0"),
+    (["--points", "0"], "--points must be an integer >= 1, got 0"),
+    (["--batch", "0"], "--batch must be an integer >= 1, got 0"),
+    (["--width-scale", "nan"], "--width-scale must be a finite number > 0, got nan"),
+    (["--width-scale", "-1"], "--width-scale must be a finite number > 0, got -1.0"),
+    (["--quick", "--batch", "0"], "--batch must be an integer >= 1, got 0"),
+])
+def test_bench_pointnet_bad_numbers(argv, msg, tmp_path, capsys):
+    bp = load_script("bench_pointnet", "benchmarks")
+    assert msg in _refused(bp.main, argv + ["--out", str(tmp_path / "b.json")], capsys)
+
+
+# ------------------------------------------------------------------ bench_cem.py
+
+@pytest.mark.parametrize("argv, msg", [
+    (["--quick", "--populations", "0"], "--populations: expected a comma-separated list of integers >= 1, got '0'"),
+    (["--quick", "--epochs", "0"], "--epochs must be >= 1, got 0"),
+    (["--skip-mjx", "--c-populations", "none"], "nothing to time"),
+    (["--skip-mjx", "--compile-only"], "--skip-mjx and --compile-only contradict each other"),
+])
+def test_bench_cem_bad_combinations(argv, msg, tmp_path, capsys):
+    bc = load_script("bench_cem", "benchmarks")
+    assert msg in _refused(bc.main, argv + ["--out", str(tmp_path / "b.json")], capsys)
+
+
+# ------------------------------------------------------------------ table2_pairs.py, tta_table.py
+
+def _bad_files(tmp_path):
+    (tmp_path / "folder").mkdir()
+    (tmp_path / "bad.json").write_text("{not json")
+    return tmp_path
+
+
+@pytest.mark.parametrize("name, body, msg", [
+    ("missing.json", None, "no such file; give a self_improve.json written by scripts/self_improve.py"),
+    ("folder", None, "is a folder; give a self_improve.json"),
+    ("bad.json", None, "not JSON ("),
+    ("nokeys.json", {"config": {"task": "stir"}, "stages": [], "table": {}, "demo": {}},
+     "not a self_improve.json written by scripts/self_improve.py (config lacks seed, epochs, population)"),
+])
+def test_table2_pairs_bad_files(name, body, msg, tmp_path, capsys):
+    t2 = load_script("table2_pairs", "benchmarks")
+    _bad_files(tmp_path)
+    if body is not None:
+        (tmp_path / name).write_text(json.dumps(body))
+    err = _refused(t2.main, [str(tmp_path / name)], capsys)
+    assert str(tmp_path / name) in err and msg in err
+
+
+@pytest.mark.parametrize("setup, msg", [
+    ("missing", "no such folder; give a folder holding RUN/eval.json files"),
+    ("dir", "eval.json: is a folder, not an eval.json written by scripts/evaluate.py"),
+    ("badjson", "eval.json: not JSON ("),
+    ("nokeys", "eval.json: lacks per_instance"),
+    ("noplain", "per_instance['training object'].no_tta lacks the numbers axis_error_deg and axis_error_cm"),
+])
+def test_tta_table_bad_files(setup, msg, tmp_path, capsys):
+    tt = load_script("tta_table", "benchmarks")
+    root = tmp_path / "runs"
+    if setup != "missing":
+        (root / "m1_0").mkdir(parents=True)
+    f = root / "m1_0" / "eval.json"
+    if setup == "dir":
+        f.mkdir()
+    elif setup == "badjson":
+        f.write_text("{bad")
+    elif setup == "nokeys":
+        f.write_text(json.dumps({"tta": 8}))
+    elif setup == "noplain":
+        f.write_text(json.dumps({"tta": 8, "per_instance": {"training object": {"axis_error_deg": 1.0,
+                                                                              "axis_error_cm": 0.1}}}))
+    assert msg in _refused(tt.main, [str(root)], capsys)
