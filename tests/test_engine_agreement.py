@@ -51,7 +51,7 @@ def test_mjx_agrees_with_c_on_a_tiny_grid(tmp_path):
     (["--precisions", "default,tf32"], "--precisions: expected distinct names from default, high, highest"),
     (["--precisions", "highest,highest"], "--precisions: expected distinct names"),
     (["--directions", "0"], "--directions must be an integer >= 1"),
-    (["--angles-deg", "1,nan"], "--angles-deg: expected a comma-separated list of numbers >= 0, got '1,nan'"),
+    (["--angles-deg", "1,nan"], "--angles-deg: expected a comma-separated list of numbers in 0..180, got '1,nan'"),
     (["--tasks", "open_jar"], "unknown task 'open_jar'"),
 ])
 def test_bad_arguments_name_the_flag(args, msg, capsys):

@@ -24,8 +24,9 @@ def test_true_axis_succeeds_and_a_12_degree_tilt_fails(tmp_path):
 
 @pytest.mark.parametrize("args, msg", [
     (["--tasks", "open_jar"], "unknown task 'open_jar'"),
-    (["--angles-deg", "2,x"], "--angles-deg: expected a comma-separated list of numbers >= 0"),
-    (["--offsets-cm", "-1"], "--offsets-cm: expected a comma-separated list of numbers >= 0"),
+    (["--angles-deg", "2,x"], "--angles-deg: expected a comma-separated list of numbers in 0..180"),
+    (["--angles-deg", "0,200"], "--angles-deg: expected a comma-separated list of numbers in 0..180"),
+    (["--offsets-cm", "-1"], "--offsets-cm: expected a comma-separated list of numbers in 0..100"),
     (["--directions", "0"], "--directions must be an integer >= 1"),
     (["--high-force-scale", "0"], "--high-force-scale must be a finite number > 0"),
     (["--solver", "0,4"], "--solver: must be two integers >= 1, ITERATIONS,LS_ITERATIONS"),
