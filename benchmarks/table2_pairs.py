@@ -12,8 +12,9 @@ successes and mean predicted angle error.
 from __future__ import annotations
 
 import argparse
-import json
 import sys
+
+from screwjax.cli import read_json_object
 
 CELLS = ("same object M1", "same object M2", "new object M2", "new object M3")
 
@@ -59,16 +60,9 @@ def load(paths, fail=_exit) -> list[dict]:
     runs = []
     for path in paths:
         try:
-            with open(path) as f:
-                r = json.load(f)
-        except FileNotFoundError:
-            fail(f"{path}: no such file; give {what}")
-        except IsADirectoryError:
-            fail(f"{path}: is a folder; give {what} (e.g. RUN/self_improve.json)")
-        except (OSError, UnicodeDecodeError) as e:
-            fail(f"{path}: cannot be read ({getattr(e, 'strerror', None) or e}); give {what}")
+            r = read_json_object(path, what)
         except ValueError as e:
-            fail(f"{path}: not JSON ({e}); give {what}")
+            fail(str(e))
         why = _check(r)
         if why:
             fail(f"{path}: not {what} ({why})")

@@ -27,6 +27,8 @@ from typing import Optional, Sequence
 
 import numpy as np
 
+from screwjax.cli import read_json_object
+
 
 def _exit(msg: str):
     raise SystemExit(msg)
@@ -44,16 +46,9 @@ def read_eval(path: str, plain: bool, fail=_exit) -> dict:
     a folder, unreadable, not JSON, or lacks the ``per_instance`` errors (and, with ``plain``,
     the ``tta`` K > 1 and each instance's ``no_tta`` errors) that the tables read."""
     try:
-        with open(path) as f:
-            r = json.load(f)
-    except IsADirectoryError:
-        fail(f"{path}: is a folder, not {EVAL}")
-    except (OSError, UnicodeDecodeError) as e:
-        fail(f"{path}: cannot be read ({getattr(e, 'strerror', None) or e}); expected {EVAL}")
+        r = read_json_object(path, EVAL)
     except ValueError as e:
-        fail(f"{path}: not JSON ({e}); expected {EVAL}")
-    if not isinstance(r, dict):
-        fail(f"{path}: a JSON {type(r).__name__}, not {EVAL}")
+        fail(str(e))
     tta = r.get("tta", 1)
     if isinstance(tta, bool) or not isinstance(tta, int):
         fail(f"{path}: tta is {tta!r}, expected an integer (evaluate.py --tta K); not {EVAL}?")

@@ -281,6 +281,31 @@ def write_json(path, obj) -> pathlib.Path:
     return p
 
 
+def read_json_object(path, what: str) -> dict:
+    """The JSON object in file ``path``, or ``ValueError`` naming the file, what is wrong with it
+    (missing, a folder, unreadable, not JSON, not an object) and ``what`` it should be (e.g.
+    ``"an eval.json written by scripts/evaluate.py"``): inputs a user hands to a script."""
+    import json as _json
+    p = pathlib.Path(path)
+    try:
+        text = p.read_text(encoding="utf-8")
+    except FileNotFoundError:
+        raise ValueError(f"{p}: no such file; expected {what}") from None
+    except IsADirectoryError:
+        raise ValueError(f"{p}: is a folder, not a file; expected {what}") from None
+    except UnicodeDecodeError as e:
+        raise ValueError(f"{p}: not valid JSON (not UTF-8 text: {e}); expected {what}") from None
+    except OSError as e:
+        raise ValueError(f"{p}: cannot be read ({e.strerror or e}); expected {what}") from None
+    try:
+        obj = _json.loads(text)
+    except ValueError as e:
+        raise ValueError(f"{p}: not valid JSON ({e}); expected {what}") from None
+    if not isinstance(obj, dict):
+        raise ValueError(f"{p}: holds a JSON {type(obj).__name__}, not an object; expected {what}")
+    return obj
+
+
 def _finite(o):
     """``o`` (parsed JSON) with non-finite floats replaced by ``None``."""
     import math

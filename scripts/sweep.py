@@ -44,7 +44,7 @@ import traceback
 from types import SimpleNamespace
 from typing import Any, Optional
 
-from screwjax.cli import (add_cem_search_args, device_info, number_list, require, require_elites,
+from screwjax.cli import (add_cem_search_args, device_info, number_list, read_json_object, require, require_elites,
                           require_writable, start_distributed, task_names, write_json)
 
 _HERE = pathlib.Path(__file__).resolve().parent
@@ -172,13 +172,9 @@ def read_cell(parser, f: pathlib.Path, cell: tuple, summarize_only: bool) -> dic
                 else "delete it or rerun with --force (recomputes every cell)")
         parser.error(f"{f.parent.name}/{f.name} is not a valid cell file ({why}); {todo}")
     try:
-        c = json.loads(f.read_text())
-    except (OSError, UnicodeDecodeError) as e:
-        bad(f"cannot be read: {e.strerror or e}" if isinstance(e, OSError) else f"not text: {e}")
+        c = read_json_object(f, "a cell record written by scripts/sweep.py")
     except ValueError as e:
-        bad(f"not JSON: {e}")
-    if not isinstance(c, dict):
-        bad(f"a JSON {type(c).__name__}, expected an object written by scripts/sweep.py")
+        bad(str(e).split(": ", 1)[1])  # the file is named once, in bad()'s message
     missing = [k for k in ("settings", *CELL_KEYS) if k not in c]
     if missing:
         bad(f"lacks {', '.join(missing)}")

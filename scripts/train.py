@@ -59,15 +59,8 @@ def _demo_action(path: str) -> tuple[str, np.ndarray, np.ndarray, np.ndarray | N
     import math
     from screwjax.screw import KINDS
     want = f"expected a JSON object with keys {DEMO_ACTION_KEYS}"
-    try:
-        with open(path, encoding="utf-8") as f:
-            act = json.load(f)
-    except (ValueError, UnicodeDecodeError) as e:  # json.JSONDecodeError is a ValueError
-        raise ValueError(f"{path}: not valid JSON ({e}); {want}") from None
-    except OSError as e:
-        raise ValueError(f"{path}: cannot read it ({e.strerror or e})") from None
-    if not isinstance(act, dict):
-        raise ValueError(f"{path}: holds a JSON {type(act).__name__}; {want}")
+    from screwjax.cli import read_json_object
+    act = read_json_object(path, want[len("expected "):])
     missing = [k for k in ("kind", "s_hat", "q") if k not in act]
     if missing:
         raise ValueError(f"{path}: lacks the keys {', '.join(missing)}; {want}")

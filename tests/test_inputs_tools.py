@@ -25,7 +25,7 @@ def _refused(main, argv, capsys) -> str:
 # ------------------------------------------------------------------ sweep.py: malformed cell files
 
 @pytest.mark.parametrize("body, why", [
-    ("{not json", "not JSON"),
+    ("{not json", "not valid JSON"),
     ("[1, 2]", "a JSON list"),
     ('{"settings": {}, "task": "open_bottle"}', "lacks noise_level"),
 ])
@@ -176,9 +176,9 @@ def _bad_files(tmp_path):
 
 
 @pytest.mark.parametrize("name, body, msg", [
-    ("missing.json", None, "no such file; give a self_improve.json written by scripts/self_improve.py"),
-    ("folder", None, "is a folder; give a self_improve.json"),
-    ("bad.json", None, "not JSON ("),
+    ("missing.json", None, "no such file; expected a self_improve.json written by scripts/self_improve.py"),
+    ("folder", None, "is a folder, not a file; expected a self_improve.json"),
+    ("bad.json", None, "not valid JSON ("),
     ("nokeys.json", {"config": {"task": "stir"}, "stages": [], "table": {}, "demo": {}},
      "not a self_improve.json written by scripts/self_improve.py (config lacks seed, epochs, population)"),
 ])
@@ -193,8 +193,8 @@ def test_table2_pairs_bad_files(name, body, msg, tmp_path, capsys):
 
 @pytest.mark.parametrize("setup, msg", [
     ("missing", "no such folder; give a folder holding RUN/eval.json files"),
-    ("dir", "eval.json: is a folder, not an eval.json written by scripts/evaluate.py"),
-    ("badjson", "eval.json: not JSON ("),
+    ("dir", "eval.json: is a folder, not a file; expected an eval.json written by scripts/evaluate.py"),
+    ("badjson", "eval.json: not valid JSON ("),
     ("nokeys", "eval.json: lacks per_instance"),
     ("noplain", "per_instance['training object'].no_tta lacks the numbers axis_error_deg and axis_error_cm"),
 ])

@@ -123,13 +123,9 @@ def _read_camera(path: Path) -> tuple[Intrinsics, np.ndarray]:
     if not path.is_file():
         what = "is a folder" if path.is_dir() else "is missing"
         raise ValueError(f"{path} {what}: a recording needs camera.json with 'intrinsics' and 'camera_to_base'")
-    try:
-        cam = json.loads(path.read_text())
-    except (json.JSONDecodeError, UnicodeDecodeError) as e:
-        raise ValueError(f"{path} is not valid JSON: {e}") from None
-    except OSError as e:
-        raise ValueError(f"{path} cannot be read: {e.strerror or e}") from None
-    if not isinstance(cam, dict) or "intrinsics" not in cam:
+    from screwjax.cli import read_json_object
+    cam = read_json_object(path, "camera.json with 'intrinsics' and 'camera_to_base'")
+    if "intrinsics" not in cam:
         raise ValueError(f"{path} has no 'intrinsics' entry (need fx, fy, cx, cy in pixels)")
     intr = cam["intrinsics"]
     if not isinstance(intr, dict):
