@@ -57,10 +57,11 @@ def _demo_action(path: str) -> tuple[str, np.ndarray, np.ndarray, np.ndarray | N
     """``screw_action.json`` of a demo folder: ``(kind, s_hat (unit), q, g_l, g_r)`` (grasp
     points ``None`` where absent or null), or ``ValueError`` saying what is wrong."""
     import math
-    from screwjax.screw import KINDS
-    want = f"expected a JSON object with keys {DEMO_ACTION_KEYS}"
     from screwjax.cli import read_json_object
-    act = read_json_object(path, want[len("expected "):])
+    from screwjax.screw import KINDS
+    what = f"a JSON object with keys {DEMO_ACTION_KEYS}"
+    want = f"expected {what}"
+    act = read_json_object(path, what)
     missing = [k for k in ("kind", "s_hat", "q") if k not in act]
     if missing:
         raise ValueError(f"{path}: lacks the keys {', '.join(missing)}; {want}")
