@@ -131,7 +131,7 @@ class WaypointCEMConfig(cem.CEMConfig):
 
 def budget_config(budget: str, **kw) -> cem.CEMConfig:
     """The paper's budget (5 epochs x 5 episodes, 3 elites) or the batched one (5 x 256, 26)."""
-    P, E, T = {"paper": (5, 5, 3), "batched": (256, 5, 26)}[budget]
+    P, E, T = cem.BUDGETS[budget]
     args = {"population": P, "epochs": E, "elites": T, **kw}
     args["elites"] = min(args["elites"], args["population"])
     return cem.CEMConfig(**args).validate()

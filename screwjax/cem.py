@@ -102,6 +102,11 @@ class CEMConfig:
         return jnp.asarray(f, jnp.float32)
 
 
+# The two regimes of Table I: (population, epochs, elites). "paper" is the unit of the paper's
+# tables (5 epochs x 5 episodes); "batched" is what batched MJX rollouts make cheap.
+BUDGETS = {"paper": (5, 5, 3), "batched": (256, 5, 26)}
+
+
 @struct.dataclass
 class CEMState:
     """Distribution, archive of all episodes so far, and the PRNG key."""

@@ -154,6 +154,44 @@ def set_precision(args) -> None:
         jax.config.update("jax_default_matmul_precision", args.matmul_precision)
 
 
+def add_budget_args(p) -> None:
+    """``--budget paper|batched|custom`` and ``--population``, ``--epochs``, ``--elites``
+    (resolved by :func:`budget_args`; the budgets are :data:`screwjax.cem.BUDGETS`)."""
+    p.add_argument("--budget", choices=["paper", "batched", "custom"], default=None,
+                   help="paper: 5 epochs x 5 episodes, 3 elites; batched: 5 x 256, 26 elites; "
+                        "custom: --population/--epochs/--elites, each defaulting to the paper's. Default: "
+                        "paper, or custom when any of those three is given. A named budget (paper, batched) "
+                        "is exactly that budget: giving it together with --population/--epochs/--elites "
+                        "is refused, so the JSON's budget is always what ran")
+    p.add_argument("--population", type=int, help="episodes per epoch (a custom budget; default 5)")
+    p.add_argument("--epochs", type=int, help="CEM epochs (a custom budget; default 5)")
+    p.add_argument("--elites", type=int, help="elite set size, 1..population (a custom budget; default 3)")
+
+
+def budget_args(parser, args) -> None:
+    """Resolve :func:`add_budget_args`' flags in place (``args.budget`` becomes ``paper``,
+    ``batched`` or ``custom``, the three numbers are filled in), or ``parser.error`` for a named
+    budget with any of the numbers given, a number out of range, or elites past the population."""
+    from screwjax.cem import BUDGETS
+    given = [k for k in ("population", "epochs", "elites") if getattr(args, k) is not None]
+    if args.budget in BUDGETS and given:
+        P, E, T = BUDGETS[args.budget]
+        parser.error(f"--budget {args.budget} is {E} epochs x {P} episodes, {T} elites; it cannot be combined "
+                     f"with {', '.join('--' + k for k in given)} (use --budget custom, or leave --budget out, "
+                     "to set them)")
+    if args.budget is None:
+        args.budget = "custom" if given else "paper"
+    require(parser, args, population=">= 1", epochs=">= 1", elites=">= 1")
+    P, E, T = BUDGETS.get(args.budget, BUDGETS["paper"])
+    if args.elites is None and args.population is not None and args.population < T:
+        parser.error(f"--population {args.population} is smaller than the paper budget's {T} elites; also give "
+                     f"--elites between 1 and {args.population}, or a --population of at least {T}")
+    args.population = P if args.population is None else args.population
+    args.epochs = E if args.epochs is None else args.epochs
+    args.elites = T if args.elites is None else args.elites
+    require_elites(parser, args.elites, args.population)
+
+
 def require_elites(parser, elites, population: int, bound: str = "--population") -> None:
     """Refuse an elite set outside ``1 .. population`` (``None``: unset, skipped); ``bound``
     names what ``population`` is in the message."""

@@ -28,7 +28,8 @@ import pathlib
 import sys
 import time
 
-from screwjax.cli import device_info, require, require_writable, setup_jax, task_names, write_json
+from screwjax.cli import (add_budget_args, budget_args, device_info, require, require_writable, setup_jax,
+                          task_names, write_json)
 
 # The paper's numbers (Tables III and IV): (success, episodes, dense metric in %; None = not reported).
 PAPER = {
@@ -50,14 +51,7 @@ def parse(argv=None):
     p.add_argument("--tables", default="III,IV", help="comma-separated: III, IV (default both)")
     p.add_argument("--seeds", type=int, default=3, help="trials per (method, task); seed i = pose, demo, CEM key")
     p.add_argument("--seed0", type=int, default=0, help="first seed")
-    p.add_argument("--budget", choices=["paper", "batched"], default=None,
-                   help="paper (default): 5 epochs x 5 episodes, 3 elites; batched: 5 epochs x 256, 26 elites. "
-                        "A named budget is exactly that budget (--population, --epochs, --elites refused); "
-                        "those flags alone change the paper budget's numbers, recorded in ablate.json as "
-                        "budget 'custom' with budget_base and budget_overrides (as scripts/finetune.py)")
-    p.add_argument("--population", type=int, help="override the budget's episodes per epoch (>= 1)")
-    p.add_argument("--epochs", type=int, help="override the budget's epochs (>= 1)")
-    p.add_argument("--elites", type=int, help="override the budget's elite set size (1..population)")
+    add_budget_args(p)
     p.add_argument("--demo-noise-level", type=int, default=5, choices=[0, 1, 2, 3, 4, 5],
                    help="tracker noise of the simulated human demo (the paper's levels; 5 = 3 cm, 12.5 deg)")
     p.add_argument("--axis-noise-deg", type=float, default=10.0,
@@ -83,44 +77,18 @@ def parse(argv=None):
     if not any(t in TABLE_TASKS[tb] for tb in a.tables for t in a.tasks):
         p.error(f"--tasks {','.join(a.tasks)}: none is used by table(s) {','.join(a.tables)} "
                 f"(III: {', '.join(TABLE_TASKS['III'])}; IV: {', '.join(TABLE_TASKS['IV'])})")
-    require(p, a, seeds=">= 1", seed0=">= 0", population=">= 1", epochs=">= 1", elites=">= 1",
-            axis_noise_deg=">= 0", axis_noise_cm=">= 0")
-    cem_config(p, a)
+    require(p, a, seeds=">= 1", seed0=">= 0", axis_noise_deg=">= 0", axis_noise_cm=">= 0")
+    budget_args(p, a)
     require_writable(p, a, out="dir")
     a.out = pathlib.Path(a.out)
     del a.tables_text
     return p, a
 
 
-def overrides(a) -> dict:
-    """The budget numbers given on the command line (--population, --epochs, --elites)."""
-    return {k: getattr(a, k) for k in ("population", "epochs", "elites") if getattr(a, k) is not None}
-
-
-def cem_config(parser, a):
-    """The CEM settings of ``--budget`` with the explicit --population / --epochs / --elites
-    over it; an elite set that does not fit the population is refused naming the flags."""
-    import dataclasses
-    from screwjax import baselines as B
-    over = overrides(a)
-    if a.budget is not None and over:
-        parser.error(f"--budget {a.budget} is exactly {'5 epochs x 5 episodes, 3 elites' if a.budget == 'paper' else '5 epochs x 256 episodes, 26 elites'}; "
-                     f"drop {', '.join('--' + k for k in over)} or drop --budget (those flags alone change the "
-                     "paper budget's numbers)")
-    base = a.budget or "paper"
-    cfg = B.budget_config(base)
-    P = over.get("population", cfg.population)
-    if a.elites is not None and a.elites > P:
-        parser.error(f"--elites {a.elites} is more than the population ({P}"
-                     + (", --population" if a.population is not None else ", the paper budget's")
-                     + f"); give --elites between 1 and {P}")
-    if a.elites is None and cfg.elites > P:
-        parser.error(f"--population {P} is smaller than the paper budget's {cfg.elites} elites; "
-                     f"also give --elites between 1 and {P}, or a --population of at least {cfg.elites}")
-    try:
-        return dataclasses.replace(cfg, **over).validate()
-    except ValueError as e:
-        parser.error(str(e))
+def cem_config(a):
+    """The CEM settings of the resolved budget (:func:`screwjax.cli.budget_args`)."""
+    from screwjax import cem
+    return cem.CEMConfig(population=a.population, epochs=a.epochs, elites=a.elites).validate()
 
 
 def jobs(a):
@@ -147,12 +115,10 @@ def main(argv=None):
     from tasks import get_task
 
     rows, runs = jobs(a)
-    cfg = cem_config(parser, a)
-    over = overrides(a)
-    if over:
-        tqdm.write("note: the paper budget with " + ", ".join(f"--{k} {v}" for k, v in over.items())
-                   + f": running {cfg.epochs} epochs x {cfg.population} episodes, {cfg.elites} elites "
-                   "(recorded as budget 'custom')", file=sys.stderr)
+    cfg = cem_config(a)
+    if a.budget == "custom":
+        tqdm.write(f"note: a custom budget, {cfg.epochs} epochs x {cfg.population} episodes, {cfg.elites} elites",
+                   file=sys.stderr)
     budget = cfg.population * cfg.epochs
     results, setups, t0 = {}, {}, time.time()
     out_rows = []
@@ -195,11 +161,6 @@ def _config(a, cfg, wall):
     import dataclasses
     from screwjax.engines import resolve_backend
     c = {k: (str(v) if isinstance(v, pathlib.Path) else v) for k, v in vars(a).items()}
-    over = overrides(a)
-    if over:  # the preset's name alone would misstate what ran
-        c.update(budget="custom", budget_base="paper", budget_overrides=over)
-    else:
-        c["budget"] = a.budget or "paper"
     c.update(cem=dataclasses.asdict(cfg), backend_resolved=resolve_backend(a.backend), wall_s=wall,
              device=device_info())
     return c

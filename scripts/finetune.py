@@ -21,8 +21,8 @@ import pathlib
 import sys
 import time
 
-from screwjax.cli import (add_cem_search_args, add_tta_arg, device_info, require, require_elites, require_writable,
-                          start_distributed, task_names, write_json)
+from screwjax.cli import (add_budget_args, add_cem_search_args, add_tta_arg, budget_args, device_info, require,
+                          require_writable, start_distributed, task_names, write_json)
 
 
 def parse(argv=None):
@@ -30,15 +30,7 @@ def parse(argv=None):
     p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("--task", default="open_bottle",
                    help=f"a task, a comma-separated list, or 'all' ({', '.join(TASKS)})")
-    p.add_argument("--budget", choices=["paper", "batched", "custom"], default=None,
-                   help="paper: 5 epochs x 5 episodes, 3 elites; batched: 5 x 256, 26 elites; "
-                        "custom: --population/--epochs/--elites, each defaulting to the paper's. Default: "
-                        "paper, or custom when any of those three is given. A named budget (paper, batched) "
-                        "is exactly that budget: giving it together with --population/--epochs/--elites "
-                        "is refused, so the JSON's budget is always what ran")
-    p.add_argument("--population", type=int, help="episodes per epoch (a custom budget; default 5)")
-    p.add_argument("--epochs", type=int, help="CEM epochs (a custom budget; default 5)")
-    p.add_argument("--elites", type=int, help="elite set size (a custom budget; default 3)")
+    add_budget_args(p)
     add_cem_search_args(p)
     p.add_argument("--antithetic", action="store_true",
                    help="sample candidates in mirrored pairs mu +- d around the current mean (not the paper's)")
@@ -77,14 +69,13 @@ def parse(argv=None):
     p.add_argument("--no-plot", action="store_true", help="skip the progress PNG")
     p.add_argument("--video", action="store_true", help="render the first successful episode (needs a GL backend)")
     a = p.parse_args(argv)
-    _check_budget(p, a)
+    budget_args(p, a)
     a.tasks = task_names(p, a.task, "--task")
     _check_init_flags(p, a)
-    require(p, a, trials=">= 1", population=">= 1", epochs=">= 1", devices=">= 1", sigma_s=">= 0",
+    require(p, a, trials=">= 1", devices=">= 1", sigma_s=">= 0",
             sigma_q=">= 0", init_noise_deg="0..180", init_noise_cm="0..100", demo_sigma_scale="> 0",
             instance=">= 0", seed=">= 0")
     require(p, a, demo_sigma_scale="0..100")  # > 0 above; a scale past 100 only means a typo
-    require_elites(p, a.elites, a.population)
     require_writable(p, a, out="dir")
     if a.init == "model":
         if a.checkpoint is None:
@@ -102,8 +93,6 @@ def parse(argv=None):
     return p, a
 
 
-# The paper's Table I budget and the batched one: (population, epochs, elites).
-BUDGETS = {"paper": (5, 5, 3), "batched": (256, 5, 26)}
 # CEMConfig fields -> the flags that set them, for CEMConfig.validate()'s messages.
 _CEM_FLAGS = {"population": "--population", "elites": "--elites", "epochs": "--epochs", "sigma_s": "--sigma-s",
               "sigma_q": "--sigma-q", "elite_pool": "--elite-pool", "param": "--param"}
@@ -112,22 +101,6 @@ _INIT_FLAGS = (("init_noise_deg", "--init-noise-deg", "gt", 10.0), ("init_noise_
                ("demo_noise_level", "--demo-noise-level", "demo", 3), ("demo_sigma", "--demo-sigma", "demo", "fit"),
                ("demo_sigma_scale", "--demo-sigma-scale", "demo", 2.0), ("checkpoint", "--checkpoint", "model", None),
                ("tta", "--tta", "model", None))
-
-
-def _check_budget(p, a) -> None:
-    """Fill in --population/--epochs/--elites from --budget; a named budget with any of them
-    given is a contradiction (refused), none named with one given is a custom budget."""
-    given = [f"--{k}" for k in ("population", "epochs", "elites") if getattr(a, k) is not None]
-    if a.budget in BUDGETS and given:
-        P, E, T = BUDGETS[a.budget]
-        p.error(f"--budget {a.budget} is {E} epochs x {P} episodes, {T} elites; it cannot be combined with "
-                f"{', '.join(given)} (use --budget custom, or leave --budget out, to set them)")
-    if a.budget is None:
-        a.budget = "custom" if given else "paper"
-    P, E, T = BUDGETS.get(a.budget, BUDGETS["paper"])
-    a.population = a.population if a.population is not None else P
-    a.epochs = a.epochs if a.epochs is not None else E
-    a.elites = a.elites if a.elites is not None else T
 
 
 def _check_init_flags(p, a) -> None:

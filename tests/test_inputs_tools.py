@@ -47,9 +47,9 @@ def test_sweep_refuses_a_bad_cell_file(body, why, summarize, tmp_path, capsys):
     (["--tables", ""], "--tables: give at least one table, got ''; accepted: III, IV"),
     (["--population", "2"], "--population 2 is smaller than the paper budget's 3 elites; also give --elites "
                             "between 1 and 2"),
-    (["--budget", "paper", "--population", "64"], "--budget paper is exactly 5 epochs x 5 episodes, 3 elites; "
-                                                  "drop --population or drop --budget"),
-    (["--population", "2", "--elites", "3"], "--elites 3 is more than the population (2, --population)"),
+    (["--budget", "paper", "--population", "64"], "--budget paper is 5 epochs x 5 episodes, 3 elites; it cannot "
+                                                  "be combined with --population"),
+    (["--population", "2", "--elites", "3"], "--elites must be between 1 and --population (2), got 3"),
 ])
 def test_ablate_bad_arguments(argv, msg, tmp_path, capsys):
     ablate = load_script("ablate")
@@ -59,12 +59,13 @@ def test_ablate_bad_arguments(argv, msg, tmp_path, capsys):
 def test_ablate_records_an_overridden_budget(tmp_path):
     ablate = load_script("ablate")
     _, a = ablate.parse(["--population", "64", "--out", str(tmp_path)])
-    cfg = ablate.cem_config(None, a)
-    c = ablate._config(a, cfg, 0.0)
-    assert (c["budget"], c["budget_base"], c["budget_overrides"]) == ("custom", "paper", {"population": 64})
+    c = ablate._config(a, ablate.cem_config(a), 0.0)
+    assert (c["budget"], c["population"], c["epochs"], c["elites"]) == ("custom", 64, 5, 3)
     assert c["cem"]["population"] == 64 and c["cem"]["elites"] == 3
     _, a = ablate.parse(["--out", str(tmp_path)])
-    assert ablate._config(a, ablate.cem_config(None, a), 0.0)["budget"] == "paper"
+    assert ablate._config(a, ablate.cem_config(a), 0.0)["budget"] == "paper"
+    _, a = ablate.parse(["--budget", "batched", "--out", str(tmp_path)])
+    assert ablate.cem_config(a).population == 256 and ablate.cem_config(a).elites == 26
 
 
 # ------------------------------------------------------------------ extract_demo.py: recordings
