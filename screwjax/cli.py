@@ -223,12 +223,12 @@ def _tta_count(text: str) -> int:
     return k
 
 
-def add_tta_arg(p) -> None:
+def add_tta_arg(p, when: str = "") -> None:
     """``--tta K`` of the scripts that run the regression net; ``None`` stands for
     :data:`screwjax.predict.DEFAULT_TTA` (not imported here: it pulls in jax, and ``--help``
-    should stay fast)."""
+    should stay fast). ``when`` prefixes the help (e.g. ``"--init model only: "``)."""
     p.add_argument("--tta", type=_tta_count, default=None, metavar="K",
-                   help="average each predicted axis over K yaw turns of its cloud (test-time augmentation; "
+                   help=f"{when}average each predicted axis over K yaw turns of its cloud (test-time augmentation; "
                         "default screwjax.predict.DEFAULT_TTA = 8; 1: the plain prediction)")
 
 

@@ -57,7 +57,7 @@ def parse(argv=None):
     p.add_argument("--checkpoint", type=pathlib.Path,
                    help="--init model only (needed there): the predictor, a scripts/train.py --out folder "
                         "or its regression/ checkpoint folder")
-    add_tta_arg(p)
+    add_tta_arg(p, "--init model only: ")
     p.add_argument("--backend", choices=["auto", "mjx", "c"], default="auto",
                    help="auto: MJX on a GPU/TPU, MuJoCo C on a CPU")
     p.add_argument("--devices", type=int, default=None,
