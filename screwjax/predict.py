@@ -44,7 +44,8 @@ def resolve_tta(tta: Optional[int], predictor: Optional[learn.Predictor] = None)
     return DEFAULT_TTA if predictor is None or predictor.full_circle else 1
 
 
-def _has_ckpt(d: str) -> bool:
+def has_checkpoint(d: str) -> bool:
+    """Whether folder ``d`` holds numbered checkpoint step folders (an orbax checkpoint root)."""
     return os.path.isdir(d) and any(x.isdigit() for x in os.listdir(d))
 
 
@@ -93,7 +94,7 @@ def checkpoint_problem(checkpoint, net: str = "regression") -> Optional[str]:
         hint = ""
         if os.path.basename(os.path.normpath(d)) in ("segmentation", "classification", "regression"):
             parent = os.path.dirname(os.path.abspath(d))
-            if _has_ckpt(os.path.join(parent, net)):
+            if has_checkpoint(os.path.join(parent, net)):
                 hint = f"; give the train.py --out folder {parent} (its {net}/ is used)"
         return f"{d} holds a {kind} net, not the {net} net this needs{hint or '; ' + CHECKPOINT_HINT}"
     if not os.path.isdir(os.path.join(d, str(step), "state")):

@@ -29,7 +29,7 @@ sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))  # scripts/train.
 
 import numpy as np  # noqa: E402
 
-from screwjax.cli import add_camera_args, add_tta_arg, require, require_writable, task_names  # noqa: E402
+from screwjax.cli import add_camera_args, add_tta_arg, require, require_writable  # noqa: E402
 
 
 def label_at_poses(label_object_frame: dict, poses) -> tuple[np.ndarray, np.ndarray]:
@@ -136,30 +136,17 @@ def main(argv=None) -> int:
             seed=">= 0")
     require_writable(p, args, out="file")
     # The data source before the checkpoint: a forgotten --task costs no checkpoint load.
-    sources = [f for f, v in (("--task", args.task), ("--synthetic", args.synthetic), ("--demo-dir", args.demo_dir))
-               if v is not None]
-    if not sources:
-        p.error("give a data source: --task NAME, --synthetic bottle or --demo-dir DIR")
-    if len(sources) > 1:
-        p.error(f"give one data source (--task, --synthetic or --demo-dir), got {' and '.join(sources)}")
-    if args.task is not None:
-        [args.task] = task_names(p, args.task, "--task", allow_all=False, one=True)
-    from train import check_camera_size, load_demo_dir
-    check_camera_size(p, args)
-    if args.demo_dir is not None:
-        try:  # the same checks as train.py's (a folder of extract_demo.py output), before any load
-            load_demo_dir(args.demo_dir, args.grasp_radius)
-        except ValueError as e:
-            p.error(f"--demo-dir {args.demo_dir}: {e}")
+    from train import check_data_source
+    check_data_source(p, args)
 
     import jax
     from screwjax import learn
-    from screwjax.predict import checkpoint_problem, net_dir, resolve_tta
+    from screwjax.predict import has_checkpoint, checkpoint_problem, net_dir, resolve_tta
 
     # Cheap checks (metadata only, nothing compiles) of the regression net and, when the folder
     # has one, of its segmentation net: a wrong folder is an argument error, not a traceback.
     reg_dir, seg_dir = net_dir(args.checkpoint), net_dir(args.checkpoint, "segmentation")
-    has_seg = os.path.isdir(seg_dir) and any(d.isdigit() for d in os.listdir(seg_dir))
+    has_seg = has_checkpoint(seg_dir)
     for net in ("regression",) + (("segmentation",) if has_seg else ()):
         problem = checkpoint_problem(args.checkpoint, net)
         if problem:

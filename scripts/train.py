@@ -164,34 +164,46 @@ def camera_config(args):
                         depth_noise=args.depth_noise, mask_bleed=args.mask_bleed)
 
 
-def check_args(p, args) -> list[str]:
-    """Refuse (``parser.error``, exit 2) what main would otherwise trip on or silently ignore,
-    before any import of the nets or any compile: data sources given together (or none, or one
-    with ``--pretrain``), a bad ``--camera-size``, an empty or unknown ``--nets`` list, and a
-    ``--demo-dir`` that is not a readable demo (:func:`load_demo_dir`). Returns the nets."""
+def check_data_source(p, args, pretrain: bool = False):
+    """Refuse (``parser.error``, exit 2) a data source that :func:`load_training_example` would
+    trip on, for train.py and evaluate.py right after parsing: none or several of ``--task``,
+    ``--synthetic``, ``--demo-dir`` (with ``pretrain``, ``--pretrain`` stands for one and takes
+    none), an unknown task, a bad ``--camera-size``, a ``--demo-dir`` that is not a readable demo.
+    Returns the demo's :class:`~screwjax.learn.Example` for ``--demo-dir``, else ``None``."""
     given = [f for f, v in (("--task", args.task), ("--demo-dir", args.demo_dir), ("--synthetic", args.synthetic))
              if v is not None]
-    if args.pretrain and given:
+    if pretrain and given:
         p.error(f"--pretrain trains the encoder on its own shapes (--pretrain-data) and takes no data source; "
                 f"drop {' and '.join(given)}")
     if len(given) > 1:
         p.error(f"give one data source, not {' and '.join(given)}: --task NAME, --synthetic bottle or --demo-dir DIR")
-    if not args.pretrain and not given:
-        p.error("give a data source: --task NAME, --synthetic bottle or --demo-dir DIR (or --pretrain)")
+    if not pretrain and not given:
+        p.error("give a data source: --task NAME, --synthetic bottle or --demo-dir DIR"
+                + (" (or --pretrain)" if hasattr(args, "pretrain") else ""))
     if args.task is not None:
-        task_names(p, args.task, "--task", allow_all=False, one=True)
+        [args.task] = task_names(p, args.task, "--task", allow_all=False, one=True)
     check_camera_size(p, args)
+    if args.demo_dir is None:
+        return None
+    try:
+        return load_demo_dir(args.demo_dir, args.grasp_radius)[0]
+    except ValueError as e:
+        p.error(f"--demo-dir {args.demo_dir}: {e}")
+
+
+def check_args(p, args) -> list[str]:
+    """Refuse (``parser.error``, exit 2) what main would otherwise trip on or silently ignore,
+    before any import of the nets or any compile: a bad data source (:func:`check_data_source`),
+    an empty or unknown ``--nets`` list, a ``--demo-dir`` cloud smaller than ``--points`` or
+    without contact labels for a segmentation net. Returns the nets."""
+    ex = check_data_source(p, args, args.pretrain)
     nets = list(dict.fromkeys(n.strip() for n in args.nets.split(",") if n.strip()))
     if not nets:
         p.error(f"--nets: give at least one net, comma-separated; accepted: {', '.join(NETS)}, got {args.nets!r}")
     for n in nets:
         if n not in NETS:
             p.error(f"--nets: unknown net {n!r}; accepted: {', '.join(NETS)}")
-    if args.demo_dir is not None:
-        try:
-            ex, _ = load_demo_dir(args.demo_dir, args.grasp_radius)
-        except ValueError as e:
-            p.error(f"--demo-dir {args.demo_dir}: {e}")
+    if ex is not None:
         if len(ex.cloud) < args.points:
             p.error(f"--points {args.points}: the cloud of --demo-dir {args.demo_dir} holds only {len(ex.cloud)} "
                     "points; lower --points")

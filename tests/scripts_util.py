@@ -17,13 +17,19 @@ def load_script(name: str, folder: str = "scripts") -> ModuleType:
     return mod
 
 
-def refused(call, argv, capsys) -> str:
+def refused(call, argv, capsys, code=None) -> str:
     """Run ``call(argv)`` (a script's ``main`` or ``parse``), check that it refuses: it exits with
-    argparse's usage status 2 or with a message (``SystemExit(msg)``, status 1), and return that
-    message and what it wrote to stderr, for the test to look for the flag and what it accepts."""
+    argparse's usage status 2 or with a message (``SystemExit(msg)``, status 1), or with exactly
+    ``code`` when given, without a traceback, and return that message and what it wrote to stderr,
+    for the test to look for the flag and what it accepts."""
     import pytest
     with pytest.raises(SystemExit) as e:
         call(argv)
-    code = e.value.code
-    assert code == 2 or isinstance(code, str), f"{argv}: exit status {code!r}, expected 2 or a message"
-    return (code if isinstance(code, str) else "") + capsys.readouterr().err
+    got = e.value.code
+    err = capsys.readouterr().err
+    if code is None:
+        assert got == 2 or isinstance(got, str), f"{argv}: exit status {got!r}, expected 2 or a message; {err}"
+    else:
+        assert got == code, f"{argv}: exit status {got!r}, expected {code}; {err}"
+    assert "Traceback" not in err
+    return (got if isinstance(got, str) else "") + err

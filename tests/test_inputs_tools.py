@@ -10,16 +10,13 @@ import numpy as np
 import pytest
 from PIL import Image
 
-from scripts_util import ROOT, load_script
+from scripts_util import ROOT, load_script, refused
 
 sys.path.insert(0, str(ROOT / "benchmarks"))
 
 
 def _refused(main, argv, capsys) -> str:
-    with pytest.raises(SystemExit) as e:
-        main(argv)
-    assert e.value.code == 2, f"{argv}: exit status {e.value.code!r}, expected 2"
-    return capsys.readouterr().err
+    return refused(main, argv, capsys, code=2)  # argparse's usage status, nothing else
 
 
 # ------------------------------------------------------------------ sweep.py: malformed cell files

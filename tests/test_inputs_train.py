@@ -9,7 +9,7 @@ import pickle
 import numpy as np
 import pytest
 
-from scripts_util import load_script
+from scripts_util import load_script, refused
 
 train = load_script("train")
 si = load_script("self_improve")
@@ -37,12 +37,7 @@ def _demo(tmp_path, cloud=None, action=None, name="demo"):
 
 
 def _refused(main, argv, capsys) -> str:
-    with pytest.raises(SystemExit) as e:
-        main(argv)
-    err = capsys.readouterr().err
-    assert e.value.code == 2, f"{argv}: exit {e.value.code!r}, {err}"
-    assert "Traceback" not in err
-    return err
+    return refused(main, argv, capsys, code=2)  # argparse's usage status, nothing else
 
 
 def _train_refuses(argv, tmp_path, capsys) -> str:
