@@ -23,14 +23,18 @@ PARALLEL_EPS = 1e-6
 
 
 def _unit(v: Array) -> Array:
+    """``v / |v|``; a zero-length ``v`` (no direction) becomes NaN, so that an error
+    against it reads as undefined instead of as a perfect 0 (host-side checks such as
+    ``screw.validate_axis`` refuse such input before it gets here)."""
     n = jnp.linalg.norm(v, axis=-1, keepdims=True)
-    return v / jnp.maximum(n, 1e-30)
+    return jnp.where(n > 0, v / jnp.where(n > 0, n, 1.0), jnp.nan)
 
 
 def axis_angle_error_deg(s1: ArrayLike, s2: ArrayLike) -> Array:
     """Angle between two axis directions ignoring sign, ``arccos(|s1 . s2|)``, in degrees.
 
-    ``s1, s2 (..., 3)`` (any length, normalised here) -> ``(...)`` in ``[0, 90]`` degrees.
+    ``s1, s2 (..., 3)`` (any length, normalised here) -> ``(...)`` in ``[0, 90]`` degrees;
+    NaN where either direction has zero length (it has no angle).
     Computed as ``atan2(|s1 x s2|, |s1 . s2|)``: ``arccos`` near 1 reads small angles low in
     float32 (0.01 deg as 0, 0.1 deg 3 % low).
     """
@@ -59,7 +63,8 @@ def line_distance(s1: ArrayLike, q1: ArrayLike, s2: ArrayLike, q2: ArrayLike) ->
     Lines ``(s_i, q_i)``: ``s_i (..., 3)`` directions, ``q_i (..., 3)`` points (m), same
     frame. With ``m_i = q_i x s_i`` (unit ``s_i``) the distance of skew lines is the
     reciprocal product ``|s1.m2 + s2.m1|`` over ``|s1 x s2|``; (anti)parallel lines,
-    where that ratio is 0/0, use ``|s1 x (q2 - q1)|``. Returns ``(...)`` metres.
+    where that ratio is 0/0, use ``|s1 x (q2 - q1)|``. Returns ``(...)`` metres; NaN where
+    either direction has zero length.
     """
     s1 = _unit(jnp.asarray(s1))
     dt = s1.dtype
@@ -80,7 +85,8 @@ def offset_at_point(s_est: ArrayLike, q_est: ArrayLike, s_true: ArrayLike, q_tru
 
     A stricter companion of :func:`line_distance`: skew lines can pass close to each
     other far from where the hand is, while this measures the error *at* the grasp
-    ``p (..., 3)`` (m), e.g. the right hand's initial position. Shapes ``(..., 3)`` -> ``(...)``.
+    ``p (..., 3)`` (m), e.g. the right hand's initial position. Shapes ``(..., 3)`` -> ``(...)``;
+    NaN where either direction has zero length.
     """
     se = _unit(jnp.asarray(s_est))
     dt = se.dtype

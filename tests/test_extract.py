@@ -219,6 +219,19 @@ def test_line_distance_parallel_skew_intersecting():
     assert abs(float(metrics.line_distance(z, [0, 0, 0], tiny, [0.1, 0, 0])) - 0.1) < 1e-6
 
 
+def test_metrics_of_a_zero_length_direction_are_nan():
+    # A zero vector has no direction: its error must read as undefined, not as a perfect 0.
+    z, o = np.array([0, 0, 1.0]), np.zeros(3)
+    assert np.isnan(float(metrics.axis_angle_error_deg(o, z)))
+    assert np.isnan(float(metrics.line_distance(z, o, o, o)))
+    assert np.isnan(float(metrics.offset_at_point(o, o, z, o, [0.1, 0, 0])))
+    # batched: only the zero row is NaN, and the jitted form agrees
+    s = np.array([[0, 0, 1.0], [0, 0, 0], [1.0, 0, 0]])
+    ang = np.asarray(jax.jit(metrics.axis_angle_error_deg)(s, np.tile(z, (3, 1))))
+    np.testing.assert_allclose(ang[[0, 2]], [0, 90], atol=1e-5)
+    assert np.isnan(ang[1])
+
+
 def test_offset_at_point():
     z = np.array([0, 0, 1.0])
     tilted = _unit([0.1, 0, 1.0])
