@@ -16,8 +16,8 @@ import pathlib
 import subprocess
 import time
 
-from screwjax.cli import (add_precision_arg, add_solver_arg, device_info, number_list, require_writable,
-                          set_precision, setup_jax, task_names)
+from screwjax.cli import (add_precision_arg, add_solver_arg, device_info, exits_on_out_of_memory, number_list,
+                          require_writable, set_precision, setup_jax, task_names)
 
 
 def gpu_name() -> str:
@@ -28,6 +28,7 @@ def gpu_name() -> str:
         return "none"
 
 
+@exits_on_out_of_memory("lower --populations")
 def main(argv=None):
     p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("--tasks", default="open_bottle", help="comma-separated task names or 'all' (default open_bottle)")

@@ -21,6 +21,7 @@ import sys
 import time
 
 sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), ".."))
+from screwjax.cli import exits_on_out_of_memory  # noqa: E402
 
 
 def bench_jax(args) -> dict:
@@ -179,6 +180,7 @@ def bench_torch(args) -> dict:
     return out
 
 
+@exits_on_out_of_memory("lower --batch or --points")
 def main(argv=None) -> int:
     p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     # Defaults are None: --quick fills only the flags not given (an explicit value is kept and checked).

@@ -29,6 +29,9 @@ import time
 
 import numpy as np
 
+from screwjax.cli import exits_on_out_of_memory
+
+
 def agreement(ref, other, wrench_tol: tuple[float, float] = (0.3, 1.0)) -> dict:
     """Compare two batches of :class:`screwjax.reward.Signals` (numpy fields, ``(B,)``),
     candidate by candidate. ``wrench_tol = (rtol, atol N)`` is the tolerance of the mean
@@ -61,6 +64,7 @@ def precision_context(name: str):
     return contextlib.nullcontext() if name == "default" else jax.default_matmul_precision(name)
 
 
+@exits_on_out_of_memory("lower --directions, or give fewer --angles-deg / --offsets-cm")
 def main(argv=None):
     from screwjax.cli import MATMUL_PRECISIONS as PRECISIONS, add_grid_args, add_solver_arg, grid_args, task_names
     from tasks import TASKS

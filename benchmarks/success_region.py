@@ -22,7 +22,10 @@ import time
 
 import numpy as np
 
+from screwjax.cli import exits_on_out_of_memory
 
+
+@exits_on_out_of_memory("lower --directions, or give fewer --angles-deg / --offsets-cm")
 def main(argv=None):
     from screwjax.cli import add_grid_args, add_solver_arg, grid_args, task_names
     from tasks import TASKS

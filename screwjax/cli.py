@@ -1,12 +1,14 @@
 """Small helpers shared by the command-line scripts (cache, seeds, JSON, progress)."""
 from __future__ import annotations
 
+import functools
 import json
 import os
 import pathlib
+import re
 import sys
 import time
-from typing import NoReturn
+from typing import Callable, NoReturn
 
 
 def setup_jax(cache: bool = True) -> None:
@@ -391,6 +393,43 @@ def task_names(parser, names, flag: str = "--tasks", allow_all: bool = True, one
 def fail(parser, msg: str) -> NoReturn:
     """Exit with a clear argument error (no traceback)."""
     parser.error(msg)
+
+
+def out_of_memory_message(err: BaseException, hint: str) -> str:
+    """The message for XLA's ``RESOURCE_EXHAUSTED`` error ``err``: which device ran out, how
+    large the allocation that failed was (GiB, where XLA says), and ``hint`` (the script's flags
+    that set the sizes); on a GPU also the other usual cause, a second JAX process that has
+    preallocated most of the card's memory."""
+    import jax
+    d = jax.devices()[0]
+    where = d.platform if d.device_kind.lower() == d.platform else f"{d.platform} {d.device_kind}"
+    m = re.search(r"allocat\w* (\d+) bytes", str(err))
+    size = f"one allocation of {int(m.group(1)) / 2**30:,.1f} GiB failed; " if m else ""
+    msg = f"out of memory on the {where}: {size}{hint}"
+    if d.platform == "gpu":
+        msg += ("; if another JAX process shares this GPU, each preallocates 75% of its memory: "
+                "set XLA_PYTHON_CLIENT_PREALLOCATE=false in both")
+    return msg
+
+
+def exits_on_out_of_memory(hint: str) -> Callable[[Callable], Callable]:
+    """Decorator for a script's ``main``: XLA's ``RESOURCE_EXHAUSTED`` (a population, batch or
+    camera too large for the device) becomes ``SystemExit`` with :func:`out_of_memory_message`
+    (exit status 1, no traceback from inside JAX). ``hint`` names the flags to lower, e.g.
+    ``"lower --population"``; other errors pass through unchanged."""
+    def wrap(main: Callable) -> Callable:
+        @functools.wraps(main)
+        def run(*args, **kwargs):
+            import jax
+            try:
+                return main(*args, **kwargs)
+            except jax.errors.JaxRuntimeError as e:
+                if "RESOURCE_EXHAUSTED" not in str(e):
+                    raise
+                raise SystemExit(out_of_memory_message(e, hint)) from None
+        run.out_of_memory_hint = hint
+        return run
+    return wrap
 
 
 class Timer:

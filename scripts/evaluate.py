@@ -29,7 +29,7 @@ sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))  # scripts/train.
 
 import numpy as np  # noqa: E402
 
-from screwjax.cli import add_camera_args, add_tta_arg, require, require_writable  # noqa: E402
+from screwjax.cli import add_camera_args, add_tta_arg, exits_on_out_of_memory, require, require_writable  # noqa: E402
 
 
 def label_at_poses(label_object_frame: dict, poses) -> tuple[np.ndarray, np.ndarray]:
@@ -114,6 +114,7 @@ def print_appendix_table(result: dict, label: str) -> None:
     print()
 
 
+@exits_on_out_of_memory("lower --poses, --points or --camera-size")
 def main(argv=None) -> int:
     p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("--checkpoint", required=True,

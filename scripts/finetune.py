@@ -21,8 +21,8 @@ import pathlib
 import sys
 import time
 
-from screwjax.cli import (add_budget_args, add_cem_search_args, add_tta_arg, budget_args, device_info, require,
-                          require_writable, start_distributed, task_names, write_json)
+from screwjax.cli import (add_budget_args, add_cem_search_args, add_tta_arg, budget_args, device_info,
+                          exits_on_out_of_memory, require, require_writable, start_distributed, task_names, write_json)
 
 
 def parse(argv=None):
@@ -159,6 +159,8 @@ def initial_sigma(cfg, unc, a):
     return sigma_from_uncertainty(cfg, unc, a.demo_sigma_scale)
 
 
+@exits_on_out_of_memory("lower --population, shard it over more GPUs with --devices, or roll out on the CPU "
+                        "cores with --backend c")
 def main(argv=None):
     parser, a = parse(argv)
     start_distributed(parser)

@@ -35,7 +35,8 @@ if str(ROOT) not in sys.path:
     sys.path.insert(0, str(ROOT))
 
 import screwjax.render  # noqa: E402,F401  (chooses MUJOCO_GL before mujoco is imported)
-from screwjax.cli import require, require_writable, setup_jax, task_names, write_json  # noqa: E402
+from screwjax.cli import (exits_on_out_of_memory, require, require_writable, setup_jax, task_names,  # noqa: E402
+                          write_json)
 
 
 def _floats(n: int, what: str):
@@ -284,6 +285,7 @@ def plot_wrench(path, task, trace, sig, res, instance=0):
     return path
 
 
+@exits_on_out_of_memory("lower --batch, or roll out on the CPU cores with --backend c")
 def main(argv=None) -> dict:
     p = parser()
     a = p.parse_args(argv)

@@ -36,8 +36,8 @@ sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))  # scripts/train.
 
 import numpy as np  # noqa: E402
 
-from screwjax.cli import (add_camera_args, add_pretrained_args, add_tta_arg, check_pretrained, require,  # noqa: E402
-                          require_elites, require_writable)
+from screwjax.cli import (add_camera_args, add_pretrained_args, add_tta_arg, check_pretrained,  # noqa: E402
+                          exits_on_out_of_memory, require, require_elites, require_writable)
 
 
 def parse(argv=None):
@@ -116,6 +116,7 @@ def train_model(examples, a, out_dir, cam_cfg, seed):
                 pretrained=a.pretrained)
 
 
+@exits_on_out_of_memory("lower --population, --batch or --points, or roll out on the CPU cores with --backend c")
 def main(argv=None) -> int:
     a = parse(argv)
     from screwjax.cli import device_info, setup_jax, write_json

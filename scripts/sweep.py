@@ -44,8 +44,8 @@ import traceback
 from types import SimpleNamespace
 from typing import Any, Optional
 
-from screwjax.cli import (add_cem_search_args, device_info, number_list, read_json_object, require, require_elites,
-                          require_writable, start_distributed, task_names, write_json)
+from screwjax.cli import (add_cem_search_args, device_info, exits_on_out_of_memory, number_list, read_json_object,
+                          require, require_elites, require_writable, start_distributed, task_names, write_json)
 
 _HERE = pathlib.Path(__file__).resolve().parent
 SUMMARY_FIELDS = ("task", "noise_level", "population", "trials", "successes", "success_rate",
@@ -274,6 +274,8 @@ def plot(rows: list[dict], path: pathlib.Path) -> pathlib.Path:
     return path
 
 
+@exits_on_out_of_memory("lower --populations, shard them over more GPUs with --devices, or roll out on the CPU "
+                        "cores with --backend c")
 def main(argv: Optional[list[str]] = None) -> Optional[dict]:
     parser, a = parse(argv)
     start_distributed(parser)

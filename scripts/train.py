@@ -23,8 +23,8 @@ sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), ".."
 
 import numpy as np  # noqa: E402
 
-from screwjax.cli import (add_camera_args, add_pretrained_args, check_pretrained, require, require_writable,  # noqa: E402
-                          task_names)
+from screwjax.cli import (add_camera_args, add_pretrained_args, check_pretrained, exits_on_out_of_memory,  # noqa: E402
+                          require, require_writable, task_names)
 
 
 DEMO_HINT = "the output folder of scripts/extract_demo.py, holding cloud.npy and screw_action.json"
@@ -305,6 +305,7 @@ def _plot(path: str, curves: dict) -> None:
     plt.close(fig)
 
 
+@exits_on_out_of_memory("lower --batch or --points (pretraining: also --pretrain-views or --camera-size)")
 def main(argv=None) -> int:
     p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     src = p.add_argument_group("data source (one of)")

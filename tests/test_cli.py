@@ -1,6 +1,7 @@
 """Numeric flags of the scripts: one range check (``screwjax.cli.require``) that refuses
 negative, zero, NaN and infinite values with exit code 2 and the flag's name, before any
-import of the heavy parts or any compile."""
+import of the heavy parts or any compile; and the scripts' exit on XLA running out of memory
+(``screwjax.cli.exits_on_out_of_memory``), which names the flags that size the work."""
 from __future__ import annotations
 
 import argparse
@@ -205,3 +206,57 @@ def test_device_info_names_the_xla_flags_that_ran(monkeypatch):
     # Read when the row is written: jax has started, so the flag itself has no effect here.
     monkeypatch.setenv("XLA_FLAGS", "--xla_gpu_triton_gemm_any=True")
     assert device_info()["xla_flags"] == "--xla_gpu_triton_gemm_any=True"
+
+
+def _out_of_memory():
+    """Raise the genuine XLA error: a 4 TiB array is past any test machine's memory."""
+    import jax
+    import jax.numpy as jnp
+    jax.jit(lambda: jnp.ones((2**40,), jnp.float32))().block_until_ready()
+
+
+def test_out_of_memory_exits_with_the_device_size_and_hint():
+    from screwjax.cli import exits_on_out_of_memory
+    with pytest.raises(SystemExit) as e:
+        exits_on_out_of_memory("lower --population")(_out_of_memory)()
+    msg = e.value.code
+    assert msg == "out of memory on the cpu: one allocation of 4,096.0 GiB failed; lower --population"
+
+
+def test_other_errors_pass_through_the_out_of_memory_guard():
+    import jax
+    from screwjax.cli import exits_on_out_of_memory
+
+    def internal():
+        raise jax.errors.JaxRuntimeError("INTERNAL: something else")
+
+    with pytest.raises(jax.errors.JaxRuntimeError, match="INTERNAL"):
+        exits_on_out_of_memory("x")(internal)()
+    assert exits_on_out_of_memory("x")(lambda v: v + 1)(1) == 2
+
+
+# Every entry point that sizes device work from its flags; the hint must name flags it has.
+GUARDED = [("scripts", n) for n in ("finetune", "sweep", "ablate", "rollout", "self_improve", "train", "evaluate")] + \
+          [("benchmarks", n) for n in ("bench_cem", "bench_pointnet", "engine_agreement", "success_region")]
+
+
+@pytest.mark.parametrize("folder, name", GUARDED, ids=[n for _, n in GUARDED])
+def test_scripts_name_their_own_flags_when_out_of_memory(folder, name, capsys):
+    import re
+    main = load_script(name, folder).main
+    hint = getattr(main, "out_of_memory_hint", None)
+    assert hint, f"{folder}/{name}.py: main is not wrapped by exits_on_out_of_memory"
+    with pytest.raises(SystemExit) as e:
+        main(["--help"])
+    assert e.value.code == 0
+    helptext = capsys.readouterr().out
+    for flag in re.findall(r"--[a-z][a-z-]*", hint):
+        assert re.search(rf"{flag}\b", helptext), f"{name}: the hint names {flag}, which --help does not list"
+
+
+def test_finetune_out_of_memory_is_a_clear_exit(monkeypatch, tmp_path, capsys):
+    import screwjax.finetune
+    from scripts_util import refused
+    monkeypatch.setattr(screwjax.finetune, "run_trial", lambda *a, **k: _out_of_memory())
+    msg = refused(load_script("finetune").main, ["--out", str(tmp_path / "ft")], capsys, code=None)
+    assert "out of memory on the cpu: " in msg and "lower --population" in msg and "--backend c" in msg
