@@ -209,10 +209,11 @@ def test_device_info_names_the_xla_flags_that_ran(monkeypatch):
 
 
 def _out_of_memory():
-    """Raise the genuine XLA error: a 4 TiB array is past any test machine's memory."""
+    """Raise the genuine XLA error: a 256 TiB array, past x86-64's 128 TiB of user address space,
+    so that no machine (not even one that overcommits memory) can give it."""
     import jax
     import jax.numpy as jnp
-    jax.jit(lambda: jnp.ones((2**40,), jnp.float32))().block_until_ready()
+    jax.jit(lambda: jnp.ones((2**46,), jnp.float32))().block_until_ready()
 
 
 def test_out_of_memory_exits_with_the_device_size_and_hint():
@@ -220,7 +221,12 @@ def test_out_of_memory_exits_with_the_device_size_and_hint():
     with pytest.raises(SystemExit) as e:
         exits_on_out_of_memory("lower --population")(_out_of_memory)()
     msg = e.value.code
-    assert msg == "out of memory on the cpu: one allocation of 4,096.0 GiB failed; lower --population"
+    # (the suite runs on the CPU; on a GPU the card's name follows "gpu", then the preallocation hint)
+    assert isinstance(msg, str) and msg.startswith("out of memory on the ")
+    assert "one allocation of 262,144.0 GiB failed; lower --population" in msg
+    import jax
+    if jax.default_backend() == "cpu":
+        assert msg == "out of memory on the cpu: one allocation of 262,144.0 GiB failed; lower --population"
 
 
 def test_other_errors_pass_through_the_out_of_memory_guard():
@@ -258,5 +264,5 @@ def test_finetune_out_of_memory_is_a_clear_exit(monkeypatch, tmp_path, capsys):
     import screwjax.finetune
     from scripts_util import refused
     monkeypatch.setattr(screwjax.finetune, "run_trial", lambda *a, **k: _out_of_memory())
-    msg = refused(load_script("finetune").main, ["--out", str(tmp_path / "ft")], capsys, code=None)
-    assert "out of memory on the cpu: " in msg and "lower --population" in msg and "--backend c" in msg
+    msg = refused(load_script("finetune").main, ["--out", str(tmp_path / "ft")], capsys)
+    assert "out of memory on the " in msg and "lower --population" in msg and "--backend c" in msg
