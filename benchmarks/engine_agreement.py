@@ -29,7 +29,7 @@ import time
 
 import numpy as np
 
-from screwjax.cli import exits_on_out_of_memory
+from screwjax.cli import GRID_OUT_OF_MEMORY_HINT, exits_on_out_of_memory
 
 
 def agreement(ref, other, wrench_tol: tuple[float, float] = (0.3, 1.0)) -> dict:
@@ -64,7 +64,7 @@ def precision_context(name: str):
     return contextlib.nullcontext() if name == "default" else jax.default_matmul_precision(name)
 
 
-@exits_on_out_of_memory("lower --directions, or give fewer --angles-deg / --offsets-cm")
+@exits_on_out_of_memory(GRID_OUT_OF_MEMORY_HINT)
 def main(argv=None):
     from screwjax.cli import MATMUL_PRECISIONS as PRECISIONS, add_grid_args, add_solver_arg, grid_args, task_names
     from tasks import TASKS

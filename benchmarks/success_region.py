@@ -22,10 +22,10 @@ import time
 
 import numpy as np
 
-from screwjax.cli import exits_on_out_of_memory
+from screwjax.cli import GRID_OUT_OF_MEMORY_HINT, exits_on_out_of_memory
 
 
-@exits_on_out_of_memory("lower --directions, or give fewer --angles-deg / --offsets-cm")
+@exits_on_out_of_memory(GRID_OUT_OF_MEMORY_HINT)
 def main(argv=None):
     from screwjax.cli import add_grid_args, add_solver_arg, grid_args, task_names
     from tasks import TASKS

@@ -127,6 +127,11 @@ def add_grid_args(p, angles: str, offsets: str, directions: int) -> None:
     p.add_argument("--seed", type=int, default=0, help="seeds the poses and perturbation directions (default 0)")
 
 
+# What a benchmark over that grid asks to lower when it runs out of memory
+# (:func:`exits_on_out_of_memory`).
+GRID_OUT_OF_MEMORY_HINT = "lower --directions, or give fewer --angles-deg / --offsets-cm"
+
+
 def grid_args(parser, args) -> tuple[list[float], list[float]]:
     """The tilts (deg) and shifts (cm) of :func:`add_grid_args`, checked (``parser.error``), and
     its ``--seed``."""
