@@ -26,6 +26,7 @@ import jax.numpy as jnp
 from flax import struct
 from jax import Array
 
+from screwjax.memory import check_fits
 from screwjax.reward import rank_key
 from screwjax.screw import normalize
 
@@ -142,6 +143,10 @@ def init_state(cfg: CEMConfig, key: Array, sigma: Optional[Array] = None) -> CEM
     the state, not in the static config, so it changes nothing that is compiled.
     """
     n = cfg.epochs * cfg.population
+    # A population far beyond the device's memory stops here, before the zeros are touched
+    # (on a CPU that overcommits, the out-of-memory killer would end the process instead).
+    check_fits(4 * n * (cfg.dim + 1), f"the CEM archive ({cfg.epochs} epochs x {cfg.population:,} episodes, "
+                                      f"{cfg.dim} parameters and a cost each)")
     if sigma is None:
         sigma = cfg.sigma0()
     else:

@@ -401,13 +401,17 @@ def fail(parser, msg: str) -> NoReturn:
 
 
 def out_of_memory_message(err: BaseException, hint: str) -> str:
-    """The message for XLA's ``RESOURCE_EXHAUSTED`` error ``err``: which device ran out, how
-    large the allocation that failed was (GiB, where XLA says), and ``hint`` (the script's flags
-    that set the sizes); on a GPU also the other usual cause, a second JAX process that has
-    preallocated most of the card's memory."""
+    """The message for XLA's ``RESOURCE_EXHAUSTED`` error ``err``, or for
+    :class:`screwjax.memory.TooLargeForDevice` (found before compiling): which device ran out, how
+    large the allocation that failed was (GiB, where XLA says) or what the batch needs, and
+    ``hint`` (the script's flags that set the sizes); on a GPU after XLA's error also the other
+    usual cause, a second JAX process that has preallocated most of the card's memory."""
     import jax
-    d = jax.devices()[0]
+    from screwjax.memory import TooLargeForDevice
+    d = err.device if isinstance(err, TooLargeForDevice) else jax.devices()[0]
     where = d.platform if d.device_kind.lower() == d.platform else f"{d.platform} {d.device_kind}"
+    if isinstance(err, TooLargeForDevice):
+        return f"out of memory on the {where}: {err}; {hint}"
     m = re.search(r"allocat\w* (\d+) bytes", str(err))
     size = f"one allocation of {int(m.group(1)) / 2**30:,.1f} GiB failed; " if m else ""
     msg = f"out of memory on the {where}: {size}{hint}"
@@ -419,15 +423,19 @@ def out_of_memory_message(err: BaseException, hint: str) -> str:
 
 def exits_on_out_of_memory(hint: str) -> Callable[[Callable], Callable]:
     """Decorator for a script's ``main``: XLA's ``RESOURCE_EXHAUSTED`` (a population, batch or
-    camera too large for the device) becomes ``SystemExit`` with :func:`out_of_memory_message`
-    (exit status 1, no traceback from inside JAX). ``hint`` names the flags to lower, e.g.
-    ``"lower --population"``; other errors pass through unchanged."""
+    camera too large for the device) and :class:`screwjax.memory.TooLargeForDevice` become
+    ``SystemExit`` with :func:`out_of_memory_message` (exit status 1, no traceback from inside
+    JAX). ``hint`` names the flags to lower, e.g. ``"lower --population"``; other errors pass
+    through unchanged."""
     def wrap(main: Callable) -> Callable:
         @functools.wraps(main)
         def run(*args, **kwargs):
             import jax
+            from screwjax.memory import TooLargeForDevice
             try:
                 return main(*args, **kwargs)
+            except TooLargeForDevice as e:
+                raise SystemExit(out_of_memory_message(e, hint)) from None
             except jax.errors.JaxRuntimeError as e:
                 if "RESOURCE_EXHAUSTED" not in str(e):
                     raise

@@ -18,6 +18,7 @@ import jax.numpy as jnp
 import numpy as np
 
 from screwjax.episode import Plan, Timing, control_sequence, controls_at, initial_hand_qpos
+from screwjax.memory import check_fits
 
 BACKENDS = ("mjx", "c", "auto")
 
@@ -73,6 +74,19 @@ def cpu_chunk(nv: int) -> Optional[int]:
     return max(1, int(n * (nv_ref / max(nv, 1)) ** 3))
 
 
+def check_batch_fits(plans: Plan, nrecord: int, nsensordata: int, device: Optional[jax.Device] = None) -> None:
+    """Raise :class:`screwjax.memory.TooLargeForDevice` if a batch's plans ``(B, ...)`` and its
+    trace (``(B, nrecord, nsensordata)`` float32 sensors and ``(B, nrecord)`` finite flags) alone
+    exceed the memory of ``device`` (default: the first device). Works on tracers: it runs while
+    tracing, before XLA compiles the rollout."""
+    leaves = jax.tree.leaves(plans)
+    n = leaves[0].shape[0]
+    need = (sum(int(np.prod(x.shape)) * np.dtype(x.dtype).itemsize for x in leaves)
+            + n * nrecord * (4 * nsensordata + 1))
+    check_fits(need, f"{n:,} rollouts at once (their plans and recorded sensors, {need / max(n, 1) / 1024:.1f} KiB "
+                     f"each, before any simulation state)", device)
+
+
 class MJXEngine:
     """Batched rollouts in MJX; one jit-compiled function per (model, timing, batch shape).
 
@@ -94,6 +108,9 @@ class MJXEngine:
 
     def _batched(self, plans: Plan) -> tuple[jax.Array, jax.Array]:
         n = jax.tree.leaves(plans)[0].shape[0]
+        # Shapes are known while tracing (a device's share of a population under shard_map),
+        # so a hopeless batch stops here rather than after compiling.
+        check_batch_fits(plans, self.timing.nrecord, self.m.nsensordata)
         if self.chunk is None or n <= self.chunk:
             return jax.vmap(self._one)(plans)
         return jax.lax.map(self._one, plans, batch_size=self.chunk)
@@ -211,6 +228,7 @@ class CEngine:
     def rollout(self, plans: Plan) -> Trace:
         """Roll out plans ``(B, ...)`` (simulation frame) with ``mujoco.rollout`` on ``nthread`` threads."""
         mj, m, tm = self.mujoco, self.m, self.timing
+        check_batch_fits(plans, tm.nrecord, m.nsensordata, jax.devices("cpu")[0])
         qpos, ctrl = self.controls(plans)
         B = qpos.shape[0]
         nstate = mj.mj_stateSize(m, mj.mjtState.mjSTATE_FULLPHYSICS)

@@ -1,0 +1,52 @@
+"""Device memory, checked before XLA compiles or allocates: a population far too large for the
+device stops with a clear error instead of a long compile that ends in XLA's out-of-memory
+error, the host's out-of-memory killer (a CPU overcommits, then kills the process when the
+pages are touched) or, on a GPU, a crash (measured on an H200: 50 million open_bottle rollouts
+segfaulted; 200 million overflowed an int32 dimension inside XLA).
+
+The checks count only arrays whose size is certain (inputs, outputs, the CEM archive), so they
+are lower bounds: they never refuse work that could fit, and work that passes may still run
+out of memory in XLA (``screwjax.cli.exits_on_out_of_memory`` reports that one).
+"""
+from __future__ import annotations
+
+from typing import Optional
+
+import jax
+
+
+class TooLargeForDevice(MemoryError):
+    """Arrays whose sizes are known before compiling already exceed ``device``'s memory."""
+
+    def __init__(self, message: str, device: jax.Device):
+        super().__init__(message)
+        self.device = device
+
+
+def device_memory_bytes(device: Optional[jax.Device] = None) -> Optional[int]:
+    """Bytes XLA may allocate on ``device`` (default: the first device): a GPU's or TPU's
+    ``bytes_limit`` (the share of the card XLA's allocator was given); on a CPU the host's
+    physical memory plus swap (Linux ``/proc/meminfo``); ``None`` where neither is known."""
+    d = device or jax.devices()[0]
+    if d.platform != "cpu":
+        try:
+            return int((d.memory_stats() or {})["bytes_limit"])
+        except (KeyError, TypeError, ValueError, NotImplementedError):
+            return None
+    try:
+        with open("/proc/meminfo") as f:
+            kib = {k: int(v.split()[0]) for k, v in (line.split(":", 1) for line in f if ":" in line)}
+        return 1024 * (kib["MemTotal"] + kib.get("SwapTotal", 0))
+    except (OSError, KeyError, ValueError, IndexError):
+        return None
+
+
+def check_fits(need: int, what: str, device: Optional[jax.Device] = None) -> None:
+    """Raise :class:`TooLargeForDevice` if ``need`` bytes (a lower bound of what ``what``, a
+    phrase such as ``"the CEM archive"``, takes) exceed :func:`device_memory_bytes` of
+    ``device``; do nothing where the device's memory is unknown."""
+    device = device or jax.devices()[0]
+    have = device_memory_bytes(device)
+    if have is not None and need > have:
+        raise TooLargeForDevice(f"{what}: at least {need / 2**30:,.1f} GiB, more than the device's "
+                                f"{have / 2**30:,.1f} GiB", device)

@@ -1,0 +1,93 @@
+"""Populations far beyond the device's memory stop before XLA compiles or allocates
+(``screwjax.memory``): the CEM archive when the state is made, a batch of rollouts when the
+engine is traced. Each check is a lower bound from arrays whose sizes are certain, so the tests
+shrink the device's memory (monkeypatched) rather than ask for terabytes."""
+from __future__ import annotations
+
+import jax
+import numpy as np
+import pytest
+
+import screwjax.memory as memory
+from screwjax import cem
+from screwjax.engines import CEngine, MJXEngine
+from screwjax.execute import make_plans
+from tasks import get_task, gripper
+
+GiB = 2**30
+
+
+@pytest.fixture
+def one_gib(monkeypatch):
+    """The device (and the host) have 1 GiB."""
+    monkeypatch.setattr(memory, "device_memory_bytes", lambda device=None: GiB)
+
+
+def test_the_cpu_has_the_hosts_memory():
+    with open("/proc/meminfo") as f:
+        kib = {k: int(v.split()[0]) for k, v in (line.split(":", 1) for line in f)}
+    assert memory.device_memory_bytes(jax.devices("cpu")[0]) == 1024 * (kib["MemTotal"] + kib.get("SwapTotal", 0))
+
+
+def test_check_fits_names_what_and_both_sizes(one_gib):
+    memory.check_fits(GiB, "exactly the memory")  # a lower bound equal to the memory may fit
+    with pytest.raises(memory.TooLargeForDevice) as e:
+        memory.check_fits(3 * GiB, "three arrays")
+    assert str(e.value) == "three arrays: at least 3.0 GiB, more than the device's 1.0 GiB"
+    assert e.value.device == jax.devices()[0]
+
+
+def test_unknown_memory_refuses_nothing(monkeypatch):
+    monkeypatch.setattr(memory, "device_memory_bytes", lambda device=None: None)
+    memory.check_fits(2**60, "anything")
+
+
+def test_the_cem_archive_is_checked_before_it_is_allocated(one_gib):
+    cfg = cem.CEMConfig(population=10**8, elites=10, epochs=5)  # 5e8 x 7 float32: 13 GiB
+    with pytest.raises(memory.TooLargeForDevice, match=r"the CEM archive \(5 epochs x 100,000,000 episodes, "
+                                                      r"6 parameters and a cost each\): at least 13\.0 GiB"):
+        cem.init_state(cfg, jax.random.PRNGKey(0))
+    small = cem.init_state(cem.CEMConfig(population=1000, elites=10, epochs=5), jax.random.PRNGKey(0))
+    assert small.archive_eps.shape == (5000, 6)
+
+
+@pytest.fixture(scope="module")
+def big_plans():
+    """Shapes only (no memory): open_bottle's plans for 10 million rollouts."""
+    task = get_task("open_bottle")
+    pose = task.sample_pose(np.random.default_rng(0))
+    plans = make_plans(task, task.true_action(pose), [pose])
+    big = jax.tree.map(lambda x: jax.ShapeDtypeStruct((10**7,) + x.shape[1:], x.dtype), plans)
+    per = sum(int(np.prod(x.shape[1:])) * x.dtype.itemsize for x in jax.tree.leaves(plans))
+    m = task.model(0)
+    return task, big, per + task.timing.nrecord * (4 * m.nsensordata + 1)
+
+
+def test_mjx_refuses_a_batch_while_tracing(one_gib, big_plans):
+    task, big, per = big_plans
+    eng = MJXEngine(task.model(0), task.timing, gripper.FINGER_OPEN)
+    # eval_shape traces the jitted rollout without compiling it: the check runs at trace time.
+    with pytest.raises(memory.TooLargeForDevice) as e:
+        jax.eval_shape(eng._run, big)
+    msg = str(e.value)
+    assert msg.startswith(f"10,000,000 rollouts at once (their plans and recorded sensors, {per / 1024:.1f} KiB each")
+    assert f"at least {10**7 * per / GiB:,.1f} GiB, more than the device's 1.0 GiB" in msg
+
+
+def test_c_refuses_a_batch_before_its_controls(one_gib, big_plans):
+    task, big, _ = big_plans
+    eng = CEngine(task.model(0), task.timing, gripper.FINGER_OPEN, nthread=1)
+    with pytest.raises(memory.TooLargeForDevice, match="10,000,000 rollouts at once") as e:
+        eng.rollout(big)
+    assert e.value.device.platform == "cpu"  # MuJoCo C's trace lives on the host
+
+
+def test_finetune_stops_a_population_beyond_the_device_before_compiling(one_gib, tmp_path, capsys):
+    """The whole script on the MJX engine: the archive fits, the epoch's batch does not; the
+    check fires while the fused epoch is traced, so nothing is compiled."""
+    from scripts_util import load_script, refused
+    msg = refused(load_script("finetune").main, ["--backend", "mjx", "--population", "1000000",
+                                                 "--out", str(tmp_path / "ft"), "--no-plot"], capsys)
+    assert msg.startswith("out of memory on the cpu: 1,000,000 rollouts at once")
+    assert "more than the device's 1.0 GiB; lower --population" in msg
+    assert not (tmp_path / "ft").exists()
