@@ -407,15 +407,13 @@ def out_of_memory_message(err: BaseException, hint: str) -> str:
     ``hint`` (the script's flags that set the sizes); on a GPU after XLA's error also the other
     usual cause, a second JAX process that has preallocated most of the card's memory."""
     import jax
-    from screwjax.memory import TooLargeForDevice
-    d = err.device if isinstance(err, TooLargeForDevice) else jax.devices()[0]
-    where = d.platform if d.device_kind.lower() == d.platform else f"{d.platform} {d.device_kind}"
+    from screwjax.memory import TooLargeForDevice, device_name
     if isinstance(err, TooLargeForDevice):
-        return f"out of memory on the {where}: {err}; {hint}"
+        return f"out of memory on the {err.where}: {err}; {hint}"
     m = re.search(r"allocat\w* (\d+) bytes", str(err))
     size = f"one allocation of {int(m.group(1)) / 2**30:,.1f} GiB failed; " if m else ""
-    msg = f"out of memory on the {where}: {size}{hint}"
-    if d.platform == "gpu":
+    msg = f"out of memory on the {device_name()}: {size}{hint}"
+    if jax.default_backend() == "gpu":
         msg += ("; if another JAX process shares this GPU, each preallocates 75% of its memory: "
                 "set XLA_PYTHON_CLIENT_PREALLOCATE=false in both")
     return msg

@@ -74,17 +74,17 @@ def cpu_chunk(nv: int) -> Optional[int]:
     return max(1, int(n * (nv_ref / max(nv, 1)) ** 3))
 
 
-def check_batch_fits(plans: Plan, nrecord: int, nsensordata: int, device: Optional[jax.Device] = None) -> None:
+def check_batch_fits(plans: Plan, nrecord: int, nsensordata: int, host: bool = False) -> None:
     """Raise :class:`screwjax.memory.TooLargeForDevice` if a batch's plans ``(B, ...)`` and its
     trace (``(B, nrecord, nsensordata)`` float32 sensors and ``(B, nrecord)`` finite flags) alone
-    exceed the memory of ``device`` (default: the first device). Works on tracers: it runs while
-    tracing, before XLA compiles the rollout."""
+    exceed the memory of the first device (``host=True``: of the host). Works on tracers: it runs
+    while tracing, before XLA compiles the rollout."""
     leaves = jax.tree.leaves(plans)
     n = leaves[0].shape[0]
     need = (sum(int(np.prod(x.shape)) * np.dtype(x.dtype).itemsize for x in leaves)
             + n * nrecord * (4 * nsensordata + 1))
     check_fits(need, f"{n:,} rollouts at once (their plans and recorded sensors, {need / max(n, 1) / 1024:.1f} KiB "
-                     f"each, before any simulation state)", device)
+                     f"each, before any simulation state)", host=host)
 
 
 class MJXEngine:
@@ -225,10 +225,15 @@ class CEngine:
         qpos, ctrl = jax.tree.map(np.asarray, self._controls(plans))
         return qpos.astype(np.float64), ctrl.astype(np.float64)
 
+    def check_fits(self, plans: Plan) -> None:
+        """:func:`check_batch_fits` in the host's memory, where this engine's traces live; takes
+        arrays or ``jax.ShapeDtypeStruct`` (to check before the plans are computed)."""
+        check_batch_fits(plans, self.timing.nrecord, self.m.nsensordata, host=True)
+
     def rollout(self, plans: Plan) -> Trace:
         """Roll out plans ``(B, ...)`` (simulation frame) with ``mujoco.rollout`` on ``nthread`` threads."""
         mj, m, tm = self.mujoco, self.m, self.timing
-        check_batch_fits(plans, tm.nrecord, m.nsensordata, jax.devices("cpu")[0])
+        self.check_fits(plans)
         qpos, ctrl = self.controls(plans)
         B = qpos.shape[0]
         nstate = mj.mj_stateSize(m, mj.mjtState.mjSTATE_FULLPHYSICS)

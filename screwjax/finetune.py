@@ -91,6 +91,9 @@ def _epoch_fns(task: Task, instance: int, cfg: cem.CEMConfig, kind: str, backend
 
     def split(st, init, consts, relabel=None):
         st, eps = ask(st)
+        # From the shapes alone: computing the plans first could bring a CPU that overcommits
+        # to its out-of-memory killer before the engine's own check ran.
+        eng.check_fits(jax.eval_shape(plans, init, eps, consts))
         sig = score(*eng.rollout(plans(init, eps, consts)))
         ranked = sig if relabel is None else relabel(eps, sig)
         return tell(st, eps, ranked), eps, sig

@@ -16,23 +16,22 @@ import jax
 
 
 class TooLargeForDevice(MemoryError):
-    """Arrays whose sizes are known before compiling already exceed ``device``'s memory."""
+    """Arrays whose sizes are known before compiling already exceed the memory of ``where``
+    (:func:`device_name` of the device, or ``"cpu"`` for the host)."""
 
-    def __init__(self, message: str, device: jax.Device):
+    def __init__(self, message: str, where: str):
         super().__init__(message)
-        self.device = device
+        self.where = where
 
 
-def device_memory_bytes(device: Optional[jax.Device] = None) -> Optional[int]:
-    """Bytes XLA may allocate on ``device`` (default: the first device): a GPU's or TPU's
-    ``bytes_limit`` (the share of the card XLA's allocator was given); on a CPU the host's
-    physical memory plus swap (Linux ``/proc/meminfo``); ``None`` where neither is known."""
+def device_name(device: Optional[jax.Device] = None) -> str:
+    """``"cpu"``, or the platform and the card, e.g. ``"gpu NVIDIA H200"`` (default: the first device)."""
     d = device or jax.devices()[0]
-    if d.platform != "cpu":
-        try:
-            return int((d.memory_stats() or {})["bytes_limit"])
-        except (KeyError, TypeError, ValueError, NotImplementedError):
-            return None
+    return d.platform if d.device_kind.lower() == d.platform else f"{d.platform} {d.device_kind}"
+
+
+def host_memory_bytes() -> Optional[int]:
+    """The host's physical memory plus swap in bytes (Linux ``/proc/meminfo``), ``None`` elsewhere."""
     try:
         with open("/proc/meminfo") as f:
             kib = {k: int(v.split()[0]) for k, v in (line.split(":", 1) for line in f if ":" in line)}
@@ -41,12 +40,26 @@ def device_memory_bytes(device: Optional[jax.Device] = None) -> Optional[int]:
         return None
 
 
-def check_fits(need: int, what: str, device: Optional[jax.Device] = None) -> None:
+def device_memory_bytes(device: Optional[jax.Device] = None) -> Optional[int]:
+    """Bytes XLA may allocate on ``device`` (default: the first device): a GPU's or TPU's
+    ``bytes_limit`` (the share of the card XLA's allocator was given), a CPU's
+    :func:`host_memory_bytes`; ``None`` where it is not known."""
+    d = device or jax.devices()[0]
+    if d.platform == "cpu":
+        return host_memory_bytes()
+    try:
+        return int((d.memory_stats() or {})["bytes_limit"])
+    except (KeyError, TypeError, ValueError, NotImplementedError):
+        return None
+
+
+def check_fits(need: int, what: str, device: Optional[jax.Device] = None, host: bool = False) -> None:
     """Raise :class:`TooLargeForDevice` if ``need`` bytes (a lower bound of what ``what``, a
-    phrase such as ``"the CEM archive"``, takes) exceed :func:`device_memory_bytes` of
-    ``device``; do nothing where the device's memory is unknown."""
-    device = device or jax.devices()[0]
-    have = device_memory_bytes(device)
+    phrase such as ``"the CEM archive"``, takes) exceed the memory of ``device`` (default: the
+    first device) or, with ``host=True``, of the host (numpy arrays, MuJoCo C); do nothing where
+    that memory is not known."""
+    have = host_memory_bytes() if host else device_memory_bytes(device)
     if have is not None and need > have:
-        raise TooLargeForDevice(f"{what}: at least {need / 2**30:,.1f} GiB, more than the device's "
-                                f"{have / 2**30:,.1f} GiB", device)
+        raise TooLargeForDevice(f"{what}: at least {need / 2**30:,.1f} GiB, more than the "
+                                f"{'host' if host else 'device'}'s {have / 2**30:,.1f} GiB",
+                                "cpu" if host else device_name(device))

@@ -19,14 +19,16 @@ GiB = 2**30
 
 @pytest.fixture
 def one_gib(monkeypatch):
-    """The device (and the host) have 1 GiB."""
+    """The device and the host have 1 GiB."""
     monkeypatch.setattr(memory, "device_memory_bytes", lambda device=None: GiB)
+    monkeypatch.setattr(memory, "host_memory_bytes", lambda: GiB)
 
 
 def test_the_cpu_has_the_hosts_memory():
     with open("/proc/meminfo") as f:
         kib = {k: int(v.split()[0]) for k, v in (line.split(":", 1) for line in f)}
-    assert memory.device_memory_bytes(jax.devices("cpu")[0]) == 1024 * (kib["MemTotal"] + kib.get("SwapTotal", 0))
+    assert memory.host_memory_bytes() == 1024 * (kib["MemTotal"] + kib.get("SwapTotal", 0))
+    assert memory.device_memory_bytes(jax.devices("cpu")[0]) == memory.host_memory_bytes()
 
 
 def test_check_fits_names_what_and_both_sizes(one_gib):
@@ -34,12 +36,17 @@ def test_check_fits_names_what_and_both_sizes(one_gib):
     with pytest.raises(memory.TooLargeForDevice) as e:
         memory.check_fits(3 * GiB, "three arrays")
     assert str(e.value) == "three arrays: at least 3.0 GiB, more than the device's 1.0 GiB"
-    assert e.value.device == jax.devices()[0]
+    assert e.value.where == memory.device_name()
+    with pytest.raises(memory.TooLargeForDevice, match="more than the host's 1.0 GiB") as e:
+        memory.check_fits(3 * GiB, "three arrays", host=True)
+    assert e.value.where == "cpu"
 
 
 def test_unknown_memory_refuses_nothing(monkeypatch):
     monkeypatch.setattr(memory, "device_memory_bytes", lambda device=None: None)
+    monkeypatch.setattr(memory, "host_memory_bytes", lambda: None)
     memory.check_fits(2**60, "anything")
+    memory.check_fits(2**60, "anything", host=True)
 
 
 def test_the_cem_archive_is_checked_before_it_is_allocated(one_gib):
@@ -77,9 +84,9 @@ def test_mjx_refuses_a_batch_while_tracing(one_gib, big_plans):
 def test_c_refuses_a_batch_before_its_controls(one_gib, big_plans):
     task, big, _ = big_plans
     eng = CEngine(task.model(0), task.timing, gripper.FINGER_OPEN, nthread=1)
-    with pytest.raises(memory.TooLargeForDevice, match="10,000,000 rollouts at once") as e:
+    with pytest.raises(memory.TooLargeForDevice, match="10,000,000 rollouts at once.*more than the host's") as e:
         eng.rollout(big)
-    assert e.value.device.platform == "cpu"  # MuJoCo C's trace lives on the host
+    assert e.value.where == "cpu"  # MuJoCo C's trace lives on the host
 
 
 def test_finetune_stops_a_population_beyond_the_device_before_compiling(one_gib, tmp_path, capsys):
@@ -91,3 +98,20 @@ def test_finetune_stops_a_population_beyond_the_device_before_compiling(one_gib,
     assert msg.startswith("out of memory on the cpu: 1,000,000 rollouts at once")
     assert "more than the device's 1.0 GiB; lower --population" in msg
     assert not (tmp_path / "ft").exists()
+
+
+def test_finetune_on_c_checks_the_host_before_computing_the_plans(one_gib, tmp_path, capsys):
+    """The C engine's batch lives on the host. 30 million candidates: the archive (0.8 GiB)
+    fits the 1 GiB, the plans (81 GB) would not fit this machine's real memory either, so the
+    check must come before they are computed (after them, XLA's own error would be the message).
+    Dispatch is made synchronous so that the plans, were they computed first, would fail first."""
+    from scripts_util import load_script, refused
+    was = jax.config.values["jax_cpu_enable_async_dispatch"]
+    jax.config.update("jax_cpu_enable_async_dispatch", False)
+    try:
+        msg = refused(load_script("finetune").main, ["--backend", "c", "--population", "30000000", "--epochs", "1",
+                                                     "--out", str(tmp_path / "ft"), "--no-plot"], capsys)
+    finally:
+        jax.config.update("jax_cpu_enable_async_dispatch", was)
+    assert msg.startswith("out of memory on the cpu: 30,000,000 rollouts at once"), msg
+    assert "more than the host's 1.0 GiB" in msg
