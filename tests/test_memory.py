@@ -25,6 +25,9 @@ def one_gib(monkeypatch):
 
 
 def test_the_cpu_has_the_hosts_memory():
+    import os
+    if not os.path.exists("/proc/meminfo"):
+        pytest.skip("no /proc/meminfo (not Linux): the host's memory is unknown and nothing is checked")
     with open("/proc/meminfo") as f:
         kib = {k: int(v.split()[0]) for k, v in (line.split(":", 1) for line in f)}
     assert memory.host_memory_bytes() == 1024 * (kib["MemTotal"] + kib.get("SwapTotal", 0))
