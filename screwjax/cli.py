@@ -432,10 +432,8 @@ def exits_on_out_of_memory(hint: str) -> Callable[[Callable], Callable]:
             from screwjax.memory import TooLargeForDevice
             try:
                 return main(*args, **kwargs)
-            except TooLargeForDevice as e:
-                raise SystemExit(out_of_memory_message(e, hint)) from None
-            except jax.errors.JaxRuntimeError as e:
-                if "RESOURCE_EXHAUSTED" not in str(e):
+            except (TooLargeForDevice, jax.errors.JaxRuntimeError) as e:
+                if not isinstance(e, TooLargeForDevice) and "RESOURCE_EXHAUSTED" not in str(e):
                     raise
                 raise SystemExit(out_of_memory_message(e, hint)) from None
         run.out_of_memory_hint = hint
