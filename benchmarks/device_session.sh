@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
 # The GPU benchmarks, as run through the device tool (see ../shared/docs/DEVICE.md).
 # Usage on the device machine, from the repository root, with .whl carried:
-#   bash benchmarks/device_session.sh PHASE      (PHASE: cem_bottle | tasks | final | sweep | s3a | s3b | s3c | s3d | s4a | s5 | s6b | s6c | s7 | s7m | s7n | s7b | s9a | s9b | s9c | s9d | s10 | s12a | s12n | s12b | s14 | s16 | s17 | s18 | s18r | s19 | s20 | s21 | s21s | s21t | s21b | s23 | s23t | s24m)
+#   bash benchmarks/device_session.sh PHASE      (PHASE: cem_bottle | tasks | final | sweep | s3a | s3b | s3c | s3d | s4a | s5 | s6b | s6c | s7 | s7m | s7n | s7b | s9a | s9b | s9c | s9d | s10 | s12a | s12n | s12b | s14 | s16 | s17 | s18 | s18r | s19 | s20 | s21 | s21s | s21t | s21b | s23 | s23t | s24m | s32a | s32b)
 # Results go to $OUT (or runs/device when OUT is unset). Each step has its own time limit
 # so that a slow compile costs one step, not the whole call; bench_cem writes its JSON after
 # every row.
@@ -536,6 +536,33 @@ case "${1:-cem_bottle}" in
     kill $packer; agree_report
     log "B: timed"
     timed_c5 open_bottle 16384 140; timed_triton 90; timed_highest 90
+    ;;
+  s32a)
+    # Session 32, for a fresh machine (<= 9.5 min), on the issue's card if an H100 comes: A: stir's
+    # grid in C and in MJX at highest precision (s23 ran out of time there) beside the compile of
+    # open_bottle 16384; B: that row timed alone against the median of five C batches (s23's 140 s
+    # was too short on an H200).
+    phase_dirs
+    export XLA_PYTHON_CLIENT_PREALLOCATE=false; start_packer
+    log "A: stir's agreement at highest, compile"
+    (timeout 250 python3 benchmarks/engine_agreement.py --tasks stir --precisions highest --out $R/agree_stir.json \
+       > $R/agree_stir.log 2>&1 & compile_row open_bottle 16384 250 & wait)
+    kill $packer; agree_report
+    log "B: timed"
+    timed_c5 open_bottle 16384 300
+    ;;
+  s32b)
+    # Session 32 (<= 9 min): does TF32 change the paper-size M1? Scratch regression nets, seeds
+    # SEEDS (default 6-11), each trained and evaluated (8-turn TTA) at JAX's default precision and
+    # at highest, twelve nets side by side; R/default and R/highest pair by seed
+    # (benchmarks/tta_table.py R/default --paired R/highest).
+    phase_dirs; mkdir -p $R/default $R/highest
+    export XLA_PYTHON_CLIENT_PREALLOCATE=false; start_packer
+    (for s in ${SEEDS:-6 7 8 9 10 11}; do for prec in default highest; do
+       (EVAL_FLAGS="--tta 8 --matmul-precision $prec" train_eval $prec/scratch_$s 300 200 --seed $s \
+          --nets regression --save-every 2000 --matmul-precision $prec) & done; done; wait)
+    kill $packer; grep -h -E "^==|step (500|2000)/" $R/*/*.log
+    python3 benchmarks/tta_table.py $R/default --paired $R/highest | tee $R/paired.md; pack
     ;;
   s23t|s24m)
     # s23 for little device time. s23t (session 23, <= 6.5 min): the two revolute tasks' grids at

@@ -29,7 +29,8 @@ sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))  # scripts/train.
 
 import numpy as np  # noqa: E402
 
-from screwjax.cli import add_camera_args, add_tta_arg, exits_on_out_of_memory, require, require_writable  # noqa: E402
+from screwjax.cli import (add_camera_args, add_precision_arg, add_tta_arg, exits_on_out_of_memory, require,  # noqa: E402
+                          require_writable, set_precision)
 
 
 def label_at_poses(label_object_frame: dict, poses) -> tuple[np.ndarray, np.ndarray]:
@@ -132,6 +133,7 @@ def main(argv=None) -> int:
     add_tta_arg(p)  # with K > 1 the unturned prediction's errors are kept as 'no_tta'
     p.add_argument("--label", default=None, help="column name in the printed table (default: the checkpoint)")
     p.add_argument("--out", required=True, help="JSON file for the results")
+    add_precision_arg(p)
     args = p.parse_args(argv)
     require(p, args, poses=">= 1", points=">= 1", grasp_radius="> 0", depth_noise=">= 0", mask_bleed=">= 0",
             seed=">= 0")
@@ -139,6 +141,7 @@ def main(argv=None) -> int:
     # The data source before the checkpoint: a forgotten --task costs no checkpoint load.
     from train import check_data_source
     check_data_source(p, args)
+    set_precision(args)
 
     import jax
     from screwjax import learn
@@ -176,7 +179,8 @@ def main(argv=None) -> int:
     key = jax.random.PRNGKey(args.seed)
     # The step says whether a run cut short by a time limit is being judged (latest checkpoint).
     result = dict(checkpoint=os.path.abspath(args.checkpoint), checkpoint_step=int(st.step), poses=args.poses,
-                  seed=args.seed, points=points, tta=args.tta, depth_noise=args.depth_noise,
+                  seed=args.seed, points=points, tta=args.tta, matmul_precision=args.matmul_precision,
+                  depth_noise=args.depth_noise,
                   mask_bleed=args.mask_bleed,
                   source="synthetic bottle" if args.synthetic else ("demo_dir" if args.demo_dir else args.task),
                   per_instance={})

@@ -23,8 +23,8 @@ sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), ".."
 
 import numpy as np  # noqa: E402
 
-from screwjax.cli import (add_camera_args, add_pretrained_args, check_pretrained, exits_on_out_of_memory,  # noqa: E402
-                          require, require_writable, task_names)
+from screwjax.cli import (add_camera_args, add_precision_arg, add_pretrained_args, check_pretrained,  # noqa: E402
+                          exits_on_out_of_memory, require, require_writable, set_precision, task_names)
 
 
 DEMO_HINT = "the output folder of scripts/extract_demo.py, holding cloud.npy and screw_action.json"
@@ -347,6 +347,7 @@ def main(argv=None) -> int:
     add_camera_args(p)
     p.add_argument("--grasp-radius", type=float, default=0.03, help="m, contact labels from g_l/g_r")
     p.add_argument("--no-progress", action="store_true", help="no progress bar (logs, batch jobs)")
+    add_precision_arg(p)
     args = p.parse_args(argv)
     require(p, args, steps=">= 1", batch=">= 1", points=">= 1", steps_per_call=">= 1", save_every=">= 1",
             lr="> 0", lr_halve_every=">= 1", width_scale="> 0", grasp_radius="> 0", pretrain_views=">= 1",
@@ -354,6 +355,7 @@ def main(argv=None) -> int:
     require_writable(p, args, out="dir")
     nets = check_args(p, args)
     check_pretrained(p, args, args.width_scale)
+    set_precision(args)
 
     from tqdm import tqdm
 

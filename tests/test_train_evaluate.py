@@ -76,6 +76,7 @@ def test_evaluate_reports_truth_and_label(trained, tmp_path, capsys):
     assert res["label_vs_truth"]["deg"] == pytest.approx(src["demo_axis_error_deg"])
     assert res["axis_error_deg"] == train_row["axis_error_deg"]
     assert res["checkpoint_step"] == 2 and res["depth_noise"] == 0.0 and res["mask_bleed"] == 0
+    assert res["matmul_precision"] == "default"
     assert "from the net's own training label" in capsys.readouterr().out
     # Test-time augmentation keeps the unturned prediction's errors beside its own.
     out3 = tmp_path / "runs" / "m1" / "eval.json"
@@ -104,17 +105,28 @@ def test_evaluate_reports_truth_and_label(trained, tmp_path, capsys):
 
 
 def test_resume_continues_to_the_new_step_count(trained, tmp_path):
+    import jax
     out = tmp_path / "resumed"
     shutil.copytree(trained, out)
-    assert train.main(TINY + ["--steps", "4", "--nets", "regression", "--resume", "--out", str(out)]) == 0
-    info = json.loads((out / "summary.json").read_text())["nets"]["regression"]
+    # --matmul-precision rides along (the GPU's TF32 question): it must reach JAX's config.
+    try:
+        assert train.main(TINY + ["--steps", "4", "--nets", "regression", "--resume", "--matmul-precision", "highest",
+                                  "--out", str(out)]) == 0
+        assert jax.config.jax_default_matmul_precision == "highest"
+    finally:
+        jax.config.update("jax_default_matmul_precision", None)
+    summary = json.loads((out / "summary.json").read_text())
+    info = summary["nets"]["regression"]
     assert info["resumed_from"] == 2 and info["steps"] == 4
+    assert summary["args"]["matmul_precision"] == "highest"
 
 
 @pytest.mark.parametrize("args, msg", [
     (["--checkpoint", "/nonexistent/ckpt", "--task", "open_bottle"], "--checkpoint /nonexistent/ckpt: no checkpoint"),
     (["--checkpoint", "x", "--task", "open_bottle", "--poses", "0"], "--poses must be an integer >= 1"),
     (["--checkpoint", "x", "--task", "open_bottle", "--tta", "0"], "argument --tta: must be an integer >= 1"),
+    (["--checkpoint", "x", "--task", "open_bottle", "--matmul-precision", "tf32"],
+     "--matmul-precision: invalid choice: 'tf32'"),
 ])
 def test_evaluate_bad_arguments(args, msg, tmp_path, capsys):
     assert msg in refused(evaluate.main, args + ["--out", str(tmp_path / "e.json")], capsys)
