@@ -8,7 +8,7 @@ import pathlib
 import re
 import sys
 import time
-from typing import Callable, NoReturn
+from typing import Callable, NoReturn, Optional
 
 
 def setup_jax(cache: bool = True) -> None:
@@ -400,16 +400,18 @@ def fail(parser, msg: str) -> NoReturn:
     parser.error(msg)
 
 
-def out_of_memory_message(err: BaseException, hint: str) -> str:
+def out_of_memory_message(err: BaseException, hint: str, host_hint: Optional[str] = None) -> str:
     """The message for XLA's ``RESOURCE_EXHAUSTED`` error ``err``, or for
     :class:`screwjax.memory.TooLargeForDevice` (found before compiling): which device ran out, how
     large the allocation that failed was (GiB, where XLA says) or what the batch needs, and
-    ``hint`` (the script's flags that set the sizes); on a GPU after XLA's error also the other
-    usual cause, a second JAX process that has preallocated most of the card's memory."""
+    ``hint`` (the script's flags that set the sizes), or ``host_hint`` where given and the arrays
+    were MuJoCo C's on the host (advice to shard over GPUs or to switch to ``--backend c`` does not
+    apply there); on a GPU after XLA's error also the other usual cause, a second JAX process
+    that has preallocated most of the card's memory."""
     import jax
     from screwjax.memory import TooLargeForDevice, device_name
     if isinstance(err, TooLargeForDevice):
-        return f"out of memory on the {err.where}: {err}; {hint}"
+        return f"out of memory on the {err.where}: {err}; {host_hint if err.on_host and host_hint else hint}"
     m = re.search(r"allocat\w* (\d+) bytes", str(err))
     size = f"one allocation of {int(m.group(1)) / 2**30:,.1f} GiB failed; " if m else ""
     msg = f"out of memory on the {device_name()}: {size}{hint}"
@@ -419,12 +421,13 @@ def out_of_memory_message(err: BaseException, hint: str) -> str:
     return msg
 
 
-def exits_on_out_of_memory(hint: str) -> Callable[[Callable], Callable]:
+def exits_on_out_of_memory(hint: str, host_hint: Optional[str] = None) -> Callable[[Callable], Callable]:
     """Decorator for a script's ``main``: XLA's ``RESOURCE_EXHAUSTED`` (a population, batch or
     camera too large for the device) and :class:`screwjax.memory.TooLargeForDevice` become
     ``SystemExit`` with :func:`out_of_memory_message` (exit status 1, no traceback from inside
-    JAX). ``hint`` names the flags to lower, e.g. ``"lower --population"``; other errors pass
-    through unchanged."""
+    JAX). ``hint`` names the flags to lower, e.g. ``"lower --population"``; ``host_hint``, for
+    scripts with ``--backend c``, what to say when MuJoCo C's batch is too large for the host.
+    Other errors pass through unchanged."""
     def wrap(main: Callable) -> Callable:
         @functools.wraps(main)
         def run(*args, **kwargs):
@@ -435,8 +438,8 @@ def exits_on_out_of_memory(hint: str) -> Callable[[Callable], Callable]:
             except (TooLargeForDevice, jax.errors.JaxRuntimeError) as e:
                 if not isinstance(e, TooLargeForDevice) and "RESOURCE_EXHAUSTED" not in str(e):
                     raise
-                raise SystemExit(out_of_memory_message(e, hint)) from None
-        run.out_of_memory_hint = hint
+                raise SystemExit(out_of_memory_message(e, hint, host_hint)) from None
+        run.out_of_memory_hint, run.out_of_memory_host_hint = hint, host_hint
         return run
     return wrap
 

@@ -107,7 +107,8 @@ def jobs(a):
     return rows, runs
 
 
-@exits_on_out_of_memory("lower --population, or roll out on the CPU cores with --backend c")
+@exits_on_out_of_memory("lower --population, or roll out on the CPU cores with --backend c",
+                        host_hint="lower --population")
 def main(argv=None):
     parser, a = parse(argv)
     setup_jax()

@@ -160,7 +160,7 @@ def initial_sigma(cfg, unc, a):
 
 
 @exits_on_out_of_memory("lower --population, shard it over more GPUs with --devices, or roll out on the CPU "
-                        "cores with --backend c")
+                        "cores with --backend c", host_hint="lower --population")
 def main(argv=None):
     parser, a = parse(argv)
     start_distributed(parser)

@@ -285,7 +285,7 @@ def plot_wrench(path, task, trace, sig, res, instance=0):
     return path
 
 
-@exits_on_out_of_memory("lower --batch, or roll out on the CPU cores with --backend c")
+@exits_on_out_of_memory("lower --batch, or roll out on the CPU cores with --backend c", host_hint="lower --batch")
 def main(argv=None) -> dict:
     p = parser()
     a = p.parse_args(argv)

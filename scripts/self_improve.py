@@ -116,7 +116,8 @@ def train_model(examples, a, out_dir, cam_cfg, seed):
                 pretrained=a.pretrained)
 
 
-@exits_on_out_of_memory("lower --population, --batch or --points, or roll out on the CPU cores with --backend c")
+@exits_on_out_of_memory("lower --population, --batch or --points, or roll out on the CPU cores with --backend c",
+                        host_hint="lower --population")
 def main(argv=None) -> int:
     a = parse(argv)
     from screwjax.cli import device_info, setup_jax, write_json

@@ -275,7 +275,7 @@ def plot(rows: list[dict], path: pathlib.Path) -> pathlib.Path:
 
 
 @exits_on_out_of_memory("lower --populations, shard them over more GPUs with --devices, or roll out on the CPU "
-                        "cores with --backend c")
+                        "cores with --backend c", host_hint="lower --populations")
 def main(argv: Optional[list[str]] = None) -> Optional[dict]:
     parser, a = parse(argv)
     start_distributed(parser)

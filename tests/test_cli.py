@@ -256,8 +256,14 @@ def test_scripts_name_their_own_flags_when_out_of_memory(folder, name, capsys):
         main(["--help"])
     assert e.value.code == 0
     helptext = capsys.readouterr().out
-    for flag in re.findall(r"--[a-z][a-z-]*", hint):
+    host_hint = getattr(main, "out_of_memory_host_hint", None) or ""
+    for flag in re.findall(r"--[a-z][a-z-]*", hint + " " + host_hint):
         assert re.search(rf"{flag}\b", helptext), f"{name}: the hint names {flag}, which --help does not list"
+    # A script that can roll out on MuJoCo C and advises --backend c or GPUs has a hint for its
+    # host-side batch that does not.
+    if re.search(r"--backend\b", helptext) and re.search(r"--backend|--devices", hint):
+        assert host_hint, f"{name}: the hint advises --backend / --devices, and there is no host_hint for MuJoCo C"
+    assert "--backend" not in host_hint and "--devices" not in host_hint
 
 
 def test_finetune_out_of_memory_is_a_clear_exit(monkeypatch, tmp_path, capsys):

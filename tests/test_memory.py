@@ -118,3 +118,5 @@ def test_finetune_on_c_checks_the_host_before_computing_the_plans(one_gib, tmp_p
         jax.config.update("jax_cpu_enable_async_dispatch", was)
     assert msg.startswith("out of memory on the cpu: 30,000,000 rollouts at once"), msg
     assert "more than the host's 1.0 GiB" in msg
+    # already on --backend c: the host's hint, not the advice to switch to it or to shard over GPUs
+    assert msg.splitlines()[0].endswith("; lower --population") and "--devices" not in msg, msg
