@@ -538,22 +538,22 @@ case "${1:-cem_bottle}" in
     timed_c5 open_bottle 16384 140; timed_triton 90; timed_highest 90
     ;;
   s32a)
-    # Session 32, for a fresh machine (<= 9.5 min), on the issue's card if an H100 comes: A: stir's
-    # grid in C and in MJX at highest precision (s23 ran out of time there) beside the compile of
-    # open_bottle 16384; B: that row timed alone against the median of five C batches (s23's 140 s
-    # was too short on an H200).
+    # Session 32, for a fresh machine (<= 9.5 min), on the issue's card if an H100 comes: open_bottle
+    # 16384 timed alone against the median of five C batches (bench_cem compiles it first and times
+    # the compile apart; s23's 140 s was too short on an H200), a tarball; then stir's grid in C and
+    # in MJX at highest precision (s23 ran out of time there), a tarball. Timed part first: a call cut
+    # short by the device time left still returns it.
     phase_dirs
-    export XLA_PYTHON_CLIENT_PREALLOCATE=false; start_packer
-    log "A: stir's agreement at highest, compile"
-    (timeout 250 python3 benchmarks/engine_agreement.py --tasks stir --precisions highest --out $R/agree_stir.json \
-       > $R/agree_stir.log 2>&1 & compile_row open_bottle 16384 250 & wait)
-    kill $packer; agree_report
-    log "B: timed"
-    timed_c5 open_bottle 16384 300
+    export XLA_PYTHON_CLIENT_PREALLOCATE=false
+    log "timed"
+    timed_c5 open_bottle 16384 330
+    log "stir's agreement at highest"
+    timeout 200 python3 benchmarks/engine_agreement.py --tasks stir --precisions highest --out $R/agree_stir.json \
+      > $R/agree_stir.log 2>&1
+    agree_report
     ;;
   s32c)
-    # s32a's B alone, for little device time (<= 6.5 min; bench_cem compiles the row first and
-    # times the compile apart).
+    # s32a's timed row alone, for little device time (<= 6.5 min).
     phase_dirs; timed_c5 open_bottle 16384 380
     ;;
   s32b)
