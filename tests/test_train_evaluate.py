@@ -109,12 +109,13 @@ def test_resume_continues_to_the_new_step_count(trained, tmp_path):
     out = tmp_path / "resumed"
     shutil.copytree(trained, out)
     # --matmul-precision rides along (the GPU's TF32 question): it must reach JAX's config.
+    was = jax.config.jax_default_matmul_precision
     try:
         assert train.main(TINY + ["--steps", "4", "--nets", "regression", "--resume", "--matmul-precision", "highest",
                                   "--out", str(out)]) == 0
         assert jax.config.jax_default_matmul_precision == "highest"
     finally:
-        jax.config.update("jax_default_matmul_precision", None)
+        jax.config.update("jax_default_matmul_precision", was)
     summary = json.loads((out / "summary.json").read_text())
     info = summary["nets"]["regression"]
     assert info["resumed_from"] == 2 and info["steps"] == 4
