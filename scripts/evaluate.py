@@ -180,8 +180,7 @@ def main(argv=None) -> int:
     # The step says whether a run cut short by a time limit is being judged (latest checkpoint).
     result = dict(checkpoint=os.path.abspath(args.checkpoint), checkpoint_step=int(st.step), poses=args.poses,
                   seed=args.seed, points=points, tta=args.tta, matmul_precision=args.matmul_precision,
-                  depth_noise=args.depth_noise,
-                  mask_bleed=args.mask_bleed,
+                  depth_noise=args.depth_noise, mask_bleed=args.mask_bleed,
                   source="synthetic bottle" if args.synthetic else ("demo_dir" if args.demo_dir else args.task),
                   per_instance={})
     for name, exs in insts.items():
