@@ -400,25 +400,44 @@ def fail(parser, msg: str) -> NoReturn:
     parser.error(msg)
 
 
-def out_of_memory_message(err: BaseException, hint: str, host_hint: Optional[str] = None) -> str:
+def out_of_memory_message(err: BaseException, hint: str, host_hint: Optional[str] = None,
+                         backend: Optional[str] = None) -> str:
     """The message for XLA's ``RESOURCE_EXHAUSTED`` error ``err``, or for
     :class:`screwjax.memory.TooLargeForDevice` (found before compiling): which device ran out, how
     large the allocation that failed was (GiB, where XLA says) or what the batch needs, and
-    ``hint`` (the script's flags that set the sizes), or ``host_hint`` where given and the arrays
-    were MuJoCo C's on the host (advice to shard over GPUs or to switch to ``--backend c`` does not
-    apply there); on a GPU after XLA's error also the other usual cause, a second JAX process
-    that has preallocated most of the card's memory."""
+    ``hint`` (the script's flags that set the sizes), or ``host_hint`` where given and either the
+    arrays were MuJoCo C's on the host or ``backend`` (the engine the script resolved, see
+    :func:`note_backend`) is ``"c"``: advice to shard over GPUs or to switch to ``--backend c``
+    does not apply there; on a GPU after XLA's error also the other usual cause, a second JAX
+    process that has preallocated most of the card's memory."""
     import jax
     from screwjax.memory import TooLargeForDevice, device_name
+    under_c = (isinstance(err, TooLargeForDevice) and err.on_host) or backend == "c"
+    advice = host_hint if host_hint and under_c else hint
     if isinstance(err, TooLargeForDevice):
-        return f"out of memory on the {err.where}: {err}; {host_hint if err.on_host and host_hint else hint}"
+        return f"out of memory on the {err.where}: {err}; {advice}"
     m = re.search(r"allocat\w* (\d+) bytes", str(err))
     size = f"one allocation of {int(m.group(1)) / 2**30:,.1f} GiB failed; " if m else ""
-    msg = f"out of memory on the {device_name()}: {size}{hint}"
+    msg = f"out of memory on the {device_name()}: {size}{advice}"
     if jax.default_backend() == "gpu":
         msg += ("; if another JAX process shares this GPU, each preallocates 75% of its memory: "
                 "set XLA_PYTHON_CLIENT_PREALLOCATE=false in both")
     return msg
+
+
+# The rollout engine ("mjx" or "c") the running script's main resolved (note_backend), read by
+# exits_on_out_of_memory: a decorator cannot see the flags that main parses.
+_backend_in_use: list[Optional[str]] = [None]
+
+
+def note_backend(name: str) -> str:
+    """Resolve ``name`` (``auto``, ``mjx`` or ``c``: :func:`screwjax.engines.resolve_backend`) and
+    remember it for the running script's out-of-memory message (:func:`exits_on_out_of_memory`):
+    under MuJoCo C any such error, XLA's too, gets the script's ``host_hint``. Returns ``"mjx"``
+    or ``"c"``."""
+    from screwjax.engines import resolve_backend
+    _backend_in_use[0] = resolve_backend(name)
+    return _backend_in_use[0]
 
 
 def exits_on_out_of_memory(hint: str, host_hint: Optional[str] = None) -> Callable[[Callable], Callable]:
@@ -426,19 +445,23 @@ def exits_on_out_of_memory(hint: str, host_hint: Optional[str] = None) -> Callab
     camera too large for the device) and :class:`screwjax.memory.TooLargeForDevice` become
     ``SystemExit`` with :func:`out_of_memory_message` (exit status 1, no traceback from inside
     JAX). ``hint`` names the flags to lower, e.g. ``"lower --population"``; ``host_hint``, for
-    scripts with ``--backend c``, what to say when MuJoCo C's batch is too large for the host.
-    Other errors pass through unchanged."""
+    scripts with ``--backend``, what to say when MuJoCo C's batch is too large for the host or
+    when ``main`` has called :func:`note_backend` and it resolved to ``"c"``. Other errors pass
+    through unchanged."""
     def wrap(main: Callable) -> Callable:
         @functools.wraps(main)
         def run(*args, **kwargs):
             import jax
             from screwjax.memory import TooLargeForDevice
+            outer, _backend_in_use[0] = _backend_in_use[0], None
             try:
                 return main(*args, **kwargs)
             except (TooLargeForDevice, jax.errors.JaxRuntimeError) as e:
                 if not isinstance(e, TooLargeForDevice) and "RESOURCE_EXHAUSTED" not in str(e):
                     raise
-                raise SystemExit(out_of_memory_message(e, hint, host_hint)) from None
+                raise SystemExit(out_of_memory_message(e, hint, host_hint, _backend_in_use[0])) from None
+            finally:
+                _backend_in_use[0] = outer
         run.out_of_memory_hint, run.out_of_memory_host_hint = hint, host_hint
         return run
     return wrap

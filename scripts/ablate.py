@@ -28,8 +28,8 @@ import pathlib
 import sys
 import time
 
-from screwjax.cli import (add_budget_args, budget_args, device_info, exits_on_out_of_memory, require, require_writable,
-                          setup_jax, task_names, write_json)
+from screwjax.cli import (add_budget_args, budget_args, device_info, exits_on_out_of_memory, note_backend, require,
+                          require_writable, setup_jax, task_names, write_json)
 
 # The paper's numbers (Tables III and IV): (success, episodes, dense metric in %; None = not reported).
 PAPER = {
@@ -112,6 +112,7 @@ def jobs(a):
 def main(argv=None):
     parser, a = parse(argv)
     setup_jax()
+    note_backend(a.backend)
     from tqdm import tqdm
     from screwjax import baselines as B
     from tasks import get_task

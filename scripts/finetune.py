@@ -22,7 +22,8 @@ import sys
 import time
 
 from screwjax.cli import (add_budget_args, add_cem_search_args, add_tta_arg, budget_args, device_info,
-                          exits_on_out_of_memory, require, require_writable, start_distributed, task_names, write_json)
+                          exits_on_out_of_memory, note_backend, require, require_writable, start_distributed, task_names,
+                          write_json)
 
 
 def parse(argv=None):
@@ -168,13 +169,13 @@ def main(argv=None):
     import jax
     import numpy as np
     from tqdm import tqdm
-    from screwjax.engines import resolve_backend
     from screwjax.finetune import axis_errors, run_trial
     from tasks import get_task
 
     main_proc = shard.is_main_process()
     mesh = None
-    if resolve_backend(a.backend) == "mjx":
+    backend = note_backend(a.backend)
+    if backend == "mjx":
         try:
             mesh = shard.make_mesh(a.devices)
         except ValueError as e:
@@ -238,7 +239,7 @@ def main(argv=None):
     if a.init == "model":
         from screwjax.predict import resolve_tta
         config["tta"] = resolve_tta(a.tta)
-    config.update(backend_resolved=resolve_backend(a.backend), wall_s=wall, device=device_info(),
+    config.update(backend_resolved=backend, wall_s=wall, device=device_info(),
                   sharding=shard.describe(mesh, a.population))
     out = write_json(a.out / "finetune.json", {"config": config, "trials": trials})
     print_table(trials, a)

@@ -35,7 +35,7 @@ if str(ROOT) not in sys.path:
     sys.path.insert(0, str(ROOT))
 
 import screwjax.render  # noqa: E402,F401  (chooses MUJOCO_GL before mujoco is imported)
-from screwjax.cli import (exits_on_out_of_memory, require, require_writable, setup_jax, task_names,  # noqa: E402
+from screwjax.cli import (exits_on_out_of_memory, note_backend, require, require_writable, setup_jax, task_names,  # noqa: E402
                           write_json)
 
 
@@ -184,7 +184,6 @@ def run(a, p):
     import jax
     import jax.numpy as jnp
     import numpy as np
-    from screwjax.engines import resolve_backend
     from screwjax.execute import make_plans, rollout_plans, score, signals_to_records, validate_action
     from screwjax.finetune import axis_errors
     from screwjax.screw import ScrewAction
@@ -197,7 +196,7 @@ def run(a, p):
             validate_action(jax.tree.map(np.asarray, act), name=f"rollout {i}")
         except ValueError as e:
             p.error(str(e))
-    backend = resolve_backend(a.backend)
+    backend = note_backend(a.backend)
     batch = ScrewAction(**{k: jnp.stack([jnp.asarray(getattr(x, k), jnp.float32) for x in actions])
                            for k in ("g_l", "g_r", "s_hat", "q")},
                         h=jnp.stack([jnp.asarray(x.h, jnp.float32) for x in actions]), kind=actions[0].kind)

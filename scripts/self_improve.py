@@ -37,7 +37,7 @@ sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))  # scripts/train.
 import numpy as np  # noqa: E402
 
 from screwjax.cli import (add_camera_args, add_pretrained_args, add_tta_arg, check_pretrained,  # noqa: E402
-                          exits_on_out_of_memory, require, require_elites, require_writable)
+                          exits_on_out_of_memory, note_backend, require, require_elites, require_writable)
 
 
 def parse(argv=None):
@@ -122,6 +122,7 @@ def main(argv=None) -> int:
     a = parse(argv)
     from screwjax.cli import device_info, setup_jax, write_json
     setup_jax()
+    note_backend(a.backend)
     import jax
     from screwjax import camera, cem
     from screwjax.finetune import axis_errors, run_trial

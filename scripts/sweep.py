@@ -44,8 +44,9 @@ import traceback
 from types import SimpleNamespace
 from typing import Any, Optional
 
-from screwjax.cli import (add_cem_search_args, device_info, exits_on_out_of_memory, number_list, read_json_object,
-                          require, require_elites, require_writable, start_distributed, task_names, write_json)
+from screwjax.cli import (add_cem_search_args, device_info, exits_on_out_of_memory, note_backend, number_list, read_json_object,
+                          require, require_elites, require_writable, start_distributed, task_names,
+                          write_json)
 
 _HERE = pathlib.Path(__file__).resolve().parent
 SUMMARY_FIELDS = ("task", "noise_level", "population", "trials", "successes", "success_rate",
@@ -282,7 +283,6 @@ def main(argv: Optional[list[str]] = None) -> Optional[dict]:
     from screwjax import shard
     import numpy as np
     from tqdm import tqdm
-    from screwjax.engines import resolve_backend
     from tasks import get_task
 
     for t in a.tasks:
@@ -293,7 +293,7 @@ def main(argv: Optional[list[str]] = None) -> Optional[dict]:
         except ValueError as e:
             parser.error(f"--instance: {e}")
     main_proc = shard.is_main_process()
-    backend = resolve_backend(a.backend)
+    backend = note_backend(a.backend)
     mesh = None
     if backend == "mjx":
         try:

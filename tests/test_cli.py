@@ -266,9 +266,17 @@ def test_scripts_name_their_own_flags_when_out_of_memory(folder, name, capsys):
     assert "--backend" not in host_hint and "--devices" not in host_hint
 
 
-def test_finetune_out_of_memory_is_a_clear_exit(monkeypatch, tmp_path, capsys):
+@pytest.mark.parametrize("backend", ["mjx", "c"])
+def test_finetune_out_of_memory_is_a_clear_exit(backend, monkeypatch, tmp_path, capsys):
+    """XLA's error inside a trial: under MJX the hint offers MuJoCo C; under MuJoCo C (where XLA
+    still computes the plans) only the flag that sizes the batch."""
+    import screwjax.cli
     import screwjax.finetune
     from scripts_util import refused
     monkeypatch.setattr(screwjax.finetune, "run_trial", lambda *a, **k: _out_of_memory())
-    msg = refused(load_script("finetune").main, ["--out", str(tmp_path / "ft")], capsys)
-    assert "out of memory on the " in msg and "lower --population" in msg and "--backend c" in msg
+    msg = refused(load_script("finetune").main, ["--backend", backend, "--out", str(tmp_path / "ft")], capsys)
+    assert "out of memory on the " in msg and "lower --population" in msg
+    assert ("--backend c" in msg) == (backend == "mjx"), msg
+    if backend == "c":
+        assert msg.split("\n")[0].endswith("GiB failed; lower --population"), msg  # (stderr follows)
+    assert screwjax.cli._backend_in_use[0] is None  # the guard forgets the engine when main is done
