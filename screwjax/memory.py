@@ -32,14 +32,38 @@ def device_name(device: Optional[jax.Device] = None) -> str:
     return d.platform if d.device_kind.lower() == d.platform else f"{d.platform} {d.device_kind}"
 
 
+# Where Linux says how much memory this process's control group may use: cgroup v2, then v1.
+CGROUP_MEMORY_LIMITS = ("/sys/fs/cgroup/memory.max", "/sys/fs/cgroup/memory/memory.limit_in_bytes")
+
+
+def cgroup_memory_limit_bytes(paths: tuple[str, ...] = CGROUP_MEMORY_LIMITS) -> Optional[int]:
+    """The memory limit in bytes of this process's control group (a container's, a batch job's),
+    from the first of ``paths`` that can be read; ``None`` where there is none (``max`` in cgroup
+    v2; v1 writes a number near 2**63 instead, which the caller's ``min`` ignores)."""
+    for path in paths:
+        try:
+            with open(path) as f:
+                text = f.read().strip()
+        except OSError:
+            continue
+        return None if text == "max" else int(text) if text.isdigit() else None
+    return None
+
+
 def host_memory_bytes() -> Optional[int]:
-    """The host's physical memory plus swap in bytes (Linux ``/proc/meminfo``), ``None`` elsewhere."""
+    """Bytes the host can give this process (Linux ``/proc/meminfo``): its physical memory, or its
+    control group's limit where that is lower (:func:`cgroup_memory_limit_bytes`), plus swap;
+    ``None`` elsewhere. Swap is counted whole even where a cgroup limits it, so that the checks stay
+    lower bounds."""
     try:
         with open("/proc/meminfo") as f:
             kib = {k: int(v.split()[0]) for k, v in (line.split(":", 1) for line in f if ":" in line)}
-        return 1024 * (kib["MemTotal"] + kib.get("SwapTotal", 0))
+        ram = 1024 * kib["MemTotal"]
+        swap = 1024 * kib.get("SwapTotal", 0)
     except (OSError, KeyError, ValueError, IndexError):
         return None
+    limit = cgroup_memory_limit_bytes()
+    return min(ram, limit if limit is not None else ram) + swap
 
 
 def device_memory_bytes(device: Optional[jax.Device] = None) -> Optional[int]:

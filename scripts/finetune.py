@@ -22,8 +22,8 @@ import sys
 import time
 
 from screwjax.cli import (add_budget_args, add_cem_search_args, add_tta_arg, budget_args, device_info,
-                          exits_on_out_of_memory, note_backend, require, require_writable, start_distributed, task_names,
-                          write_json)
+                          exits_on_out_of_memory, note_backend, require, require_writable, start_distributed,
+                          task_names, write_json)
 
 
 def parse(argv=None):

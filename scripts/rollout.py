@@ -35,8 +35,8 @@ if str(ROOT) not in sys.path:
     sys.path.insert(0, str(ROOT))
 
 import screwjax.render  # noqa: E402,F401  (chooses MUJOCO_GL before mujoco is imported)
-from screwjax.cli import (exits_on_out_of_memory, note_backend, require, require_writable, setup_jax, task_names,  # noqa: E402
-                          write_json)
+from screwjax.cli import (exits_on_out_of_memory, note_backend, require, require_writable,  # noqa: E402
+                          setup_jax, task_names, write_json)
 
 
 def _floats(n: int, what: str):

@@ -44,9 +44,9 @@ import traceback
 from types import SimpleNamespace
 from typing import Any, Optional
 
-from screwjax.cli import (add_cem_search_args, device_info, exits_on_out_of_memory, note_backend, number_list, read_json_object,
-                          require, require_elites, require_writable, start_distributed, task_names,
-                          write_json)
+from screwjax.cli import (add_cem_search_args, device_info, exits_on_out_of_memory, note_backend, number_list,
+                          read_json_object, require, require_elites, require_writable, start_distributed,
+                          task_names, write_json)
 
 _HERE = pathlib.Path(__file__).resolve().parent
 SUMMARY_FIELDS = ("task", "noise_level", "population", "trials", "successes", "success_rate",

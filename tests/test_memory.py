@@ -30,8 +30,35 @@ def test_the_cpu_has_the_hosts_memory():
         pytest.skip("no /proc/meminfo (not Linux): the host's memory is unknown and nothing is checked")
     with open("/proc/meminfo") as f:
         kib = {k: int(v.split()[0]) for k, v in (line.split(":", 1) for line in f)}
-    assert memory.host_memory_bytes() == 1024 * (kib["MemTotal"] + kib.get("SwapTotal", 0))
+    limit = memory.cgroup_memory_limit_bytes()
+    ram = min(1024 * kib["MemTotal"], limit if limit is not None else 2**63)
+    assert memory.host_memory_bytes() == ram + 1024 * kib.get("SwapTotal", 0)
     assert memory.device_memory_bytes(jax.devices("cpu")[0]) == memory.host_memory_bytes()
+
+
+@pytest.mark.parametrize("text, want", [("8589934592\n", 8 * GiB), ("max\n", None),
+                                        ("9223372036854771712\n", 2**63 - 4096)])
+def test_a_cgroup_memory_limit_is_read(tmp_path, text, want):
+    """cgroup v2 writes a limit or ``max``; v1 writes a number near 2**63 for none; the first file
+    that exists is read."""
+    (tmp_path / "limit").write_text(text)
+    assert memory.cgroup_memory_limit_bytes((str(tmp_path / "absent"), str(tmp_path / "limit"))) == want
+    assert memory.cgroup_memory_limit_bytes((str(tmp_path / "absent"),)) is None
+
+
+def test_a_cgroup_limit_below_the_ram_caps_the_host(monkeypatch):
+    import os
+    if not os.path.exists("/proc/meminfo"):
+        pytest.skip("no /proc/meminfo (not Linux)")
+    monkeypatch.setattr(memory, "cgroup_memory_limit_bytes", lambda: None)
+    whole = memory.host_memory_bytes()
+    monkeypatch.setattr(memory, "cgroup_memory_limit_bytes", lambda: GiB)
+    with open("/proc/meminfo") as f:
+        kib = {k: int(v.split()[0]) for k, v in (line.split(":", 1) for line in f)}
+    swap = 1024 * kib.get("SwapTotal", 0)
+    assert memory.host_memory_bytes() == GiB + swap < whole
+    monkeypatch.setattr(memory, "cgroup_memory_limit_bytes", lambda: 2**63 - 4096)  # v1's "no limit"
+    assert memory.host_memory_bytes() == whole
 
 
 def test_check_fits_names_what_and_both_sizes(one_gib):
