@@ -37,9 +37,11 @@ CGROUP_MEMORY_LIMITS = ("/sys/fs/cgroup/memory.max", "/sys/fs/cgroup/memory/memo
 
 
 def cgroup_memory_limit_bytes(paths: tuple[str, ...] = CGROUP_MEMORY_LIMITS) -> Optional[int]:
-    """The memory limit in bytes of this process's control group (a container's, a batch job's),
-    from the first of ``paths`` that can be read; ``None`` where there is none (``max`` in cgroup
-    v2; v1 writes a number near 2**63 instead, which the caller's ``min`` ignores)."""
+    """The memory limit in bytes of the control group mounted at ``/sys/fs/cgroup`` (inside a
+    container, the container's own), from the first of ``paths`` that can be read; ``None`` where
+    there is none (``max`` in cgroup v2; v1 writes a number near 2**63 instead, which the caller's
+    ``min`` ignores). A limit set on a nested group (``/proc/self/cgroup``), such as a batch
+    job's slice on a host without cgroup namespaces, is not looked up."""
     for path in paths:
         try:
             with open(path) as f:
