@@ -405,15 +405,13 @@ def out_of_memory_message(err: BaseException, hint: str, host_hint: Optional[str
     """The message for XLA's ``RESOURCE_EXHAUSTED`` error ``err``, or for
     :class:`screwjax.memory.TooLargeForDevice` (found before compiling): which device ran out, how
     large the allocation that failed was (GiB, where XLA says) or what the batch needs, and
-    ``hint`` (the script's flags that set the sizes), or ``host_hint`` where given and either the
-    arrays were MuJoCo C's on the host or ``backend`` (the engine the script resolved, see
-    :func:`note_backend`) is ``"c"``: advice to shard over GPUs or to switch to ``--backend c``
-    does not apply there; on a GPU after XLA's error also the other usual cause, a second JAX
+    ``hint`` (the script's flags that set the sizes), or ``host_hint`` where given and ``backend``
+    (the engine the script resolved, see :func:`note_backend`) is ``"c"``: advice to shard over
+    GPUs or to switch to ``--backend c`` does not apply there; on a GPU after XLA's error also the other usual cause, a second JAX
     process that has preallocated most of the card's memory."""
     import jax
     from screwjax.memory import TooLargeForDevice, device_name
-    under_c = (isinstance(err, TooLargeForDevice) and err.on_host) or backend == "c"
-    advice = host_hint if host_hint and under_c else hint
+    advice = host_hint if host_hint and backend == "c" else hint
     if isinstance(err, TooLargeForDevice):
         return f"out of memory on the {err.where}: {err}; {advice}"
     m = re.search(r"allocat\w* (\d+) bytes", str(err))
@@ -445,9 +443,9 @@ def exits_on_out_of_memory(hint: str, host_hint: Optional[str] = None) -> Callab
     camera too large for the device) and :class:`screwjax.memory.TooLargeForDevice` become
     ``SystemExit`` with :func:`out_of_memory_message` (exit status 1, no traceback from inside
     JAX). ``hint`` names the flags to lower, e.g. ``"lower --population"``; ``host_hint``, for
-    scripts with ``--backend``, what to say when MuJoCo C's batch is too large for the host or
-    when ``main`` has called :func:`note_backend` and it resolved to ``"c"``. Other errors pass
-    through unchanged."""
+    scripts with ``--backend``, what to say when ``main`` has called :func:`note_backend` and it
+    resolved to ``"c"`` (MuJoCo C's batch too large for the host, or XLA's plans or archive beside
+    it). Other errors pass through unchanged."""
     def wrap(main: Callable) -> Callable:
         @functools.wraps(main)
         def run(*args, **kwargs):

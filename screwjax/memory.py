@@ -17,13 +17,11 @@ import jax
 
 class TooLargeForDevice(MemoryError):
     """Arrays whose sizes are known before compiling already exceed the memory of ``where``
-    (:func:`device_name` of the device, or ``"cpu"`` for the host). ``on_host`` says the arrays
-    were host (numpy) arrays, MuJoCo C's, which no other device or JAX backend would take."""
+    (:func:`device_name` of the device, or ``"cpu"`` for the host)."""
 
-    def __init__(self, message: str, where: str, on_host: bool = False):
+    def __init__(self, message: str, where: str):
         super().__init__(message)
         self.where = where
-        self.on_host = on_host
 
 
 def device_name(device: Optional[jax.Device] = None) -> str:
@@ -90,4 +88,4 @@ def check_fits(need: int, what: str, device: Optional[jax.Device] = None, host: 
     if have is not None and need > have:
         raise TooLargeForDevice(f"{what}: at least {need / 2**30:,.1f} GiB, more than the "
                                 f"{'host' if host else 'device'}'s {have / 2**30:,.1f} GiB",
-                                "cpu" if host else device_name(device), on_host=host)
+                                "cpu" if host else device_name(device))
