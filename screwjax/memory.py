@@ -30,24 +30,65 @@ def device_name(device: Optional[jax.Device] = None) -> str:
     return d.platform if d.device_kind.lower() == d.platform else f"{d.platform} {d.device_kind}"
 
 
-# Where Linux says how much memory this process's control group may use: cgroup v2, then v1.
-CGROUP_MEMORY_LIMITS = ("/sys/fs/cgroup/memory.max", "/sys/fs/cgroup/memory/memory.limit_in_bytes")
+CGROUP_ROOT = "/sys/fs/cgroup"
 
 
-def cgroup_memory_limit_bytes(paths: tuple[str, ...] = CGROUP_MEMORY_LIMITS) -> Optional[int]:
-    """The memory limit in bytes of the control group mounted at ``/sys/fs/cgroup`` (inside a
-    container, the container's own), from the first of ``paths`` that can be read; ``None`` where
-    there is none (``max`` in cgroup v2; v1 writes a number near 2**63 instead, which the caller's
-    ``min`` ignores). A limit set on a nested group (``/proc/self/cgroup``), such as a batch
-    job's slice on a host without cgroup namespaces, is not looked up."""
+def cgroup_memory_limit_paths(proc_cgroup: str, root: str = CGROUP_ROOT) -> tuple[str, ...]:
+    """The files that may hold a memory limit on this process, given the text of
+    ``/proc/self/cgroup``: for the process's own group and each group above it, cgroup v2's
+    ``memory.max`` (under ``root``, and under ``root/unified`` on a host that mounts both
+    versions) and v1's ``memory/.../memory.limit_in_bytes``. Both versions limit a group by the
+    lowest limit on its path, so all of them count. The mount points' own files come last and
+    always: inside a container without a cgroup namespace, ``/proc/self/cgroup`` names a path
+    that exists only on the host, and the container's limit sits at the root of its mount."""
+    v2, v1 = [], []
+    for line in proc_cgroup.splitlines():
+        parts = line.strip().split(":", 2)
+        if len(parts) != 3:
+            continue
+        _, controllers, group = parts
+        names = [g.strip("/") for g in _group_and_ancestors(group)]
+        if controllers == "":  # "0::/path", the unified (v2) hierarchy
+            v2 += [f"{base}/{g}/memory.max".replace("//", "/") for g in names
+                   for base in (root, f"{root}/unified")]
+        elif "memory" in controllers.split(","):
+            v1 += [f"{root}/memory/{g}/memory.limit_in_bytes".replace("//", "/") for g in names]
+    mounts = [f"{root}/memory.max", f"{root}/unified/memory.max", f"{root}/memory/memory.limit_in_bytes"]
+    return tuple(dict.fromkeys(v2 + v1 + mounts))  # in order, each once
+
+
+def _group_and_ancestors(group: str) -> list[str]:
+    """``"/a/b"`` -> ``["/a/b", "/a", "/"]``."""
+    out, g = [], "/" + group.strip("/")
+    while True:
+        out.append(g)
+        if g == "/":
+            return out
+        g = g.rsplit("/", 1)[0] or "/"
+
+
+def cgroup_memory_limit_bytes(paths: Optional[tuple[str, ...]] = None) -> Optional[int]:
+    """The lowest memory limit in bytes among ``paths`` that can be read (default:
+    :func:`cgroup_memory_limit_paths` of this process's ``/proc/self/cgroup``, so a limit set on a
+    batch job's nested group counts as well as a container's own); ``None`` where there is none
+    (``max`` in cgroup v2; v1 writes a number near 2**63 instead, which the caller's ``min``
+    ignores)."""
+    if paths is None:
+        try:
+            with open("/proc/self/cgroup") as f:
+                paths = cgroup_memory_limit_paths(f.read())
+        except OSError:
+            paths = cgroup_memory_limit_paths("")
+    limits = []
     for path in paths:
         try:
             with open(path) as f:
                 text = f.read().strip()
         except OSError:
             continue
-        return None if text == "max" else int(text) if text.isdigit() else None
-    return None
+        if text.isdigit():
+            limits.append(int(text))
+    return min(limits) if limits else None
 
 
 def host_memory_bytes() -> Optional[int]:

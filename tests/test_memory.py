@@ -39,11 +39,49 @@ def test_the_cpu_has_the_hosts_memory():
 @pytest.mark.parametrize("text, want", [("8589934592\n", 8 * GiB), ("max\n", None),
                                         ("9223372036854771712\n", 2**63 - 4096)])
 def test_a_cgroup_memory_limit_is_read(tmp_path, text, want):
-    """cgroup v2 writes a limit or ``max``; v1 writes a number near 2**63 for none; the first file
-    that exists is read."""
+    """cgroup v2 writes a limit or ``max``; v1 writes a number near 2**63 for none; files that
+    cannot be read are skipped."""
     (tmp_path / "limit").write_text(text)
     assert memory.cgroup_memory_limit_bytes((str(tmp_path / "absent"), str(tmp_path / "limit"))) == want
     assert memory.cgroup_memory_limit_bytes((str(tmp_path / "absent"),)) is None
+
+
+def test_the_cgroup_paths_cover_the_group_and_its_ancestors():
+    """v2's ``0::/path`` and v1's ``N:memory:/path`` each give the group and every group above it;
+    the mount points' own files come last."""
+    paths = memory.cgroup_memory_limit_paths("0::/batch.slice/job7.scope\n", root="/r")
+    assert paths[:6] == ("/r/batch.slice/job7.scope/memory.max", "/r/unified/batch.slice/job7.scope/memory.max",
+                         "/r/batch.slice/memory.max", "/r/unified/batch.slice/memory.max",
+                         "/r/memory.max", "/r/unified/memory.max")
+    paths = memory.cgroup_memory_limit_paths("4:memory:/a/b\n3:cpuset:/\n1:cpu,cpuacct:/c\n", root="/r")
+    assert paths == ("/r/memory/a/b/memory.limit_in_bytes", "/r/memory/a/memory.limit_in_bytes",
+                     "/r/memory/memory.limit_in_bytes", "/r/memory.max", "/r/unified/memory.max")
+    assert memory.cgroup_memory_limit_paths("", root="/r") == (
+        "/r/memory.max", "/r/unified/memory.max", "/r/memory/memory.limit_in_bytes")
+
+
+@pytest.mark.parametrize("version", ["v1", "v2"])
+def test_a_nested_groups_limit_counts_and_the_lowest_wins(tmp_path, version):
+    """A batch job's own group limited below its parent (no cgroup namespace, so the path shows);
+    then a container whose ``/proc/self/cgroup`` names a host path that is not mounted inside it:
+    the limit at the mount's root still counts."""
+    if version == "v2":
+        proc, name, none = "0::/jobs/j1\n", "memory.max", "max\n"
+        job, top = tmp_path / "jobs" / "j1", tmp_path
+    else:
+        proc, name, none = "5:memory:/jobs/j1\n", "memory.limit_in_bytes", f"{2**63 - 4096}\n"
+        job, top = tmp_path / "memory" / "jobs" / "j1", tmp_path / "memory"
+    job.mkdir(parents=True)
+    (top / name).write_text(none)
+    (job.parent / name).write_text(none)
+    (job / name).write_text(f"{3 * GiB}\n")
+    paths = memory.cgroup_memory_limit_paths(proc, root=str(tmp_path))
+    assert memory.cgroup_memory_limit_bytes(paths) == 3 * GiB
+    (job.parent / name).write_text(f"{2 * GiB}\n")  # a lower limit above the group binds it
+    assert memory.cgroup_memory_limit_bytes(paths) == 2 * GiB
+    (top / name).write_text(f"{5 * GiB}\n")
+    in_container = memory.cgroup_memory_limit_paths(proc.replace("/jobs/j1", "/docker/abc"), root=str(tmp_path))
+    assert memory.cgroup_memory_limit_bytes(in_container) == 5 * GiB
 
 
 def test_a_cgroup_limit_below_the_ram_caps_the_host(monkeypatch):
