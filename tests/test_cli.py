@@ -264,6 +264,11 @@ def test_scripts_name_their_own_flags_when_out_of_memory(folder, name, capsys):
     if re.search(r"--backend\b", helptext) and re.search(r"--backend|--devices", hint):
         assert host_hint, f"{name}: the hint advises --backend / --devices, and there is no host_hint for MuJoCo C"
     assert "--backend" not in host_hint and "--devices" not in host_hint
+    # The guard gives host_hint only for the engine main recorded, so a script with one records it.
+    if host_hint:
+        import inspect
+        src = inspect.getsource(load_script(name, folder))
+        assert re.search(r"\bnote_backend\(", src), f"{name}: has a host_hint and never calls note_backend"
 
 
 @pytest.mark.parametrize("backend", ["mjx", "c"])
