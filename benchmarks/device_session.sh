@@ -559,8 +559,9 @@ case "${1:-cem_bottle}" in
     # (benchmarks/tta_table.py R/default --paired R/highest).
     phase_dirs; mkdir -p $R/default $R/highest
     export XLA_PYTHON_CLIENT_PREALLOCATE=false; start_packer
-    (for s in ${SEEDS:-6 7 8 9 10 11}; do for prec in default highest; do
-       (EVAL_FLAGS="--tta 8 --matmul-precision $prec" train_eval $prec/scratch_$s 300 200 --seed $s \
+    # (Session 34: PRECS, TRAIN_S and EVAL_S pick the precisions and limits, for a rerun of one arm.)
+    (for s in ${SEEDS:-6 7 8 9 10 11}; do for prec in ${PRECS:-default highest}; do
+       (EVAL_FLAGS="--tta 8 --matmul-precision $prec" train_eval $prec/scratch_$s ${TRAIN_S:-300} ${EVAL_S:-200} --seed $s \
           --nets regression --save-every 2000 --matmul-precision $prec) & done; done; wait)
     kill $packer; grep -h -E "^==|step (500|2000)/" $R/*/*.log
     python3 benchmarks/tta_table.py $R/default --paired $R/highest | tee $R/paired.md; pack
