@@ -564,7 +564,8 @@ case "${1:-cem_bottle}" in
        (EVAL_FLAGS="--tta 8 --matmul-precision $prec" train_eval $prec/scratch_$s ${TRAIN_S:-300} ${EVAL_S:-200} --seed $s \
           --nets regression --save-every 2000 --matmul-precision $prec) & done; done; wait)
     kill $packer; grep -h -E "^==|step (500|2000)/" $R/*/*.log
-    python3 benchmarks/tta_table.py $R/default --paired $R/highest | tee $R/paired.md; pack
+    [ "${PRECS:-default highest}" = "default highest" ] &&
+      python3 benchmarks/tta_table.py $R/default --paired $R/highest | tee $R/paired.md; pack
     ;;
   s23t|s24m)
     # s23 for little device time. s23t (session 23, <= 6.5 min): the two revolute tasks' grids at

@@ -47,6 +47,8 @@ def cgroup_memory_limit_paths(proc_cgroup: str, root: str = CGROUP_ROOT) -> tupl
         if len(parts) != 3:
             continue
         _, controllers, group = parts
+        if ".." in group.split("/"):  # a group outside this cgroup namespace: not under root
+            continue
         names = [g.strip("/") for g in _group_and_ancestors(group)]
         if controllers == "":  # "0::/path", the unified (v2) hierarchy
             v2 += [f"{base}/{g}/memory.max".replace("//", "/") for g in names

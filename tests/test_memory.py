@@ -58,6 +58,8 @@ def test_the_cgroup_paths_cover_the_group_and_its_ancestors():
                      "/r/memory/memory.limit_in_bytes", "/r/memory.max", "/r/unified/memory.max")
     assert memory.cgroup_memory_limit_paths("", root="/r") == (
         "/r/memory.max", "/r/unified/memory.max", "/r/memory/memory.limit_in_bytes")
+    outside = memory.cgroup_memory_limit_paths("0::/../../outside\n", root="/r")  # beyond the namespace
+    assert outside == memory.cgroup_memory_limit_paths("", root="/r")
 
 
 @pytest.mark.parametrize("version", ["v1", "v2"])
