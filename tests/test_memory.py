@@ -25,14 +25,18 @@ def one_gib(monkeypatch):
 
 
 def test_the_cpu_has_the_hosts_memory():
+    """Checked against other sources than the ``/proc/meminfo`` that ``host_memory_bytes`` reads:
+    the kernel's page count (``sysconf``) and the swap areas of ``/proc/swaps`` (KiB each)."""
     import os
     if not os.path.exists("/proc/meminfo"):
         pytest.skip("no /proc/meminfo (not Linux): the host's memory is unknown and nothing is checked")
-    with open("/proc/meminfo") as f:
-        kib = {k: int(v.split()[0]) for k, v in (line.split(":", 1) for line in f)}
+    ram = os.sysconf("SC_PAGE_SIZE") * os.sysconf("SC_PHYS_PAGES")
+    swap = 0
+    if os.path.exists("/proc/swaps"):
+        with open("/proc/swaps") as f:
+            swap = sum(1024 * int(line.split()[2]) for line in f.read().splitlines()[1:] if line.strip())
     limit = memory.cgroup_memory_limit_bytes()
-    ram = min(1024 * kib["MemTotal"], limit if limit is not None else 2**63)
-    assert memory.host_memory_bytes() == ram + 1024 * kib.get("SwapTotal", 0)
+    assert memory.host_memory_bytes() == min(ram, limit if limit is not None else ram) + swap
     assert memory.device_memory_bytes(jax.devices("cpu")[0]) == memory.host_memory_bytes()
 
 
