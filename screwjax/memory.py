@@ -47,26 +47,21 @@ def cgroup_memory_limit_paths(proc_cgroup: str, root: str = CGROUP_ROOT) -> tupl
         if len(parts) != 3:
             continue
         _, controllers, group = parts
-        if ".." in group.split("/"):  # a group outside this cgroup namespace: not under root
+        names = [p for p in group.split("/") if p]
+        if ".." in names:  # a group outside this cgroup namespace: not under root
             continue
-        names = [g.strip("/") for g in _group_and_ancestors(group)]
+        groups = ["/".join(names[:i]) for i in range(len(names), -1, -1)]  # the group, ..., the root ""
         if controllers == "":  # "0::/path", the unified (v2) hierarchy
-            v2 += [f"{base}/{g}/memory.max".replace("//", "/") for g in names
-                   for base in (root, f"{root}/unified")]
+            v2 += [_path(base, g, "memory.max") for g in groups for base in (root, f"{root}/unified")]
         elif "memory" in controllers.split(","):
-            v1 += [f"{root}/memory/{g}/memory.limit_in_bytes".replace("//", "/") for g in names]
+            v1 += [_path(root, "memory", g, "memory.limit_in_bytes") for g in groups]
     mounts = [f"{root}/memory.max", f"{root}/unified/memory.max", f"{root}/memory/memory.limit_in_bytes"]
     return tuple(dict.fromkeys(v2 + v1 + mounts))  # in order, each once
 
 
-def _group_and_ancestors(group: str) -> list[str]:
-    """``"/a/b"`` -> ``["/a/b", "/a", "/"]``."""
-    out, g = [], "/" + group.strip("/")
-    while True:
-        out.append(g)
-        if g == "/":
-            return out
-        g = g.rsplit("/", 1)[0] or "/"
+def _path(*parts: str) -> str:
+    """The parts joined by ``/``, empty ones (the root group) left out."""
+    return "/".join(p for p in parts if p)
 
 
 def cgroup_memory_limit_bytes(paths: Optional[tuple[str, ...]] = None) -> Optional[int]:

@@ -112,7 +112,7 @@ def jobs(a):
 def main(argv=None):
     parser, a = parse(argv)
     setup_jax()
-    note_backend(a.backend)
+    backend = note_backend(a.backend)
     from tqdm import tqdm
     from screwjax import baselines as B
     from tasks import get_task
@@ -149,10 +149,10 @@ def main(argv=None):
                    f"episodes {r['episodes']:4d}/{budget}  dense {100 * r['dense_metric']:5.1f}%  "
                    f"({r['wall_s']:.1f} s)", file=sys.stderr)
         out_rows = [_row(tb, mm, t, s, results[kk]) for tb, mm, t, s, kk in rows if kk in results]
-        write_json(a.out / "ablate.json", {"config": _config(a, cfg, time.time() - t0), "rows": out_rows})
+        write_json(a.out / "ablate.json", {"config": _config(a, cfg, time.time() - t0, backend), "rows": out_rows})
     bar.close()
     wall = time.time() - t0
-    out = write_json(a.out / "ablate.json", {"config": _config(a, cfg, wall), "rows": out_rows,
+    out = write_json(a.out / "ablate.json", {"config": _config(a, cfg, wall, backend), "rows": out_rows,
                                              "summary": summarize(out_rows)})
     print(format_tables(out_rows, a.tables, budget))
     print(f"\nwrote {out}  ({wall:.1f} s)")
@@ -160,11 +160,10 @@ def main(argv=None):
         print(f"wrote {plot(out_rows, a.tables, a.out / 'ablate.png', budget)}")
 
 
-def _config(a, cfg, wall):
+def _config(a, cfg, wall, backend):
     import dataclasses
-    from screwjax.engines import resolve_backend
     c = {k: (str(v) if isinstance(v, pathlib.Path) else v) for k, v in vars(a).items()}
-    c.update(cem=dataclasses.asdict(cfg), backend_resolved=resolve_backend(a.backend), wall_s=wall,
+    c.update(cem=dataclasses.asdict(cfg), backend_resolved=backend, wall_s=wall,
              device=device_info())
     return c
 
