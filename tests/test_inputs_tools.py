@@ -56,11 +56,11 @@ def test_ablate_bad_arguments(argv, msg, tmp_path, capsys):
 def test_ablate_records_an_overridden_budget(tmp_path):
     ablate = load_script("ablate")
     _, a = ablate.parse(["--population", "64", "--out", str(tmp_path)])
-    c = ablate._config(a, ablate.cem_config(a), 0.0)
+    c = ablate._config(a, ablate.cem_config(a), 0.0, "c")
     assert (c["budget"], c["population"], c["epochs"], c["elites"]) == ("custom", 64, 5, 3)
     assert c["cem"]["population"] == 64 and c["cem"]["elites"] == 3
     _, a = ablate.parse(["--out", str(tmp_path)])
-    assert ablate._config(a, ablate.cem_config(a), 0.0)["budget"] == "paper"
+    assert ablate._config(a, ablate.cem_config(a), 0.0, "c")["budget"] == "paper"
     _, a = ablate.parse(["--budget", "batched", "--out", str(tmp_path)])
     assert ablate.cem_config(a).population == 256 and ablate.cem_config(a).elites == 26
 
