@@ -264,11 +264,38 @@ def test_scripts_name_their_own_flags_when_out_of_memory(folder, name, capsys):
     if re.search(r"--backend\b", helptext) and re.search(r"--backend|--devices", hint):
         assert host_hint, f"{name}: the hint advises --backend / --devices, and there is no host_hint for MuJoCo C"
     assert "--backend" not in host_hint and "--devices" not in host_hint
-    # The guard gives host_hint only for the engine main recorded, so a script with one records it.
-    if host_hint:
-        import inspect
-        src = inspect.getsource(load_script(name, folder))
-        assert re.search(r"\bnote_backend\(", src), f"{name}: has a host_hint and never calls note_backend"
+    # The guard gives host_hint only for the engine main recorded, so a script with one must record
+    # it on the path main really takes (test_main_records_its_engine_before_any_rollout).
+    assert not host_hint or name in HOST_HINTED, f"{name}: has a host_hint; add it to HOST_HINTED"
+
+
+class _Reached(Exception):
+    """Raised by the stand-in for note_backend: main got there, and nothing heavy ran after."""
+
+
+# The scripts with a host_hint and the flags that keep their default run out of the tree.
+HOST_HINTED = {"finetune": ["--out", "{tmp}/ft"], "ablate": ["--out", "{tmp}/ab"], "rollout": [],
+               "self_improve": ["--out", "{tmp}/si"], "sweep": ["--out", "{tmp}/sw"]}
+
+
+@pytest.mark.parametrize("name", sorted(HOST_HINTED))
+def test_main_records_its_engine_before_any_rollout(name, monkeypatch, tmp_path):
+    """The out-of-memory guard says host_hint only for the engine main recorded with note_backend,
+    so each such script's default run (``--backend c``) must reach note_backend, with the engine
+    it asked for, before it rolls anything out: the stand-in stops main there."""
+    import screwjax.cli
+
+    def reached(backend):
+        raise _Reached(backend)
+
+    # The scripts bind note_backend when they are loaded, so the stand-in goes in first.
+    monkeypatch.setattr(screwjax.cli, "note_backend", reached)
+    main = load_script(name).main
+    argv = ["--backend", "c"] + [x.format(tmp=tmp_path) for x in HOST_HINTED[name]]
+    with pytest.raises(_Reached) as e:
+        main(argv)
+    assert e.value.args == ("c",)
+    assert not list(tmp_path.iterdir()), f"{name} wrote {list(tmp_path.iterdir())} before recording its engine"
 
 
 @pytest.mark.parametrize("backend", ["mjx", "c"])
