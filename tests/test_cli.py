@@ -281,8 +281,9 @@ HOST_HINTED = {"finetune": ["--out", "{tmp}/ft"], "ablate": ["--out", "{tmp}/ab"
 @pytest.mark.parametrize("name", sorted(HOST_HINTED))
 def test_main_records_its_engine_before_any_rollout(name, monkeypatch, tmp_path):
     """The out-of-memory guard says host_hint only for the engine main recorded with note_backend,
-    so each such script's default run (``--backend c``) must reach note_backend, with the engine
-    it asked for, before it rolls anything out: the stand-in stops main there."""
+    so each such script, run with its defaults and ``--backend c``, must reach note_backend with
+    ``"c"`` and write nothing before it: the stand-in stops main there. (A script that rolled out
+    before recording would also reach it, only slowly; the suite's time is that check.)"""
     import screwjax.cli
 
     def reached(backend):
