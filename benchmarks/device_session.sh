@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
 # The GPU benchmarks, as run through the device tool (see ../shared/docs/DEVICE.md).
 # Usage on the device machine, from the repository root, with .whl carried:
-#   bash benchmarks/device_session.sh PHASE      (PHASE: cem_bottle | tasks | final | sweep | s3a | s3b | s3c | s3d | s4a | s5 | s6b | s6c | s7 | s7m | s7n | s7b | s9a | s9b | s9c | s9d | s10 | s12a | s12n | s12b | s14 | s16 | s17 | s18 | s18r | s19 | s20 | s21 | s21s | s21t | s21b | s23 | s23t | s24m | s32a | s32b | s36a)
+#   bash benchmarks/device_session.sh PHASE      (PHASE: cem_bottle | tasks | final | sweep | s3a | s3b | s3c | s3d | s4a | s5 | s6b | s6c | s7 | s7m | s7n | s7b | s9a | s9b | s9c | s9d | s10 | s12a | s12n | s12b | s14 | s16 | s17 | s18 | s18r | s19 | s20 | s21 | s21s | s21t | s21b | s23 | s23t | s24m | s32a | s32b | s36a | s36b)
 # Results go to $OUT (or runs/device when OUT is unset). Each step has its own time limit
 # so that a slow compile costs one step, not the whole call; bench_cem writes its JSON after
 # every row.
@@ -562,6 +562,16 @@ case "${1:-cem_bottle}" in
     log "open_bottle 65536"; timed 150 --tasks open_bottle --populations 65536 --c-populations none \
       --out $R/bench_cem_open_bottle_65536.json
     log "close_laptop 16384"; timed_c5 close_laptop 16384 170
+    ;;
+  s36b)
+    # Session 36, calls 3 and 4 (run inline on the machine still warm from s36a, whose compiles
+    # were in the cache; <= 6 min): open_bottle at 65536, then at 16384, each against the median
+    # of five C batches of 16384, so that MJX's best population and the usual row pair with C
+    # timings of one machine.
+    phase_dirs
+    export XLA_PYTHON_CLIENT_PREALLOCATE=false
+    log "open_bottle 65536"; timed_c5 open_bottle 65536 330
+    log "open_bottle 16384"; timed_c5 open_bottle 16384 300
     ;;
   s32b)
     # Session 32 (<= 9 min): does TF32 change the paper-size M1? Scratch regression nets, seeds
