@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
 # The GPU benchmarks, as run through the device tool (see ../shared/docs/DEVICE.md).
 # Usage on the device machine, from the repository root, with .whl carried:
-#   bash benchmarks/device_session.sh PHASE      (PHASE: cem_bottle | tasks | final | sweep | s3a | s3b | s3c | s3d | s4a | s5 | s6b | s6c | s7 | s7m | s7n | s7b | s9a | s9b | s9c | s9d | s10 | s12a | s12n | s12b | s14 | s16 | s17 | s18 | s18r | s19 | s20 | s21 | s21s | s21t | s21b | s23 | s23t | s24m | s32a | s32b | s36a | s36b)
+#   bash benchmarks/device_session.sh PHASE      (PHASE: cem_bottle | tasks | final | sweep | s3a | s3b | s3c | s3d | s4a | s5 | s6b | s6c | s7 | s7m | s7n | s7b | s9a | s9b | s9c | s9d | s10 | s12a | s12n | s12b | s14 | s16 | s17 | s18 | s18r | s19 | s20 | s21 | s21s | s21t | s21b | s23 | s23t | s24m | s32a | s32b | s36a | s36b | s36c)
 # Results go to $OUT (or runs/device when OUT is unset). Each step has its own time limit
 # so that a slow compile costs one step, not the whole call; bench_cem writes its JSON after
 # every row.
@@ -572,6 +572,17 @@ case "${1:-cem_bottle}" in
     export XLA_PYTHON_CLIENT_PREALLOCATE=false
     log "open_bottle 65536"; timed_c5 open_bottle 65536 330
     log "open_bottle 16384"; timed_c5 open_bottle 16384 300
+    ;;
+  s36c)
+    # Session 36 (<= 7.5 min): the "populations 64..4096 on each task" at 1024, never
+    # measured: the six tasks compiled side by side, then each timed alone against C (median of
+    # three batches), a tarball after each row.
+    phase_dirs
+    export XLA_PYTHON_CLIENT_PREALLOCATE=false
+    T6="open_bottle close_laptop insert_roll close_zipper stir cut"
+    log "compiles"; for t in $T6; do compile_row $t 1024 170 & done; wait
+    grep -hs mjx_compile_s $R/compile_*_1024.log | cut -c1-160
+    for t in $T6; do log "$t 1024"; timed 60 --tasks $t --populations 1024 --out $R/bench_cem_${t}_1024.json; done
     ;;
   s32b)
     # Session 32 (<= 9 min): does TF32 change the paper-size M1? Scratch regression nets, seeds
