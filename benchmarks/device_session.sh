@@ -15,6 +15,8 @@ nvidia-smi --query-gpu=name,memory.total,driver_version --format=csv
 nproc
 python3 -c "import jax, mujoco; print(jax.__version__, mujoco.__version__, jax.devices())"
 log() { echo "== $(date +%T) $*"; }
+# the task suite's names, from tasks.TASKS (one list, not a copy per phase)
+all_tasks() { python3 -c "from tasks import TASKS; print(*TASKS)"; }
 # One tarball of the phase's result folder $R back (the device tool returns at most 8 files);
 # checkpoints stay behind.
 # Written to a temporary name and renamed, so a call stopped at its time limit mid-pack still
@@ -131,7 +133,7 @@ case "${1:-cem_bottle}" in
     # (C) the one-GPU sweep. One tarball back.
     R=${RES:-/tmp/res}; mkdir -p $R
     export SCREWJAX_CACHE=/tmp/jaxcache
-    TASKS="open_bottle close_laptop insert_roll close_zipper stir cut"
+    TASKS=$(all_tasks)
     pops() { case $1 in open_bottle|close_laptop) echo 64 512 4096;; *) echo 512 4096;; esac; }
     log "A: compiles + M1"
     for t in $TASKS; do for P in $(pops $t); do
@@ -166,7 +168,7 @@ case "${1:-cem_bottle}" in
     T="timeout 110 python3 scripts/train.py --task open_bottle --steps 2000 --no-progress"
     E="timeout 70 python3 scripts/evaluate.py --task open_bottle --poses 10 --seed 1"
     log "sweeps + pretraining + self_improve, side by side"
-    for t in open_bottle close_laptop insert_roll close_zipper stir cut; do
+    for t in $(all_tasks); do
       timeout 330 python3 scripts/sweep.py --tasks $t $SW --no-plot --out $R/sweep > $R/sweep_$t.log 2>&1 &
     done
     (timeout 100 python3 scripts/train.py --pretrain --steps 4000 --no-progress --out $R/pre > $R/pre.log 2>&1
@@ -516,7 +518,7 @@ case "${1:-cem_bottle}" in
     phase_dirs
     export XLA_PYTHON_CLIENT_PREALLOCATE=false; start_packer
     log "A: agreement of the engines, compiles"
-    (agree 240 open_bottle close_laptop insert_roll close_zipper stir cut
+    (agree 240 $(all_tasks)
      compile_row open_bottle 16384 240 & compile_row close_laptop 16384 240 & compile_row open_bottle 32768 240 &
      compile_highest 240 & wait)
     kill $packer; agree_report
@@ -531,7 +533,7 @@ case "${1:-cem_bottle}" in
     phase_dirs
     export XLA_PYTHON_CLIENT_PREALLOCATE=false; start_packer
     log "A: agreement of the engines, compiles"
-    (agree 220 open_bottle close_laptop insert_roll close_zipper stir cut
+    (agree 220 $(all_tasks)
      compile_row open_bottle 16384 220 & compile_triton 220 & compile_highest 220 & wait)
     kill $packer; agree_report
     log "B: timed"
@@ -579,7 +581,7 @@ case "${1:-cem_bottle}" in
     # three batches), a tarball after each row.
     phase_dirs
     export XLA_PYTHON_CLIENT_PREALLOCATE=false
-    T6="open_bottle close_laptop insert_roll close_zipper stir cut"
+    T6=$(all_tasks)
     log "compiles"; for t in $T6; do compile_row $t 1024 170 & done; wait
     grep -hs mjx_compile_s $R/compile_*_1024.log | cut -c1-160
     for t in $T6; do log "$t 1024"; timed 60 --tasks $t --populations 1024 --out $R/bench_cem_${t}_1024.json; done
