@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
 # The GPU benchmarks, as run through the device tool (see ../shared/docs/DEVICE.md).
 # Usage on the device machine, from the repository root, with .whl carried:
-#   bash benchmarks/device_session.sh PHASE      (PHASE: cem_bottle | tasks | final | sweep | s3a | s3b | s3c | s3d | s4a | s5 | s6b | s6c | s7 | s7m | s7n | s7b | s9a | s9b | s9c | s9d | s10 | s12a | s12n | s12b | s14 | s16 | s17 | s18 | s18r | s19 | s20 | s21 | s21s | s21t | s21b | s23 | s23t | s24m | s32a | s32b | s36a | s36b | s36c)
+#   bash benchmarks/device_session.sh PHASE      (PHASE: cem_bottle | tasks | final | sweep | s3a | s3b | s3c | s3d | s4a | s5 | s6b | s6c | s7 | s7m | s7n | s7b | s9a | s9b | s9c | s9d | s10 | s12a | s12n | s12b | s14 | s16 | s17 | s18 | s18r | s19 | s20 | s21 | s21s | s21t | s21b | s23 | s23t | s24m | s32a | s32b | s36a | s36b | s36c | s37a | s37b)
 # Results go to $OUT (or runs/device when OUT is unset). Each step has its own time limit
 # so that a slow compile costs one step, not the whole call; bench_cem writes its JSON after
 # every row.
@@ -110,6 +110,12 @@ compile_triton() { XLA_FLAGS="${XLA_FLAGS:-} $TRITON" timeout $1 python3 benchma
   --populations 16384 --compile-only --out $R/c_triton.json > $R/compile_triton.log 2>&1; }
 timed_triton() { XLA_FLAGS="${XLA_FLAGS:-} $TRITON" timed $1 --tasks open_bottle \
   --populations 16384 --c-populations none --out $R/bench_cem_open_bottle_16384_triton.json; }
+# Session 36/37: every task at one population, compiled side by side, then each timed alone
+# against C (median of three batches), a tarball after each row: POPULATION COMPILE_S TIMED_S
+every_task_at() { local n=$1 t T6; T6=$(all_tasks)
+  log "compiles"; for t in $T6; do compile_row $t $n $2 & done; wait
+  grep -hs mjx_compile_s $R/compile_*_$n.log | cut -c1-160
+  for t in $T6; do log "$t $n"; timed $3 --tasks $t --populations $n --out $R/bench_cem_${t}_$n.json; done; }
 case "${1:-cem_bottle}" in
   cem_bottle)
     log bench_cem open_bottle
@@ -581,10 +587,26 @@ case "${1:-cem_bottle}" in
     # three batches), a tarball after each row.
     phase_dirs
     export XLA_PYTHON_CLIENT_PREALLOCATE=false
-    T6=$(all_tasks)
-    log "compiles"; for t in $T6; do compile_row $t 1024 170 & done; wait
-    grep -hs mjx_compile_s $R/compile_*_1024.log | cut -c1-160
-    for t in $T6; do log "$t 1024"; timed 60 --tasks $t --populations 1024 --out $R/bench_cem_${t}_1024.json; done
+    every_task_at 1024 170 60
+    ;;
+  s37a)
+    # Session 37 (<= 7.5 min): the last population of the issue's 64..4096 grid never measured,
+    # 256, on every task, as s36c did 1024.
+    phase_dirs
+    export XLA_PYTHON_CLIENT_PREALLOCATE=false
+    every_task_at 256 170 60
+    ;;
+  s37b)
+    # Session 37 (<= 9.5 min): close_laptop at MJX's best populations on the H100 (32768 against
+    # the median of five C batches of 16384, then 65536 MJX only), then open_bottle at 32768
+    # against five C batches, so that this machine's C rate is known beside the row that met 5x
+    # on session 36's machine B.
+    phase_dirs
+    export XLA_PYTHON_CLIENT_PREALLOCATE=false
+    log "close_laptop 32768"; timed_c5 close_laptop 32768 220
+    log "close_laptop 65536"; timed 150 --tasks close_laptop --populations 65536 --c-populations none \
+      --out $R/bench_cem_close_laptop_65536.json
+    log "open_bottle 32768"; timed_c5 open_bottle 32768 200
     ;;
   s32b)
     # Session 32 (<= 9 min): does TF32 change the paper-size M1? Scratch regression nets, seeds
