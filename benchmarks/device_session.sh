@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
 # The GPU benchmarks, as run through the device tool (see ../shared/docs/DEVICE.md).
 # Usage on the device machine, from the repository root, with .whl carried:
-#   bash benchmarks/device_session.sh PHASE      (PHASE: cem_bottle | tasks | final | sweep | s3a | s3b | s3c | s3d | s4a | s5 | s6b | s6c | s7 | s7m | s7n | s7b | s9a | s9b | s9c | s9d | s10 | s12a | s12n | s12b | s14 | s16 | s17 | s18 | s18r | s19 | s20 | s21 | s21s | s21t | s21b | s23 | s23t | s24m | s32a | s32b | s36a | s36b | s36c | s37a | s37b)
+#   bash benchmarks/device_session.sh PHASE      (PHASE: cem_bottle | tasks | final | sweep | s3a | s3b | s3c | s3d | s4a | s5 | s6b | s6c | s7 | s7m | s7n | s7b | s9a | s9b | s9c | s9d | s10 | s12a | s12n | s12b | s14 | s16 | s17 | s18 | s18r | s19 | s20 | s21 | s21s | s21t | s21b | s23 | s23t | s24m | s32a | s32b | s36a | s36b | s36c | s37a | s37b | s37c)
 # Results go to $OUT (or runs/device when OUT is unset). Each step has its own time limit
 # so that a slow compile costs one step, not the whole call; bench_cem writes its JSON after
 # every row.
@@ -91,6 +91,8 @@ m1_report() { kill $packer; grep -h -E "^==|step (500|2000)/" $R/*.log; pack; }
 # 16384: TASK POPULATION LIMIT_S [bench_cem.py flags]
 timed_c5() { local t=$1 n=$2 lim=$3; shift 3
   timed $lim --tasks $t --populations $n --c-populations 16384 --c-repeats 5 "$@" --out $R/bench_cem_${t}_${n}_c5.json; }
+# One row timed alone, MJX only (no C batches): TASK POPULATION LIMIT_S
+timed_mjx() { timed $3 --tasks $1 --populations $2 --c-populations none --out $R/bench_cem_$1_$2.json; }
 # engine_agreement.py (default and highest precision) for each task, in the background: LIMIT_S TASK...
 agree() { local lim=$1 t; shift
   for t in "$@"; do timeout $lim python3 benchmarks/engine_agreement.py --tasks $t --out $R/agree_$t.json \
@@ -567,8 +569,7 @@ case "${1:-cem_bottle}" in
     phase_dirs
     export XLA_PYTHON_CLIENT_PREALLOCATE=false
     log "open_bottle 32768"; timed_c5 open_bottle 32768 200
-    log "open_bottle 65536"; timed 150 --tasks open_bottle --populations 65536 --c-populations none \
-      --out $R/bench_cem_open_bottle_65536.json
+    log "open_bottle 65536"; timed_mjx open_bottle 65536 150
     log "close_laptop 16384"; timed_c5 close_laptop 16384 170
     ;;
   s36b)
@@ -604,9 +605,15 @@ case "${1:-cem_bottle}" in
     phase_dirs
     export XLA_PYTHON_CLIENT_PREALLOCATE=false
     log "close_laptop 32768"; timed_c5 close_laptop 32768 220
-    log "close_laptop 65536"; timed 150 --tasks close_laptop --populations 65536 --c-populations none \
-      --out $R/bench_cem_close_laptop_65536.json
+    log "close_laptop 65536"; timed_mjx close_laptop 65536 150
     log "open_bottle 32768"; timed_c5 open_bottle 32768 200
+    ;;
+  s37c)
+    # Session 37, call 3 (run inline on the machine still warm from s37b; <= 7 min): close_laptop
+    # at 131072 against the median of five C batches of 16384: does its MJX rate still grow?
+    phase_dirs
+    export XLA_PYTHON_CLIENT_PREALLOCATE=false
+    log "close_laptop 131072"; timed_c5 close_laptop 131072 400
     ;;
   s32b)
     # Session 32 (<= 9 min): does TF32 change the paper-size M1? Scratch regression nets, seeds
