@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
 # The GPU benchmarks, as run through the device tool (see ../shared/docs/DEVICE.md).
 # Usage on the device machine, from the repository root, with .whl carried:
-#   bash benchmarks/device_session.sh PHASE      (PHASE: cem_bottle | tasks | final | sweep | s3a | s3b | s3c | s3d | s4a | s5 | s6b | s6c | s7 | s7m | s7n | s7b | s9a | s9b | s9c | s9d | s10 | s12a | s12n | s12b | s14 | s16 | s17 | s18 | s18r | s19 | s20 | s21 | s21s | s21t | s21b | s23 | s23t | s24m | s32a | s32b | s36a | s36b | s36c | s37a | s37b | s37c)
+#   bash benchmarks/device_session.sh PHASE      (PHASE: cem_bottle | tasks | final | sweep | s3a | s3b | s3c | s3d | s4a | s5 | s6b | s6c | s7 | s7m | s7n | s7b | s9a | s9b | s9c | s9d | s10 | s12a | s12n | s12b | s14 | s16 | s17 | s18 | s18r | s19 | s20 | s21 | s21s | s21t | s21b | s23 | s23t | s24m | s32a | s32b | s36a | s36b | s36c | s37a | s37b | s37c | s37d)
 # Results go to $OUT (or runs/device when OUT is unset). Each step has its own time limit
 # so that a slow compile costs one step, not the whole call; bench_cem writes its JSON after
 # every row.
@@ -614,6 +614,19 @@ case "${1:-cem_bottle}" in
     phase_dirs
     export XLA_PYTHON_CLIENT_PREALLOCATE=false
     log "close_laptop 131072"; timed_c5 close_laptop 131072 400
+    ;;
+  s37d)
+    # Session 37 (<= 5.5 min): is close_laptop's lower MJX rate its solver caps? close_laptop at
+    # 32768 with its own caps 6,12 and with the other scenes' 4,8, compiled side by side, then
+    # each timed alone, MJX only.
+    phase_dirs
+    export XLA_PYTHON_CLIENT_PREALLOCATE=false
+    log "compiles"; compile_row close_laptop 32768 150 &
+    timeout 150 python3 benchmarks/bench_cem.py --tasks close_laptop --populations 32768 --solver 4,8 --compile-only \
+      --out $R/c_close_laptop_32768_4_8.json > $R/compile_close_laptop_32768_4_8.log 2>&1 & wait
+    log "close_laptop 32768, caps 6,12"; timed_mjx close_laptop 32768 90
+    log "close_laptop 32768, caps 4,8"; timed 90 --tasks close_laptop --populations 32768 --c-populations none \
+      --solver 4,8 --out $R/bench_cem_close_laptop_32768_4_8.json
     ;;
   s32b)
     # Session 32 (<= 9 min): does TF32 change the paper-size M1? Scratch regression nets, seeds
