@@ -27,9 +27,11 @@ pack() { tar czf "$OUT/.results.tmp" -C "${R:?}" --exclude=regression --exclude=
 # the one-GPU sweep grid of one task (levels 1-5 x seeds 0-2, P = 512, 5 epochs): TASK LIMIT_S
 sweep_task() { timeout $2 python3 scripts/sweep.py --tasks $1 --noise-levels 1 2 3 4 5 --seeds 0 1 2 \
   --populations 512 --epochs 5 --backend mjx --no-progress --no-plot --out $R/sweep > $R/sweep_$1.log 2>&1; }
-# fill the compilation cache for one timed CEM row: TASK POPULATION LIMIT_S
-compile_row() { timeout $3 python3 benchmarks/bench_cem.py --tasks $1 --populations $2 --compile-only \
-  --out $R/c_$1_$2.json > $R/compile_$1_$2.log 2>&1; }
+# fill the compilation cache for one timed CEM row: TASK POPULATION LIMIT_S [TAG bench_cem.py flags]
+# (TAG names the files of a row with other flags: c_TASK_POPULATION_TAG.json)
+compile_row() { local t=$1 n=$2 lim=$3 tag=${4:+_$4}; shift $(( $# > 3 ? 4 : 3 ))
+  timeout $lim python3 benchmarks/bench_cem.py --tasks $t --populations $n --compile-only "$@" \
+    --out $R/c_${t}_${n}${tag}.json > $R/compile_${t}_${n}${tag}.log 2>&1; }
 # paper-size M1 on open_bottle and its evaluation: NAME TRAIN_LIMIT_S EVAL_LIMIT_S [train.py flags]
 # (The log gets the clock time before each step: train.py --no-progress logs its steps' times.
 # Since session 12 the evaluation covers open_bottle's seven bottles; the eval limits of the
@@ -50,6 +52,8 @@ pretrain() { echo "== $(date +%T) pretrain" > $R/pre.log
   timeout $1 python3 scripts/train.py --pretrain --steps 4000 --no-progress --out $R/pre >> $R/pre.log 2>&1; }
 # the result folder and compilation cache of a pending phase
 phase_dirs() { R=runs/dev; mkdir -p $R; export SCREWJAX_CACHE=$PWD/runs/jaxcache; }
+# the same for a phase whose jobs share the card (XLA allocates as it goes, not 75 % up front)
+gpu_phase() { phase_dirs; export XLA_PYTHON_CLIENT_PREALLOCATE=false; }
 # Session 7 building blocks: paper-size M1 scratch seeds 0-3 in the background (TRAIN_LIMIT_S
 # EVAL_LIMIT_S), Table II on open_bottle at paper size with 8-turn TTA in the background
 # (LIMIT_S), and a packer every 30 s so that a call stopped at its limit returns what finished.
@@ -91,8 +95,9 @@ m1_report() { kill $packer; grep -h -E "^==|step (500|2000)/" $R/*.log; pack; }
 # 16384: TASK POPULATION LIMIT_S [bench_cem.py flags]
 timed_c5() { local t=$1 n=$2 lim=$3; shift 3
   timed $lim --tasks $t --populations $n --c-populations 16384 --c-repeats 5 "$@" --out $R/bench_cem_${t}_${n}_c5.json; }
-# One row timed alone, MJX only (no C batches): TASK POPULATION LIMIT_S
-timed_mjx() { timed $3 --tasks $1 --populations $2 --c-populations none --out $R/bench_cem_$1_$2.json; }
+# One row timed alone, MJX only (no C batches): TASK POPULATION LIMIT_S [TAG bench_cem.py flags]
+timed_mjx() { local t=$1 n=$2 lim=$3 tag=${4:+_$4}; shift $(( $# > 3 ? 4 : 3 ))
+  timed $lim --tasks $t --populations $n --c-populations none "$@" --out $R/bench_cem_${t}_${n}${tag}.json; }
 # engine_agreement.py (default and highest precision) for each task, in the background: LIMIT_S TASK...
 agree() { local lim=$1 t; shift
   for t in "$@"; do timeout $lim python3 benchmarks/engine_agreement.py --tasks $t --out $R/agree_$t.json \
@@ -102,16 +107,14 @@ agree_report() { grep -h "MJX\|candidates\|against" $R/agree_*.log; grep -hs mjx
 # open_bottle 16384 at highest precision: compile (LIMIT_S), or time it alone without C (timed: LIMIT_S)
 compile_highest() { timeout $1 python3 benchmarks/bench_cem.py --tasks open_bottle --populations 16384 --compile-only \
   --matmul-precision highest --out $R/c_highest.json > $R/compile_highest.log 2>&1; }
-timed_highest() { timed $1 --tasks open_bottle --populations 16384 --c-populations none --matmul-precision highest \
-  --out $R/bench_cem_open_bottle_16384_highest.json; }
+timed_highest() { timed_mjx open_bottle 16384 $1 highest --matmul-precision highest; }
 # Session 23: open_bottle 16384 with XLA's Triton GEMM emitter (MuJoCo's MJX tutorial recommends
 # it; the flag goes into the JSON's device.xla_flags): compile it (LIMIT_S), or time it alone, MJX
 # only, compiling first if the cache has not got it (timed: LIMIT_S)
 TRITON="--xla_gpu_triton_gemm_any=True"
 compile_triton() { XLA_FLAGS="${XLA_FLAGS:-} $TRITON" timeout $1 python3 benchmarks/bench_cem.py --tasks open_bottle \
   --populations 16384 --compile-only --out $R/c_triton.json > $R/compile_triton.log 2>&1; }
-timed_triton() { XLA_FLAGS="${XLA_FLAGS:-} $TRITON" timed $1 --tasks open_bottle \
-  --populations 16384 --c-populations none --out $R/bench_cem_open_bottle_16384_triton.json; }
+timed_triton() { XLA_FLAGS="${XLA_FLAGS:-} $TRITON" timed_mjx open_bottle 16384 $1 triton; }
 # Session 36/37: every task at one population, compiled side by side, then each timed alone
 # against C (median of three batches), a tarball after each row: POPULATION COMPILE_S TIMED_S
 every_task_at() { local n=$1 t T6; T6=$(all_tasks)
@@ -523,8 +526,7 @@ case "${1:-cem_bottle}" in
     # at the default precision and at highest (engine_agreement.py, one process a task) beside the
     # compiles of s20's rows and of open_bottle 16384 at highest; B: open_bottle 16384 timed alone
     # against the median of five C batches, then the same row at highest (no C: same plans).
-    phase_dirs
-    export XLA_PYTHON_CLIENT_PREALLOCATE=false; start_packer
+    gpu_phase; start_packer
     log "A: agreement of the engines, compiles"
     (agree 240 $(all_tasks)
      compile_row open_bottle 16384 240 & compile_row close_laptop 16384 240 & compile_row open_bottle 32768 240 &
@@ -538,8 +540,7 @@ case "${1:-cem_bottle}" in
     # C and in MJX at default and highest precision) beside the compiles of open_bottle 16384 at
     # the defaults, with the Triton GEMM emitter and at highest; B: that row timed alone against
     # the median of five C batches, then with the Triton emitter, then at highest (no C: same plans).
-    phase_dirs
-    export XLA_PYTHON_CLIENT_PREALLOCATE=false; start_packer
+    gpu_phase; start_packer
     log "A: agreement of the engines, compiles"
     (agree 220 $(all_tasks)
      compile_row open_bottle 16384 220 & compile_triton 220 & compile_highest 220 & wait)
@@ -553,8 +554,7 @@ case "${1:-cem_bottle}" in
     # the compile apart; s23's 140 s was too short on an H200), a tarball; then stir's grid in C and
     # in MJX at highest precision (s23 ran out of time there), a tarball. Timed part first: a call cut
     # short by the device time left still returns it.
-    phase_dirs
-    export XLA_PYTHON_CLIENT_PREALLOCATE=false
+    gpu_phase
     log "timed"
     timed_c5 open_bottle 16384 330
     log "stir's agreement at highest"
@@ -566,8 +566,7 @@ case "${1:-cem_bottle}" in
     # Session 36, after s32a on an H100 (<= 8 min): where is MJX best on the H100? open_bottle at
     # 32768 against the median of five C batches of 16384 (C is saturated from ~512 on), then 65536
     # MJX only, then close_laptop at 16384 against five C batches. A tarball after each row.
-    phase_dirs
-    export XLA_PYTHON_CLIENT_PREALLOCATE=false
+    gpu_phase
     log "open_bottle 32768"; timed_c5 open_bottle 32768 200
     log "open_bottle 65536"; timed_mjx open_bottle 65536 150
     log "close_laptop 16384"; timed_c5 close_laptop 16384 170
@@ -577,8 +576,7 @@ case "${1:-cem_bottle}" in
     # were in the cache; <= 6 min): open_bottle at 65536, then at 16384, each against the median
     # of five C batches of 16384, so that MJX's best population and the usual row pair with C
     # timings of one machine.
-    phase_dirs
-    export XLA_PYTHON_CLIENT_PREALLOCATE=false
+    gpu_phase
     log "open_bottle 65536"; timed_c5 open_bottle 65536 330
     log "open_bottle 16384"; timed_c5 open_bottle 16384 300
     ;;
@@ -586,15 +584,13 @@ case "${1:-cem_bottle}" in
     # Session 36 (<= 7.5 min): the issue's "populations 64..4096 on each task" at 1024, never
     # measured: the six tasks compiled side by side, then each timed alone against C (median of
     # three batches), a tarball after each row.
-    phase_dirs
-    export XLA_PYTHON_CLIENT_PREALLOCATE=false
+    gpu_phase
     every_task_at 1024 170 60
     ;;
   s37a)
     # Session 37 (<= 7.5 min): the last population of the issue's 64..4096 grid never measured,
     # 256, on every task, as s36c did 1024.
-    phase_dirs
-    export XLA_PYTHON_CLIENT_PREALLOCATE=false
+    gpu_phase
     every_task_at 256 170 60
     ;;
   s37b)
@@ -602,8 +598,7 @@ case "${1:-cem_bottle}" in
     # the median of five C batches of 16384, then 65536 MJX only), then open_bottle at 32768
     # against five C batches, so that this machine's C rate is known beside the row that met 5x
     # on session 36's machine B.
-    phase_dirs
-    export XLA_PYTHON_CLIENT_PREALLOCATE=false
+    gpu_phase
     log "close_laptop 32768"; timed_c5 close_laptop 32768 220
     log "close_laptop 65536"; timed_mjx close_laptop 65536 150
     log "open_bottle 32768"; timed_c5 open_bottle 32768 200
@@ -611,22 +606,17 @@ case "${1:-cem_bottle}" in
   s37c)
     # Session 37, call 3 (run inline on the machine still warm from s37b; <= 7 min): close_laptop
     # at 131072 against the median of five C batches of 16384: does its MJX rate still grow?
-    phase_dirs
-    export XLA_PYTHON_CLIENT_PREALLOCATE=false
+    gpu_phase
     log "close_laptop 131072"; timed_c5 close_laptop 131072 400
     ;;
   s37d)
     # Session 37 (<= 5.5 min): is close_laptop's lower MJX rate its solver caps? close_laptop at
     # 32768 with its own caps 6,12 and with the other scenes' 4,8, compiled side by side, then
     # each timed alone, MJX only.
-    phase_dirs
-    export XLA_PYTHON_CLIENT_PREALLOCATE=false
-    log "compiles"; compile_row close_laptop 32768 150 &
-    timeout 150 python3 benchmarks/bench_cem.py --tasks close_laptop --populations 32768 --solver 4,8 --compile-only \
-      --out $R/c_close_laptop_32768_4_8.json > $R/compile_close_laptop_32768_4_8.log 2>&1 & wait
+    gpu_phase
+    log "compiles"; compile_row close_laptop 32768 150 & compile_row close_laptop 32768 150 4_8 --solver 4,8 & wait
     log "close_laptop 32768, caps 6,12"; timed_mjx close_laptop 32768 90
-    log "close_laptop 32768, caps 4,8"; timed 90 --tasks close_laptop --populations 32768 --c-populations none \
-      --solver 4,8 --out $R/bench_cem_close_laptop_32768_4_8.json
+    log "close_laptop 32768, caps 4,8"; timed_mjx close_laptop 32768 90 4_8 --solver 4,8
     ;;
   s32b)
     # Session 32 (<= 9 min): does TF32 change the paper-size M1? Scratch regression nets, seeds
@@ -649,8 +639,7 @@ case "${1:-cem_bottle}" in
     # finishes beside the compiles. Beside the grids, open_bottle 16384 compiled at the defaults
     # and with the Triton GEMM emitter; then the Triton row timed alone (MJX only), then the
     # default row against five C batches. A tarball every 30 s.
-    phase_dirs
-    export XLA_PYTHON_CLIENT_PREALLOCATE=false; start_packer
+    gpu_phase; start_packer
     if [ "$1" = s24m ]; then lim=80 tr=45 c5=100 grid=open_bottle
     else lim=150 tr=90 c5=140 grid="open_bottle close_laptop"; fi
     log "A: agreement of the engines, compiles"
@@ -662,8 +651,7 @@ case "${1:-cem_bottle}" in
   s21s)
     # Session 19, s21 shortened for little device time (<= 6.5 min): the two revolute tasks'
     # grids at default and highest precision, and the open_bottle 16384 rows of s21.
-    phase_dirs
-    export XLA_PYTHON_CLIENT_PREALLOCATE=false
+    gpu_phase
     log "A: agreement of the engines, compiles"
     (agree 180 open_bottle close_laptop; compile_row open_bottle 16384 180 & compile_highest 180 & wait)
     agree_report
@@ -674,8 +662,7 @@ case "${1:-cem_bottle}" in
     # Session 19, the least of s21 (<= 5.5 min): the two revolute tasks' grids at default and
     # highest precision side by side, then open_bottle 16384 compiled and timed alone against
     # the median of five C batches.
-    phase_dirs
-    export XLA_PYTHON_CLIENT_PREALLOCATE=false
+    gpu_phase
     log "A: agreement of the engines"
     (agree 150 open_bottle close_laptop; wait)
     agree_report
