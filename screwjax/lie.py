@@ -22,6 +22,9 @@ __all__ = [
 
 # Below this angle (rad) the closed forms are replaced by Taylor series.
 _SMALL = 1e-3
+# (t - sin t) / t^3 cancels badly well above _SMALL (float32 keeps ~3 digits at 1e-2), so it has
+# its own, longer series below this angle (truncation ~t^10 / 6e9, below float64 resolution).
+_SMALL_C = 0.3
 
 
 def _as_float(x: ArrayLike) -> Array:
@@ -73,8 +76,13 @@ def _angle_coeffs(theta: Array):
     t = jnp.where(small, jnp.ones_like(theta), theta)
     t2 = theta * theta
     a = jnp.where(small, 1.0 - t2 / 6.0, jnp.sin(t) / t)
-    b = jnp.where(small, 0.5 - t2 / 24.0, (1.0 - jnp.cos(t)) / (t * t))
-    c = jnp.where(small, 1.0 / 6.0 - t2 / 120.0, (t - jnp.sin(t)) / (t * t * t))
+    # 1 - cos t = 2 sin^2(t/2): no cancellation near 0.
+    half = jnp.sin(0.5 * t) / (0.5 * t)
+    b = jnp.where(small, 0.5 - t2 / 24.0, 0.5 * half * half)
+    small_c = theta < _SMALL_C
+    tc = jnp.where(small_c, jnp.ones_like(theta), theta)
+    series_c = 1.0 / 6.0 + t2 * (-1.0 / 120.0 + t2 * (1.0 / 5040.0 + t2 * (-1.0 / 362880.0 + t2 / 39916800.0)))
+    c = jnp.where(small_c, series_c, (tc - jnp.sin(tc)) / (tc * tc * tc))
     return a, b, c
 
 

@@ -118,6 +118,19 @@ def test_exp_log_se3_vs_scipy(dtype):
         np.testing.assert_allclose(_hat6(x2), np.real(logm(Ti)), atol=1e-3 if dtype == np.float32 else 1e-7)
 
 
+def test_exp_se3_keeps_full_precision_just_above_the_series_switch(dtype):
+    # (1 - cos t) / t^2 and (t - sin t) / t^3 cancel in float32 just above 1e-3 rad: computed
+    # directly they put ~6e-5 m into the translation of a unit twist. Tilts of 0.06-17 deg.
+    rng = np.random.default_rng(5)
+    angles = np.array([9e-4, 1.0001e-3, 1.05e-3, 2e-3, 1e-2, 0.1, 0.2999, 0.3001, 1.0, 3.0])
+    axes = rng.normal(size=(angles.size, 3))
+    w = axes / np.linalg.norm(axes, axis=1, keepdims=True) * angles[:, None]
+    xi = np.concatenate([w, rng.normal(size=w.shape)], 1)
+    T = np.asarray(lie.exp_se3(xi.astype(dtype)), np.float64)
+    for xii, Ti in zip(xi, T):
+        np.testing.assert_allclose(Ti, expm(_hat6(xii)), atol=1e-6 if dtype == np.float32 else 1e-13)
+
+
 def test_adjoint_identity(dtype):
     """Ad_T xi = vee(T hat(xi) T^-1) for random T and xi."""
     rng = np.random.default_rng(5)
