@@ -97,8 +97,9 @@ def test_task_names_accepts_lists_and_refuses_unknown_or_none(capsys):
 
 
 @pytest.mark.parametrize("script, call, argv, flag", [
-    ("finetune", "parse", ["--init", "gt", "--init-noise-deg", "nan"], "--init-noise-deg"),
-    ("finetune", "parse", ["--init-noise-cm", "-2"], "--init-noise-cm"),
+    ("finetune", "parse", ["--init", "gt", "--init-noise-deg", "nan"], "--init-noise-deg must be a finite number"),
+    # With --init gt: otherwise the flag is refused as another source's before its range is checked.
+    ("finetune", "parse", ["--init", "gt", "--init-noise-cm", "-2"], "--init-noise-cm must be a finite number"),
     ("finetune", "parse", ["--sigma-q", "nan"], "--sigma-q"),
     ("train", "main", ["--task", "open_bottle", "--steps", "-3", "--out", "{tmp}"], "--steps"),
     ("train", "main", ["--task", "open_bottle", "--lr", "0", "--out", "{tmp}"], "--lr"),

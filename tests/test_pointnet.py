@@ -12,6 +12,7 @@ from flax import nnx
 from nets import pointnet as pn
 from screwjax import augment as aug
 from screwjax import learn
+from screwjax.metrics import axis_angle_error_deg, line_distance
 
 POINTS, BATCH, SPC = 32, 4, 2
 # Tiny regression net; no input T-Net in the training tests (saves compile time, the
@@ -67,8 +68,20 @@ def test_augment_keeps_axis_and_labels_consistent():
 
 
 def test_batch_labels_follow_points(pool):
-    b = jax.jit(learn.make_batch, static_argnums=(2, 3, 4))(jax.random.PRNGKey(2), pool, BATCH, POINTS,
-                                                            learn.aug.AugmentConfig())
+    make_batch = jax.jit(learn.make_batch, static_argnums=(2, 3, 4))
+    # Unaugmented, every batch point is a pool point: its label and the axis are checked exactly.
+    b = make_batch(jax.random.PRNGKey(2), pool, BATCH, POINTS, aug.NO_AUGMENT)
+    x_w = np.asarray(b["x"] * b["scale"][:, None, None] + b["centroid"][:, None, :])
+    cloud, labels = np.asarray(pool.cloud[0]), np.asarray(pool.labels[0])
+    assert len(np.unique(labels)) == 3  # none, left, right: a shuffled label would show
+    d = np.linalg.norm(x_w[:, :, None, :] - cloud[None, None], axis=-1)  # (B, n, pool points)
+    assert float(d.min(-1).max()) < 1e-5
+    np.testing.assert_array_equal(np.asarray(b["labels"]), labels[d.argmin(-1)])
+    s_w, q_w = pn.denormalize_axis(jnp.concatenate([b["s"], b["q"]], -1), b["centroid"], b["scale"])
+    assert float(jnp.max(axis_angle_error_deg(s_w, pool.s_hat[0]))) < 1e-2
+    assert float(jnp.max(line_distance(s_w, q_w, pool.s_hat[0], pool.q[0]))) < 1e-5
+
+    b = make_batch(jax.random.PRNGKey(2), pool, BATCH, POINTS, aug.AugmentConfig())
     assert b["x"].shape == (BATCH, POINTS, 3) and b["labels"].shape == (BATCH, POINTS)
     assert float(jnp.max(jnp.linalg.norm(b["x"], axis=-1))) <= 1.0 + 1e-5
     # the normalised-frame axis maps back onto the world axis of the (augmented) cloud
