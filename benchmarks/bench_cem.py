@@ -128,11 +128,9 @@ def main(argv=None):
                            mjx_steps_per_s=P * a.epochs * nstep / dt,
                            mjx_success_frac=float(np.mean(np.asarray(sig.success))))
             if P in cpops:
-                from screwjax.execute import _plans
-                s, q, h, gl, gr = cem.candidates(cfg, ini, jnp.zeros((P, cfg.dim)))
-                rep = lambda x: jnp.broadcast_to(x, (P,) + x.shape)
-                plans = _plans(task.kind, s, q, gl, gr, rep(consts[0]), rep(consts[1]), rep(consts[2]),
-                               float(task.theta_total), task.timing)
+                from screwjax.finetune import candidate_plans
+                plans = candidate_plans(cfg, task.kind, float(task.theta_total), task.timing, ini,
+                                        jnp.zeros((P, cfg.dim)), consts)
                 eng = CEngine(task.model(0), task.timing, gripper.FINGER_OPEN)
                 eng.rollout(plans)  # warm-up: jit of the control sequence for this batch shape
                 each = []

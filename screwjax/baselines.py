@@ -48,8 +48,9 @@ import jax.numpy as jnp
 import numpy as np
 
 from screwjax import cem, lie
-from screwjax.episode import FAILURES, Plan, interp_pose, make_plan
+from screwjax.episode import FAILURES, Plan, interp_pose
 from screwjax.execute import _plans, rollout_plans, score
+from screwjax.finetune import candidate_plans
 from screwjax.metrics import axis_angle_error_deg, line_distance
 from screwjax.reward import WRENCH_LENGTH, rank_key
 from screwjax.screw import ScrewAction, transform_axis
@@ -173,12 +174,7 @@ class ScrewSampler:
                             self._ini, jnp.asarray(eps, jnp.float32), self._consts)
 
 
-@functools.partial(jax.jit, static_argnums=(0, 1, 2, 3))
-def _screw_plans(cfg, kind, theta_total, timing, ini, eps, consts):
-    s, q, h, gl, gr = cem.candidates(cfg, ini, eps)
-    P = eps.shape[0]
-    R_l, R_r, X = consts
-    return _plans(kind, s, q, gl, gr, _rep(R_l, P), _rep(R_r, P), _rep(X, P), theta_total, timing)
+_screw_plans = jax.jit(candidate_plans, static_argnums=(0, 1, 2, 3))
 
 
 @dataclasses.dataclass(frozen=True, eq=False)
@@ -218,13 +214,9 @@ def screw_plan(task: Task, action: ScrewAction, pose: Pose, instance: int = 0) -
     """Unbatched plan of a world-frame screw action at ``pose`` (the screw's waypoints)."""
     R_l, R_r = task.grasp_rotations(pose, instance)
     f = lambda x: jnp.asarray(x, jnp.float32)[None]
-    if float(np.asarray(action.h)) != 0.0:
-        g = lambda x: jnp.asarray(x, jnp.float32)
-        return make_plan(action.kind, g(action.s_hat), g(action.q), g(action.g_l), g(action.g_r), g(R_l), g(R_r),
-                         g(world_to_sim(pose)), float(task.theta_total), task.timing, h=g(action.h))
-    # Zero pitch: the jitted batch path that execute.make_plans uses (compiled once).
-    out = _plans(action.kind, f(action.s_hat), f(action.q), f(action.g_l), f(action.g_r), f(R_l), f(R_r),
-                 f(world_to_sim(pose)), float(task.theta_total), task.timing)
+    # The jitted batch path that execute.make_plans uses (compiled once), as a batch of one.
+    out = _plans(action.kind, f(action.s_hat), f(action.q), f(action.h), f(action.g_l), f(action.g_r), f(R_l),
+                 f(R_r), f(world_to_sim(pose)), float(task.theta_total), task.timing)
     return jax.tree.map(lambda x: x[0], out)
 
 

@@ -74,17 +74,30 @@ def cpu_chunk(nv: int) -> Optional[int]:
     return max(1, int(n * (nv_ref / max(nv, 1)) ** 3))
 
 
-def check_batch_fits(plans: Plan, nrecord: int, nsensordata: int, host: bool = False) -> None:
+def check_batch_fits(plans: Plan, nrecord: int, nsensordata: int, host: bool = False, extra_per_rollout: int = 0,
+                     what: str = "their plans and recorded sensors") -> None:
     """Raise :class:`screwjax.memory.TooLargeForDevice` if a batch's plans ``(B, ...)`` and its
-    trace (``(B, nrecord, nsensordata)`` float32 sensors and ``(B, nrecord)`` finite flags) alone
-    exceed the memory of the first device (``host=True``: of the host). Works on tracers: it runs
-    while tracing, before XLA compiles the rollout."""
+    trace (``(B, nrecord, nsensordata)`` float32 sensors and ``(B, nrecord)`` finite flags), plus
+    ``extra_per_rollout`` bytes each, alone exceed the memory of the first device (``host=True``:
+    of the host). Works on tracers: it runs while tracing, before XLA compiles the rollout."""
     leaves = jax.tree.leaves(plans)
     n = leaves[0].shape[0]
     need = (sum(int(np.prod(x.shape)) * np.dtype(x.dtype).itemsize for x in leaves)
-            + n * nrecord * (4 * nsensordata + 1))
-    check_fits(need, f"{n:,} rollouts at once (their plans and recorded sensors, {need / max(n, 1) / 1024:.1f} KiB "
+            + n * (nrecord * (4 * nsensordata + 1) + int(extra_per_rollout)))
+    check_fits(need, f"{n:,} rollouts at once ({what}, {need / max(n, 1) / 1024:.1f} KiB "
                      f"each, before any simulation state)", host=host)
+
+
+# MuJoCo C's mjMAXVAL: C treats a larger |qpos|, |qvel| or |qacc| as diverged and resets that
+# simulation, so MJX calls such a state diverged too (a finite 1e12 m is no physics either).
+MAX_STATE_VALUE = 1e10
+
+
+def state_is_sane(qpos: jax.Array, qvel: jax.Array, qacc: jax.Array) -> jax.Array:
+    """Scalar bool: every entry of ``qpos``, ``qvel`` and ``qacc`` is finite and at most
+    :data:`MAX_STATE_VALUE` in magnitude (MuJoCo C's own divergence test)."""
+    ok = lambda x: jnp.all(jnp.isfinite(x) & (jnp.abs(x) <= MAX_STATE_VALUE))
+    return ok(qpos) & ok(qvel) & ok(qacc)
 
 
 class MJXEngine:
@@ -132,7 +145,7 @@ class MJXEngine:
         def record(d, r):
             ts = r * tm.record_every + jnp.arange(tm.record_every)
             d, _ = jax.lax.scan(step, d, ts)
-            ok = jnp.all(jnp.isfinite(d.qpos)) & jnp.all(jnp.isfinite(d.qvel))
+            ok = state_is_sane(d.qpos, d.qvel, d.qacc)
             return d, (d.sensordata, ok)
 
         _, (sd, ok) = jax.lax.scan(record, d, jnp.arange(tm.nrecord))
@@ -227,8 +240,17 @@ class CEngine:
 
     def check_fits(self, plans: Plan) -> None:
         """:func:`check_batch_fits` in the host's memory, where this engine's traces live; takes
-        arrays or ``jax.ShapeDtypeStruct`` (to check before the plans are computed)."""
-        check_batch_fits(plans, self.timing.nrecord, self.m.nsensordata, host=True)
+        arrays or ``jax.ShapeDtypeStruct`` (to check before the plans are computed).
+
+        Counts what :meth:`rollout` holds for the whole batch at once besides the float32 trace:
+        the control sequences (float32 and their float64 copy), the initial joint positions and
+        states, and the float64 sensor records."""
+        m, tm = self.m, self.timing
+        nstate = self.mujoco.mj_stateSize(m, self.mujoco.mjtState.mjSTATE_FULLPHYSICS)
+        extra = (12 * tm.nstep * (m.nu + 7 * m.nmocap) + 12 * m.nq + 8 * nstate
+                 + 8 * tm.nrecord * m.nsensordata)
+        check_batch_fits(plans, tm.nrecord, m.nsensordata, host=True, extra_per_rollout=extra,
+                         what="their plans, controls and recorded sensors")
 
     def rollout(self, plans: Plan) -> Trace:
         """Roll out plans ``(B, ...)`` (simulation frame) with ``mujoco.rollout`` on ``nthread`` threads."""

@@ -46,6 +46,9 @@ class Timing:
 
     def __post_init__(self):
         for k in ("approach", "close", "settle", "waypoints", "record_every"):
+            v = getattr(self, k)
+            if isinstance(v, bool) or not isinstance(v, (int, np.integer)):
+                raise ValueError(f"Timing.{k} must be an integer number of physics steps, got {v!r}")
             if int(getattr(self, k)) < 1:
                 raise ValueError(f"Timing.{k} must be >= 1, got {getattr(self, k)}")
         for k in ("approach", "close", "settle"):
@@ -142,6 +145,7 @@ def make_plan(kind: str, s_hat, q, g_l, g_r, R_l, R_r, world_to_sim, theta_total
         body with jointed children (which MJX 3.17 does not propagate to the children).
       theta_total: total joint displacement, rad (revolute kinds) or m (prismatic).
       pregrasp: approach distance, m, along each hand's ``-z``.
+      h: pitch of the screw, m/rad (0: a pure rotation or, for prismatic, ignored).
       left_traj: optional ``(K, 4, 4)`` world poses of the left hand during the motion.
     """
     K = timing.waypoints

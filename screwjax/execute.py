@@ -14,7 +14,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-from screwjax.engines import Trace, make_engine, resolve_backend
+from screwjax.engines import CEngine, Trace, check_batch_fits, make_engine, resolve_backend
 from screwjax.episode import FAILURES, Plan, make_plan
 from screwjax.reward import Signals, episode_signals
 from screwjax.screw import ScrewAction, kind_code, validate_axis
@@ -23,9 +23,18 @@ from tasks.base import WORKSPACE_HI, WORKSPACE_LO, Pose, Task, world_to_sim
 
 
 def validate_action(a: ScrewAction, name: str = "action") -> None:
-    """Host-side checks with clear messages (NaN axis, zero direction, grasp outside workspace)."""
+    """Host-side checks with clear messages (NaN axis, pitch or left-hand trajectory, zero direction,
+    grasp outside workspace)."""
     kind_code(a.kind)
     validate_axis(a.s_hat, a.q, name)
+    h = np.asarray(a.h, np.float64)
+    if not np.all(np.isfinite(h)):
+        raise ValueError(f"{name}: pitch h must be finite (m/rad), got {h.tolist()}")
+    if a.left_traj is not None:
+        lt = np.asarray(a.left_traj, np.float64)
+        if lt.ndim < 3 or lt.shape[-2:] != (4, 4) or not np.all(np.isfinite(lt)):
+            raise ValueError(f"{name}: left_traj must be finite (K, 4, 4) world poses, got shape {lt.shape}"
+                             + ("" if lt.ndim < 3 or lt.shape[-2:] != (4, 4) else " with NaN or inf"))
     for k in ("g_l", "g_r"):
         g = np.asarray(getattr(a, k), np.float64)
         if not np.all(np.isfinite(g)):
@@ -37,23 +46,47 @@ def validate_action(a: ScrewAction, name: str = "action") -> None:
 
 
 @functools.partial(jax.jit, static_argnames=("kind", "timing", "theta_total"))
-def _plans(kind, s_hat, q, g_l, g_r, R_l, R_r, world_to_sim, theta_total, timing):
-    f = lambda *a: make_plan(kind, *a, theta_total=theta_total, timing=timing)
-    return jax.vmap(f)(s_hat, q, g_l, g_r, R_l, R_r, world_to_sim)
+def _plans(kind, s_hat, q, h, g_l, g_r, R_l, R_r, world_to_sim, theta_total, timing, left_traj=None):
+    f = lambda s, q, h, gl, gr, Rl, Rr, X, lt: make_plan(kind, s, q, gl, gr, Rl, Rr, X, theta_total=theta_total,
+                                                         timing=timing, h=h, left_traj=lt)
+    return jax.vmap(f)(s_hat, q, h, g_l, g_r, R_l, R_r, world_to_sim, left_traj)
 
 
 def make_plans(task: Task, actions: ScrewAction, poses: Sequence[Pose], instance: int = 0) -> Plan:
-    """Batched plans for ``B`` actions (fields ``(B, 3)``) at ``B`` object poses."""
+    """Batched plans for ``B`` actions (fields ``(B, 3)``, pitch ``h`` ``(B,)`` or a scalar, m/rad,
+    ``left_traj`` ``(B, K, 4, 4)``, ``(K, 4, 4)`` or None, world frame) at ``B`` object poses."""
     B = len(poses)
+    lt = actions.left_traj
+    if lt is not None:
+        lt = jnp.asarray(lt, jnp.float32)
+        K = task.timing.waypoints
+        if lt.shape[-3:] != (K, 4, 4):
+            raise ValueError(f"left_traj must hold one (4, 4) left-hand pose per waypoint, (..., {K}, 4, 4) "
+                             f"for {task.name!r}, got shape {tuple(lt.shape)}")
+        lt = jnp.broadcast_to(lt, (B, K, 4, 4))
     s = jnp.broadcast_to(jnp.asarray(actions.s_hat, jnp.float32), (B, 3))
     q = jnp.broadcast_to(jnp.asarray(actions.q, jnp.float32), (B, 3))
+    h = jnp.broadcast_to(jnp.asarray(actions.h, jnp.float32), (B,))
     gl = jnp.broadcast_to(jnp.asarray(actions.g_l, jnp.float32), (B, 3))
     gr = jnp.broadcast_to(jnp.asarray(actions.g_r, jnp.float32), (B, 3))
     rots = [task.grasp_rotations(p, instance) for p in poses]
     R_l = jnp.asarray(np.stack([r[0] for r in rots]), jnp.float32)
     R_r = jnp.asarray(np.stack([r[1] for r in rots]), jnp.float32)
     X = jnp.asarray(np.stack([world_to_sim(p) for p in poses]), jnp.float32)
-    return _plans(actions.kind, s, q, gl, gr, R_l, R_r, X, float(task.theta_total), task.timing)
+    return _plans(actions.kind, s, q, h, gl, gr, R_l, R_r, X, float(task.theta_total), task.timing, lt)
+
+
+def check_batch_memory(task: Task, n: int, instance: int = 0, backend: str = "auto") -> None:
+    """Raise :class:`screwjax.memory.TooLargeForDevice` if ``n`` rollouts of ``task`` at once would
+    not fit the engine's memory, from shapes alone: before any of their plans is built."""
+    pose = Pose()
+    one = make_plans(task, task.true_action(pose, instance), [pose], instance)
+    shapes = jax.tree.map(lambda x: jax.ShapeDtypeStruct((int(n),) + x.shape[1:], x.dtype), one)
+    eng = _task_engine(task, instance, backend)
+    if isinstance(eng, CEngine):
+        eng.check_fits(shapes)
+    else:
+        check_batch_fits(shapes, task.timing.nrecord, eng.m.nsensordata)
 
 
 @functools.lru_cache(maxsize=None)

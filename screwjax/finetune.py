@@ -18,8 +18,8 @@ from jax.sharding import Mesh
 
 from screwjax import cem, shard
 from screwjax.engines import make_engine, resolve_backend
-from screwjax.episode import FAILURES
-from screwjax.execute import _plans, _scorer
+from screwjax.episode import FAILURES, Plan, Timing
+from screwjax.execute import _plans, _scorer, validate_action
 from screwjax.metrics import axis_angle_error_deg, line_distance
 from screwjax.reward import rank_key
 from screwjax.screw import ScrewAction
@@ -55,6 +55,22 @@ def sigma_from_uncertainty(cfg: cem.CEMConfig, unc, scale: float = 1.0) -> np.nd
     return wide.astype(np.float32)
 
 
+def candidate_plans(cfg: cem.CEMConfig, kind: str, theta_total: float, timing: Timing, init: cem.Init,
+                    eps: jax.Array, consts: tuple) -> Plan:
+    """Plans ``(P, ...)`` of the CEM candidates ``init + eps`` (``eps`` ``(P, D)``, world frame).
+
+    Every explored parameter reaches the plan: direction, point (or Plücker moment), pitch
+    (m/rad) and grasp points (m), as :func:`screwjax.cem.candidates` perturbs them.
+    ``consts``: ``(R_l (3, 3), R_r (3, 3), world_to_sim (4, 4))`` of the trial's pose, shared by
+    every candidate. Pure, so it can be jitted or traced into an epoch.
+    """
+    s, q, h, gl, gr = cem.candidates(cfg, init, eps)
+    P = eps.shape[0]  # cfg.population, or a device's share of the padded population
+    rep = lambda x: jnp.broadcast_to(x, (P,) + x.shape)
+    R_l, R_r, X = consts
+    return _plans(kind, s, q, h, gl, gr, rep(R_l), rep(R_r), rep(X), theta_total, timing)
+
+
 @functools.lru_cache(maxsize=None)
 def _epoch_fns(task: Task, instance: int, cfg: cem.CEMConfig, kind: str, backend: str, use_grasp: bool,
                mesh: Optional[Mesh] = None):
@@ -67,11 +83,7 @@ def _epoch_fns(task: Task, instance: int, cfg: cem.CEMConfig, kind: str, backend
     eng = make_engine(backend, task.model(instance), task.timing, gripper.FINGER_OPEN)
 
     def plans_of(init, eps, consts):
-        s, q, h, gl, gr = cem.candidates(cfg, init, eps)
-        P = eps.shape[0]  # cfg.population, or a device's share of the padded population
-        rep = lambda x: jnp.broadcast_to(x, (P,) + x.shape)
-        R_l, R_r, X = consts
-        return _plans(kind, s, q, gl, gr, rep(R_l), rep(R_r), rep(X), float(task.theta_total), task.timing)
+        return candidate_plans(cfg, kind, float(task.theta_total), task.timing, init, eps, consts)
 
     ask = jax.jit(lambda st: cem.ask(cfg, st))
     plans = jax.jit(plans_of)
@@ -118,11 +130,16 @@ def run_trial(task: Task, init: ScrewAction, pose: Pose, cfg: cem.CEMConfig, key
     ``sigma0``: initial spreads ``(D,)`` (default ``cfg.sigma0()``), e.g.
     :func:`sigma_from_uncertainty`; not compiled in, so trials share one compile.
     ``relabel``: diagnostics only, C engine only: ``(eps (P, D), signals) -> signals`` that
-    CEM ranks by instead of the sensed ones (success, history and the result still use
-    the sensed signals). ``benchmarks/ranking_bound.py`` uses it for oracle rankings; the
-    method itself never passes it.
+    CEM ranks by instead of the sensed ones. Success and the history still use the sensed
+    signals; a failed trial's final axis is the best of CEM's archive, so of the relabelled
+    ranking. ``benchmarks/ranking_bound.py`` uses it for oracle rankings; the method itself
+    never passes it.
+
+    Raises ``ValueError`` before anything compiles for an invalid ``cfg`` or an ``init`` with a
+    non-finite or zero-length axis, a non-finite pitch or a grasp outside the workspace.
     """
     cfg.validate()
+    validate_action(init, "init")
     backend = resolve_backend(backend)
     if isinstance(mesh, int):
         mesh = shard.make_mesh(mesh)

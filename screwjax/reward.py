@@ -134,6 +134,11 @@ def episode_signals(trace: Array, finite: Array, lay: SensorLayout, th: Threshol
     nan_r = ~finite | ~jnp.all(jnp.isfinite(trace), -1)
     safe = jnp.where(nan_r[:, None], 0.0, trace)
     w = wrench_norm(safe, lay, tare)
+    # A finite reading too large to square in float32 (diverging MJX physics: MuJoCo C resets
+    # such a state, MJX does not) is as diverged as a NaN, and its inf must not reach the means.
+    w_bad = ~jnp.isfinite(w)
+    nan_r = nan_r | w_bad
+    w = jnp.where(w_bad, 0.0, w)
     manip = wp >= 0
 
     high_r = manip & (w > th.high_force)

@@ -113,7 +113,8 @@ class Task:
         return dict(self.instances[instance])
 
     def xml(self, instance: int = 0) -> str:
-        """The whole scene's MJCF (table, both hands, the object at the origin, solver caps)."""
+        """The whole scene's MJCF (table, both hands, the object base at
+        ``screwjax.episode.SIM_OBJECT_POS``, solver caps)."""
         parts = self.object_parts(self.params(instance))
         return gripper.scene_xml(self.name, parts.body, parts.pairs, parts.equality, parts.sensors,
                                  solver=self.solver_caps)
@@ -218,5 +219,6 @@ def transform_action(a: ScrewAction, T: np.ndarray) -> ScrewAction:
     T = np.asarray(T, np.float64)
     R, p = T[:3, :3], T[:3, 3]
     f = lambda x: jnp.asarray(R @ np.asarray(x, np.float64) + p, jnp.float32)
+    lt = None if a.left_traj is None else jnp.asarray(T @ np.asarray(a.left_traj, np.float64), jnp.float32)
     return ScrewAction(g_l=f(a.g_l), g_r=f(a.g_r), s_hat=jnp.asarray(R @ np.asarray(a.s_hat), jnp.float32),
-                       q=f(a.q), h=a.h, kind=a.kind)
+                       q=f(a.q), h=a.h, kind=a.kind, left_traj=lt)

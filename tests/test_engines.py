@@ -96,6 +96,18 @@ def test_mjx_matches_c_all(name):
     check_engines_agree(name)
 
 
+def test_mjx_calls_a_state_diverged_where_mujoco_c_does():
+    from screwjax.engines import MAX_STATE_VALUE, state_is_sane
+    z = np.zeros(3, np.float32)
+    assert bool(state_is_sane(z, z, z))
+    assert bool(state_is_sane(z + 0.9 * MAX_STATE_VALUE, z, z))
+    for bad in (np.inf, np.nan, 2 * MAX_STATE_VALUE, -2 * MAX_STATE_VALUE):
+        x = z.copy()
+        x[1] = bad
+        assert not bool(state_is_sane(x, z, z)) and not bool(state_is_sane(z, x, z))
+        assert not bool(state_is_sane(z, z, x))
+
+
 def test_c_divergence_is_cut_and_its_warning_counted():
     """MuJoCo C resets a diverging simulation (time back to 0) and warns: the engine's mask
     ends the rollout there, and the warning is counted, not printed."""

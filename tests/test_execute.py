@@ -89,8 +89,41 @@ def test_bad_input_is_refused():
         validate_action(ScrewAction(t.g_l, jnp.array([5.0, 0, 0.2]), t.s_hat, t.q, kind="revolute"))
     with pytest.raises(ValueError, match="unknown screw kind"):
         validate_action(ScrewAction(t.g_l, t.g_r, t.s_hat, t.q, kind="helical"))
+    with pytest.raises(ValueError, match="pitch h must be finite"):
+        validate_action(t.replace(h=jnp.asarray(jnp.nan)))
+    with pytest.raises(ValueError, match="left_traj must be finite"):
+        validate_action(t.replace(left_traj=jnp.full((K, 4, 4), jnp.nan)))
+    with pytest.raises(ValueError, match=r"left_traj must be finite \(K, 4, 4\) world poses, got shape \(20, 3\)"):
+        validate_action(t.replace(left_traj=jnp.zeros((K, 3))))
     with pytest.raises(ValueError, match="accepted: open_bottle"):
         get_task("open_door")
+
+
+def test_a_left_hand_trajectory_reaches_the_plan_in_any_frame():
+    from screwjax.execute import make_plans
+    from tasks.base import transform_action
+    task = get_task("open_bottle")
+    pose = task.sample_pose(np.random.default_rng(4))
+    t = task.true_action(pose)
+    still = make_plans(task, t, [pose])
+    TL = np.asarray(still.left_wp[0, 0], np.float64)  # sim frame; world_to_sim maps the world here
+    from tasks.base import world_to_sim
+    X = np.asarray(world_to_sim(pose), np.float64)
+    lift = np.tile(np.linalg.inv(X) @ TL, (K, 1, 1))
+    lift[:, 2, 3] += np.linspace(0.0, 0.05, K)  # the left hand rises 5 cm while the right turns
+    moved = make_plans(task, t.replace(left_traj=jnp.asarray(lift, jnp.float32)), [pose])
+    np.testing.assert_allclose(np.asarray(moved.left_wp[0, 1:, 2, 3] - still.left_wp[0, 1:, 2, 3]),
+                               np.linspace(0.0, 0.05, K), atol=1e-5)
+    # The right hand follows the left: the same screw motion, relative to the moving left hand.
+    rel = lambda P: np.linalg.inv(np.asarray(P.left_wp[0, 1:])) @ np.asarray(P.right_wp[0, 1:])
+    np.testing.assert_allclose(rel(moved), rel(still), atol=1e-5)
+    with pytest.raises(ValueError, match=r"\(\.\.\., 20, 4, 4\)"):
+        make_plans(task, t.replace(left_traj=jnp.asarray(lift[:5])), [pose])
+    # Expressing the action in another frame carries the trajectory with it.
+    T = np.eye(4)
+    T[:3, 3] = [0.1, -0.2, 0.0]
+    a2 = transform_action(t.replace(left_traj=jnp.asarray(lift, jnp.float32)), T)
+    np.testing.assert_allclose(np.asarray(a2.left_traj)[:, :3, 3], lift[:, :3, 3] + T[:3, 3], atol=1e-6)
 
 
 @pytest.fixture(scope="module")

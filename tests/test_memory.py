@@ -161,6 +161,15 @@ def test_c_refuses_a_batch_before_its_controls(one_gib, big_plans):
     with pytest.raises(memory.TooLargeForDevice, match="10,000,000 rollouts at once.*more than the host's") as e:
         eng.rollout(big)
     assert e.value.where == "cpu"  # MuJoCo C's trace lives on the host
+    # What it counts a rollout covers what rollout() holds for the whole batch: the control
+    # sequences in float32 and float64, the float64 sensor records and their float32 trace.
+    import re
+    counted = float(re.search(r"plans, controls and recorded sensors, ([0-9.]+) KiB each", str(e.value)).group(1))
+    pose = task.sample_pose(np.random.default_rng(1))
+    qpos, ctrl = eng.controls(make_plans(task, task.true_action(pose), [pose]))
+    m = task.model(0)
+    held = 1.5 * (ctrl.nbytes + qpos.nbytes) + task.timing.nrecord * m.nsensordata * (8 + 4)
+    assert counted * 1024 >= held > 10 * task.timing.nrecord * (4 * m.nsensordata + 1)
 
 
 def test_finetune_stops_a_population_beyond_the_device_before_compiling(one_gib, tmp_path, capsys):

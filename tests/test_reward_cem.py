@@ -26,6 +26,8 @@ def test_timing_layout():
     assert list(wp[:4]) == [-1, -1, -1, -1] and list(wp[4:]) == [0, 0, 1, 1, 2, 2, 3, 3]
     with pytest.raises(ValueError, match="multiple of record_every"):
         Timing(approach=7, record_every=5)
+    with pytest.raises(ValueError, match="Timing.approach must be an integer number of physics steps, got 45.0"):
+        Timing(approach=45.0)
 
 
 def test_success_and_failures():
@@ -56,6 +58,20 @@ def test_a_nan_record_does_not_hide_an_earlier_low_force_stop():
     lo[11, 2] = np.nan  # a non-finite reading in a record the engine flagged finite
     s = score(lo)
     assert s.failure == FAIL_LOW and s.waypoints == 2
+
+
+def test_a_wrench_too_large_for_float32_counts_as_diverged():
+    # Waypoint 1 (records 6-7) is in free air: a low-force stop at record 7.
+    base = np.where((np.arange(12) >= 6) & (np.arange(12) < 8), 0.1, 5.0) * (np.arange(12) >= 4)
+    assert score(trace(base)).failure == FAIL_LOW
+    late = base.copy()
+    late[11] = 1e20  # finite, but its square overflows float32
+    s = score(trace(late))
+    assert s.failure == FAIL_LOW and s.waypoints == 1 and not s.success and np.isfinite(s.mean_wrench)
+    early = np.full(12, 5.0) * (np.arange(12) >= 4)
+    early[9] = 1e20
+    s = score(trace(early))
+    assert s.failure == FAIL_NAN and s.waypoints == 2 and not s.success and np.isinf(s.mean_wrench)
 
 
 def test_rank_key_ties_and_nan():
@@ -187,3 +203,30 @@ def test_candidates_plucker_matches_q():
         # Same line: q differs only along s.
         d = np.asarray(q[0] - init.q)
         np.testing.assert_allclose(d - d.dot(s[0]) * np.asarray(s[0]), 0.0, atol=1e-6)
+
+
+def test_every_explored_parameter_reaches_the_plan():
+    from screwjax.execute import make_plans
+    from screwjax.finetune import candidate_plans
+    from tasks import get_task
+    from tasks.base import Pose, world_to_sim
+
+    task, pose = get_task("open_bottle"), Pose()
+    true = task.true_action(pose)
+    init = cem.Init.of(true)
+    R_l, R_r = task.grasp_rotations(pose)
+    consts = tuple(jnp.asarray(x, jnp.float32) for x in (R_l, R_r, world_to_sim(pose)))
+    cfg = cem.CEMConfig(population=3, elites=1, explore_pitch=True, explore_grasp=True)
+    eps = np.zeros((3, cfg.dim), np.float32)
+    eps[1, 6] = 0.01  # pitch, m/rad
+    eps[2, 7] = 0.005  # left grasp x, m
+    plans = candidate_plans(cfg, task.kind, float(task.theta_total), task.timing, init, jnp.asarray(eps), consts)
+    moved = lambda i, f: float(jnp.max(jnp.abs(getattr(plans, f)[i] - getattr(plans, f)[0])))
+    # A pitch of 0.01 m/rad over the cap's turn moves the right hand along the axis, not the left.
+    assert moved(1, "right_wp") == pytest.approx(0.01 * task.theta_total, rel=1e-3)
+    assert moved(1, "left_wp") == 0.0 and moved(1, "right_wp") > 0
+    assert moved(2, "left_wp") == pytest.approx(0.005, rel=1e-3)
+    # The same pitch given with the action (scripts/rollout.py's path) makes the same plan.
+    pitched = true.replace(h=jnp.asarray(0.01, jnp.float32))
+    one = make_plans(task, jax.tree.map(lambda x: jnp.asarray(x)[None], pitched), [pose])
+    np.testing.assert_allclose(np.asarray(one.right_wp[0]), np.asarray(plans.right_wp[1]), atol=1e-6)
