@@ -60,6 +60,33 @@ def require(parser, args, **rules: str) -> None:
             parser.error(f"--{name.replace('_', '-')} must be {what} {text}, got {v}")
 
 
+# CEMConfig fields -> the flags that set them, for CEMConfig.validate()'s messages.
+CEM_FLAGS = {"population": "--population", "elites": "--elites", "epochs": "--epochs", "sigma_s": "--sigma-s",
+             "sigma_q": "--sigma-q", "elite_pool": "--elite-pool", "param": "--param"}
+
+
+def require_cem_config(parser, build):
+    """``build()``, a validated :class:`screwjax.cem.CEMConfig`, or ``parser.error`` naming the
+    flag whose value ``CEMConfig.validate`` refused (before anything compiles)."""
+    try:
+        return build()
+    except ValueError as e:
+        name = str(e).split()[0]
+        flag = CEM_FLAGS.get(name)
+        parser.error(f"{flag}{str(e)[len(name):]}" if flag else f"CEM settings: {e}")
+
+
+# jax.random.PRNGKey takes 32 bits: a larger seed aliases a smaller one (2**32 is 0) or overflows.
+SEED_RANGE = "0..4294967295"
+
+
+def holds_checkpoints(folder) -> bool:
+    """Whether ``folder`` holds orbax checkpoints (step-numbered subfolders), as a training run
+    leaves them; a new run must not mistake them for its own (orbax skips a save whose step exists)."""
+    folder = pathlib.Path(folder)
+    return folder.is_dir() and any(d.name.isdigit() for d in folder.iterdir())
+
+
 def require_writable(parser, args, **kinds: str) -> None:
     """Refuse an output path that could not be written, with ``parser.error`` (exit 2) before
     any work starts, rather than a traceback when the results are written at the end of a run.
@@ -105,7 +132,8 @@ def number_list(parser, flag: str, values, typ: type = float, minimum: float = 0
     import math
     text = " ".join(values) if isinstance(values, (list, tuple)) else str(values)
     kind = "integers" if typ is int else "numbers"
-    span = f"in {minimum:g}..{maximum:g}" if math.isfinite(maximum) else f">= {minimum:g}"
+    fmt = (lambda x: str(int(x))) if typ is int else (lambda x: f"{x:g}")
+    span = f"in {fmt(minimum)}..{fmt(maximum)}" if math.isfinite(maximum) else f">= {fmt(minimum)}"
     hint = f"{flag}: expected a comma-separated list of {kind} {span}"
     try:
         v = [typ(x) for x in text.replace(",", " ").split()]
@@ -135,7 +163,7 @@ GRID_OUT_OF_MEMORY_HINT = "lower --directions, or give fewer --angles-deg / --of
 def grid_args(parser, args) -> tuple[list[float], list[float]]:
     """The tilts (deg) and shifts (cm) of :func:`add_grid_args`, checked (``parser.error``), and
     its ``--seed``."""
-    require(parser, args, directions=">= 1", seed=">= 0")
+    require(parser, args, directions=">= 1", seed=SEED_RANGE)
     # A tilt past 180 deg would wrap round to a smaller one; a shift past 1 m leaves any scene.
     return (number_list(parser, "--angles-deg", args.angles_deg, maximum=180.0),
             number_list(parser, "--offsets-cm", args.offsets_cm, maximum=100.0))

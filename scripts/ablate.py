@@ -28,8 +28,8 @@ import pathlib
 import sys
 import time
 
-from screwjax.cli import (add_budget_args, budget_args, device_info, exits_on_out_of_memory, note_backend, require,
-                          require_writable, setup_jax, task_names, write_json)
+from screwjax.cli import (SEED_RANGE, add_budget_args, budget_args, device_info, exits_on_out_of_memory, note_backend,
+                          require, require_writable, setup_jax, task_names, write_json)
 
 # The paper's numbers (Tables III and IV): (success, episodes, dense metric in %; None = not reported).
 PAPER = {
@@ -77,7 +77,7 @@ def parse(argv=None):
     if not any(t in TABLE_TASKS[tb] for tb in a.tables for t in a.tasks):
         p.error(f"--tasks {','.join(a.tasks)}: none is used by table(s) {','.join(a.tables)} "
                 f"(III: {', '.join(TABLE_TASKS['III'])}; IV: {', '.join(TABLE_TASKS['IV'])})")
-    require(p, a, seeds=">= 1", seed0=">= 0", axis_noise_deg=">= 0", axis_noise_cm=">= 0")
+    require(p, a, seeds=">= 1", seed0=SEED_RANGE, axis_noise_deg="0..180", axis_noise_cm="0..100")
     budget_args(p, a)
     require_writable(p, a, out="dir")
     a.out = pathlib.Path(a.out)

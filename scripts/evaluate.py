@@ -29,8 +29,8 @@ sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))  # scripts/train.
 
 import numpy as np  # noqa: E402
 
-from screwjax.cli import (add_camera_args, add_precision_arg, add_tta_arg, exits_on_out_of_memory, require,  # noqa: E402
-                          require_writable, set_precision)
+from screwjax.cli import (SEED_RANGE, add_camera_args, add_precision_arg, add_tta_arg,  # noqa: E402
+                          exits_on_out_of_memory, require, require_writable, set_precision)
 
 
 def label_at_poses(label_object_frame: dict, poses) -> tuple[np.ndarray, np.ndarray]:
@@ -136,7 +136,7 @@ def main(argv=None) -> int:
     add_precision_arg(p)
     args = p.parse_args(argv)
     require(p, args, poses=">= 1", points=">= 1", grasp_radius="> 0", depth_noise=">= 0", mask_bleed=">= 0",
-            seed=">= 0")
+            seed=SEED_RANGE)
     require_writable(p, args, out="file")
     # The data source before the checkpoint: a forgotten --task costs no checkpoint load.
     from train import check_data_source
@@ -215,9 +215,11 @@ def main(argv=None) -> int:
         json.dump(result, f, indent=2)
     print(json.dumps({k: v for k, v in result.items() if k != "per_instance"}))
     print_appendix_table(result, args.label or os.path.basename(os.path.normpath(args.checkpoint)))
+    iou = lambda x: "n/a" if x is None else f"{x:.2f}"  # None: the hand's class in neither prediction nor truth
     for k, v in result["per_instance"].items():
         print(f"  {k:12s} {v['axis_error_deg']:6.2f} deg {v['axis_error_cm']:6.2f} cm  offset {v['offset_cm']:6.2f} cm"
-              + (f"  IoU L/R {v['contacts']['iou_left']:.2f} / {v['contacts']['iou_right']:.2f}" if "contacts" in v else "")
+              + (f"  IoU L/R {iou(v['contacts']['iou_left'])} / {iou(v['contacts']['iou_right'])}"
+                 if "contacts" in v else "")
               + (f"  (no tta: {v['no_tta']['axis_error_deg']:.2f} deg {v['no_tta']['axis_error_cm']:.2f} cm)"
                  if "no_tta" in v else ""))
     if "label_vs_truth" in result:

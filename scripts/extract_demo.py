@@ -129,8 +129,8 @@ def main(argv=None) -> int:
                          "parallel to itself onto the object's surface; screwjax.video.pipeline.axis_onto_object)")
     ap.add_argument("--png", default="demo.png", help="name of the picture written in --out (default demo.png)")
     args = ap.parse_args(argv)
-    from screwjax.cli import require, require_writable
-    require(ap, args, seed=">= 0")
+    from screwjax.cli import SEED_RANGE, require, require_writable
+    require(ap, args, seed=SEED_RANGE)
     require_writable(ap, args, out="dir")
     args.out = Path(args.out)
     check_png(ap, args)

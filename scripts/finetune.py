@@ -21,9 +21,9 @@ import pathlib
 import sys
 import time
 
-from screwjax.cli import (add_budget_args, add_cem_search_args, add_tta_arg, budget_args, device_info,
-                          exits_on_out_of_memory, note_backend, require, require_writable, start_distributed,
-                          task_names, write_json)
+from screwjax.cli import (SEED_RANGE, add_budget_args, add_cem_search_args, add_tta_arg, budget_args, device_info,
+                          exits_on_out_of_memory, note_backend, require, require_cem_config, require_writable,
+                          start_distributed, task_names, write_json)
 
 
 def parse(argv=None):
@@ -75,7 +75,7 @@ def parse(argv=None):
     _check_init_flags(p, a)
     require(p, a, trials=">= 1", devices=">= 1", sigma_s=">= 0",
             sigma_q=">= 0", init_noise_deg="0..180", init_noise_cm="0..100", demo_sigma_scale="> 0",
-            instance=">= 0", seed=">= 0")
+            instance=">= 0", seed=SEED_RANGE)
     require(p, a, demo_sigma_scale="0..100")  # > 0 above; a scale past 100 only means a typo
     require_writable(p, a, out="dir")
     if a.init == "model":
@@ -85,18 +85,10 @@ def parse(argv=None):
         problem = checkpoint_problem(a.checkpoint)
         if problem:
             p.error(f"--checkpoint {a.checkpoint}: {problem}")
-    try:  # the CEM settings' own bounds (screwjax.cem.CEMConfig.validate), before anything compiles
-        cem_config(a)
-    except ValueError as e:
-        name = str(e).split()[0]
-        flag = _CEM_FLAGS.get(name)
-        p.error(f"{flag}{str(e)[len(name):]}" if flag else f"CEM settings: {e}")
+    require_cem_config(p, lambda: cem_config(a))  # the CEM settings' own bounds, before anything compiles
     return p, a
 
 
-# CEMConfig fields -> the flags that set them, for CEMConfig.validate()'s messages.
-_CEM_FLAGS = {"population": "--population", "elites": "--elites", "epochs": "--epochs", "sigma_s": "--sigma-s",
-              "sigma_q": "--sigma-q", "elite_pool": "--elite-pool", "param": "--param"}
 # Flags of one --init source only: (attribute, flag, the --init it belongs to, its default).
 _INIT_FLAGS = (("init_noise_deg", "--init-noise-deg", "gt", 10.0), ("init_noise_cm", "--init-noise-cm", "gt", 2.0),
                ("demo_noise_level", "--demo-noise-level", "demo", 3), ("demo_sigma", "--demo-sigma", "demo", "fit"),
@@ -106,15 +98,16 @@ _INIT_FLAGS = (("init_noise_deg", "--init-noise-deg", "gt", 10.0), ("init_noise_
 
 def _check_init_flags(p, a) -> None:
     """Refuse a flag of another --init source than the chosen one (it would be silently
-    ignored); then give the unset ones their documented defaults."""
+    ignored); then give the chosen source's unset flags their documented defaults. The other
+    sources' stay None, so finetune.json's config records only what the run used."""
     for attr, flag, init, default in _INIT_FLAGS:
         if getattr(a, attr) is not None and a.init != init:
             p.error(f"{flag} applies to --init {init} only, not to --init {a.init}; drop it or use --init {init}")
     if a.demo_sigma_scale is not None and a.demo_sigma == "fixed":
         p.error("--demo-sigma-scale applies to --demo-sigma fit only; --demo-sigma fixed always uses "
                 "--sigma-s/--sigma-q")
-    for attr, _, _, default in _INIT_FLAGS:
-        if getattr(a, attr) is None:
+    for attr, _, init, default in _INIT_FLAGS:
+        if getattr(a, attr) is None and a.init == init:
             setattr(a, attr, default)
 
 

@@ -35,7 +35,7 @@ if str(ROOT) not in sys.path:
     sys.path.insert(0, str(ROOT))
 
 import screwjax.render  # noqa: E402,F401  (chooses MUJOCO_GL before mujoco is imported)
-from screwjax.cli import (exits_on_out_of_memory, note_backend, require, require_writable,  # noqa: E402
+from screwjax.cli import (SEED_RANGE, exits_on_out_of_memory, note_backend, require, require_writable,  # noqa: E402
                           setup_jax, task_names, write_json)
 
 
@@ -145,7 +145,7 @@ def _check_args(a, p):
                              (a.video, "--video", (".mp4", ".gif"))):
         if suffix is not None and suffix.suffix.lower() not in ok:
             p.error(f"{flag}: expected a file ending in {' or '.join(ok)}, got {str(suffix)!r}")
-    require(p, a, perturb_deg=">= 0", perturb_cm=">= 0", seed=">= 0")
+    require(p, a, perturb_deg=">= 0", perturb_cm=">= 0", seed=SEED_RANGE)
     # A tilt past 180 deg would wrap round to a smaller one; a shift past 1 m leaves any scene.
     require(p, a, perturb_deg="0..180", perturb_cm="0..100")
     require_writable(p, a, out="file", plot="file", video="file")
@@ -184,19 +184,26 @@ def run(a, p):
     import jax
     import jax.numpy as jnp
     import numpy as np
-    from screwjax.execute import make_plans, rollout_plans, score, signals_to_records, validate_action
+    from screwjax.execute import (check_batch_memory, make_plans, rollout_plans, score, signals_to_records,
+                                  validate_action)
     from screwjax.finetune import axis_errors
     from screwjax.screw import ScrewAction
     from tasks import get_task
 
     task = get_task(a.task)
+    try:
+        task.params(a.instance)
+    except ValueError as e:
+        p.error(f"--instance: {e}")
+    # A batch beyond the memory stops here, before its actions are built one by one on the host.
+    backend = note_backend(a.backend)
+    check_batch_memory(task, a.batch, a.instance, backend)
     poses, actions = build_actions(a, task, p)
     for i, act in enumerate(actions):
         try:
             validate_action(jax.tree.map(np.asarray, act), name=f"rollout {i}")
         except ValueError as e:
             p.error(str(e))
-    backend = note_backend(a.backend)
     batch = ScrewAction(**{k: jnp.stack([jnp.asarray(getattr(x, k), jnp.float32) for x in actions])
                            for k in ("g_l", "g_r", "s_hat", "q")},
                         h=jnp.stack([jnp.asarray(x.h, jnp.float32) for x in actions]), kind=actions[0].kind)
@@ -289,6 +296,11 @@ def main(argv=None) -> dict:
     p = parser()
     a = p.parse_args(argv)
     _check_args(a, p)
+    if a.video is not None:  # before the rollouts, not after them and the JSON
+        from screwjax.render import gl_available
+        ok, why = gl_available()
+        if not ok:
+            p.error(f"--video: {why}")
     setup_jax()
     res, task, trace, sig, actions, poses = run(a, p)
     if not a.quiet:

@@ -44,9 +44,9 @@ import traceback
 from types import SimpleNamespace
 from typing import Any, Optional
 
-from screwjax.cli import (add_cem_search_args, device_info, exits_on_out_of_memory, note_backend, number_list,
-                          read_json_object, require, require_elites, require_writable, start_distributed,
-                          task_names, write_json)
+from screwjax.cli import (SEED_RANGE, add_cem_search_args, device_info, exits_on_out_of_memory, note_backend,
+                          number_list, read_json_object, require, require_cem_config, require_elites,
+                          require_writable, start_distributed, task_names, write_json)
 
 _HERE = pathlib.Path(__file__).resolve().parent
 SUMMARY_FIELDS = ("task", "noise_level", "population", "trials", "successes", "success_rate",
@@ -73,8 +73,9 @@ def parse(argv: Optional[list[str]] = None) -> tuple[argparse.ArgumentParser, ar
     p.add_argument("--demo-sigma", choices=["fit", "fixed"], default="fit",
                    help="first CEM spreads: widened to the demo fit's axis uncertainty (fit, default) "
                         "or --sigma-s/--sigma-q (fixed); see scripts/finetune.py")
-    p.add_argument("--demo-sigma-scale", type=float, default=2.0,
-                   help="--demo-sigma fit: spreads = this many bootstrap standard deviations")
+    p.add_argument("--demo-sigma-scale", type=float, default=None,
+                   help="--demo-sigma fit only: spreads = this many bootstrap standard deviations, in (0, 100] "
+                        "(default 2)")
     p.add_argument("--backend", choices=["auto", "mjx", "c"], default="auto",
                    help="auto: MJX on a GPU/TPU, MuJoCo C on a CPU")
     p.add_argument("--devices", type=int, default=None,
@@ -92,14 +93,29 @@ def parse(argv: Optional[list[str]] = None) -> tuple[argparse.ArgumentParser, ar
     a = p.parse_args(argv)
     a.tasks = task_names(p, a.tasks)
     a.noise_levels = number_list(p, "--noise-levels", a.noise_levels, int, maximum=5)
-    a.seeds = number_list(p, "--seeds", a.seeds, int)
+    low, high = (int(x) for x in SEED_RANGE.split(".."))
+    a.seeds = number_list(p, "--seeds", a.seeds, int, minimum=low, maximum=high)
     a.populations = number_list(p, "--populations", a.populations, int, minimum=1)
     require(p, a, epochs=">= 1", devices=">= 1", demo_sigma_scale="> 0", sigma_s=">= 0", sigma_q=">= 0",
             instance=">= 0")
+    require(p, a, demo_sigma_scale="0..100")  # > 0 above; a scale past 100 only means a typo
+    if a.demo_sigma_scale is not None and a.demo_sigma == "fixed":
+        p.error("--demo-sigma-scale applies to --demo-sigma fit only; --demo-sigma fixed always uses "
+                "--sigma-s/--sigma-q")
+    a.demo_sigma_scale = 2.0 if a.demo_sigma_scale is None else a.demo_sigma_scale
     require_elites(p, a.elites, min(a.populations), "the smallest population")
+    for population in a.populations:  # the CEM settings' own bounds, before any cell starts
+        require_cem_config(p, lambda: cell_config(a, population))
     require_writable(p, a, out="dir")
     a.out = pathlib.Path(a.out)
     return p, a
+
+
+def cell_config(a: argparse.Namespace, population: int):
+    """The validated :class:`screwjax.cem.CEMConfig` of a cell with ``population`` episodes an epoch."""
+    from screwjax import cem
+    return cem.CEMConfig(population=population, elites=elites_for(population, a.elites), epochs=a.epochs,
+                         sigma_s=a.sigma_s, sigma_q=a.sigma_q, elite_pool=a.elite_pool, param=a.param).validate()
 
 
 def elites_for(population: int, elites: Optional[int]) -> int:
@@ -130,7 +146,6 @@ def run_cell(task_name: str, level: int, seed: int, population: int, a: argparse
     """
     import jax
     import numpy as np
-    from screwjax import cem
     from screwjax.finetune import axis_errors, run_trial
     from tasks import TASKS, get_task
 
@@ -142,8 +157,7 @@ def run_cell(task_name: str, level: int, seed: int, population: int, a: argparse
     ft = _finetune_script()
     init, unc = ft.initial_action(task, pose, init_args, np.random.default_rng([seed, ti, level]))
     ang0, cm0 = axis_errors(task, init.s_hat, init.q, pose, a.instance)
-    cfg = cem.CEMConfig(population=population, elites=elites_for(population, a.elites), epochs=a.epochs,
-                        sigma_s=a.sigma_s, sigma_q=a.sigma_q, elite_pool=a.elite_pool, param=a.param).validate()
+    cfg = cell_config(a, population)
     key = jax.random.fold_in(jax.random.PRNGKey(seed), 16 * ti + level)
     sigma0 = ft.initial_sigma(cfg, unc, init_args)
     t0 = time.perf_counter()
@@ -389,7 +403,7 @@ def main(argv: Optional[list[str]] = None) -> Optional[dict]:
         print(f"\n{len(errors)} cell(s) raised an error and are left out of the table: "
               + ", ".join(e["cell"] for e in errors) + f" (details in {cell_dir}/*.error.json)")
     print(f"\nwrote {a.out / 'sweep.csv'}, {a.out / 'sweep.json'}")
-    if not a.no_plot:
+    if not a.no_plot and rows:  # no cell finished (all failed): nothing to draw
         print(f"wrote {plot(rows, a.out / 'sweep.png')}")
     return out
 

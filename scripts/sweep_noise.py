@@ -291,8 +291,8 @@ def main(argv: list[str] | None = None) -> dict:
         ap.error("--trajectories must be >= 1")
     if args.frames < 3:
         ap.error("--frames must be >= 3")
-    from screwjax.cli import require, require_writable
-    require(ap, args, seed=">= 0")
+    from screwjax.cli import SEED_RANGE, require, require_writable
+    require(ap, args, seed=SEED_RANGE)
     require_writable(ap, args, out="dir")
     args.out.mkdir(parents=True, exist_ok=True)
     out = run_sweep(args.trajectories, args.seed, args.frames, progress=not args.no_progress)

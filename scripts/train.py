@@ -23,8 +23,9 @@ sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), ".."
 
 import numpy as np  # noqa: E402
 
-from screwjax.cli import (add_camera_args, add_precision_arg, add_pretrained_args, check_pretrained,  # noqa: E402
-                          exits_on_out_of_memory, require, require_writable, set_precision, task_names)
+from screwjax.cli import (SEED_RANGE, add_camera_args, add_precision_arg, add_pretrained_args, check_pretrained,  # noqa: E402
+                          exits_on_out_of_memory, holds_checkpoints, require, require_writable, set_precision,
+                          task_names)
 
 
 DEMO_HINT = "the output folder of scripts/extract_demo.py, holding cloud.npy and screw_action.json"
@@ -191,12 +192,39 @@ def check_data_source(p, args, pretrain: bool = False):
         p.error(f"--demo-dir {args.demo_dir}: {e}")
 
 
+# Flags only one way of training reads: (attribute, flag, who reads it, default).
+MODE_FLAGS = (("nets", "--nets", "training on a data source", "regression,segmentation"),
+              ("loss", "--loss", "training on a data source", "mse"),
+              ("demo_noise_level", "--demo-noise-level", "--task", 3),
+              ("pretrain_data", "--pretrain-data", "--pretrain", "primitives"),
+              ("pretrain_views", "--pretrain-views", "--pretrain --pretrain-data tasks", 32),
+              ("pretrain_holdout", "--pretrain-holdout", "--pretrain --pretrain-data tasks", "open_bottle"))
+
+
+def check_mode_flags(p, args) -> None:
+    """Refuse a flag that this way of training would silently ignore (``--loss`` with
+    ``--pretrain``, ``--pretrain-views`` without ``--pretrain-data tasks``, ...); then give the
+    unset ones their defaults, and check ``--pretrain-holdout`` against the tasks."""
+    pretrain, data = getattr(args, "pretrain", False), getattr(args, "pretrain_data", None) or "primitives"
+    reads = {"training on a data source": not pretrain, "--task": args.task is not None, "--pretrain": pretrain,
+             "--pretrain --pretrain-data tasks": pretrain and data == "tasks"}
+    for attr, flag, who, default in MODE_FLAGS:
+        if getattr(args, attr) is not None and not reads[who]:
+            p.error(f"{flag} applies to {who} only; drop it")
+        if getattr(args, attr) is None:
+            setattr(args, attr, default)
+    from tasks import TASKS
+    if args.pretrain_holdout != "none" and args.pretrain_holdout not in TASKS:
+        p.error(f"--pretrain-holdout {args.pretrain_holdout!r}: not a task ({', '.join(TASKS)}) or 'none'")
+
+
 def check_args(p, args) -> list[str]:
     """Refuse (``parser.error``, exit 2) what main would otherwise trip on or silently ignore,
     before any import of the nets or any compile: a bad data source (:func:`check_data_source`),
     an empty or unknown ``--nets`` list, a ``--demo-dir`` cloud smaller than ``--points`` or
     without contact labels for a segmentation net. Returns the nets."""
     ex = check_data_source(p, args, args.pretrain)
+    check_mode_flags(p, args)
     nets = list(dict.fromkeys(n.strip() for n in args.nets.split(",") if n.strip()))
     if not nets:
         p.error(f"--nets: give at least one net, comma-separated; accepted: {', '.join(NETS)}, got {args.nets!r}")
@@ -315,12 +343,12 @@ def main(argv=None) -> int:
     p.add_argument("--pretrain", action="store_true",
                    help="pretrain the encoder on a shape classification instead (no data source; see "
                         "--pretrain-data)")
-    p.add_argument("--pretrain-data", choices=["primitives", "tasks"], default="primitives",
+    p.add_argument("--pretrain-data", choices=["primitives", "tasks"], default=None,
                    help="--pretrain: five procedural primitives generated every step (default), or depth-camera "
                         "views of the task suite's objects, classified by task")
-    p.add_argument("--pretrain-views", type=int, default=32,
+    p.add_argument("--pretrain-views", type=int, default=None,
                    help="--pretrain-data tasks: random poses per object (default 32; as many again held out)")
-    p.add_argument("--pretrain-holdout", default="open_bottle",
+    p.add_argument("--pretrain-holdout", default=None,
                    help="--pretrain-data tasks: this task's unseen instances stay out of pretraining "
                         "(default open_bottle, the one evaluated on unseen instances; 'none': use all)")
     p.add_argument("--out", required=True,
@@ -330,11 +358,12 @@ def main(argv=None) -> int:
     p.add_argument("--seed", type=int, default=0,
                    help="seeds the weights, the batches and, with --task, the demo's pose and noise (default 0)")
     p.add_argument("--resume", action="store_true", help="continue the checkpoints in --out")
-    p.add_argument("--loss", choices=["mse", "geometric"], default="mse",
+    p.add_argument("--loss", choices=["mse", "geometric"], default=None,
                    help="mse: the paper's MSE on (s_hat, q); geometric: sign-invariant direction + "
                         "point-to-line distance (default mse)")
     add_pretrained_args(p)
-    p.add_argument("--nets", default="regression,segmentation", help="comma list: regression,segmentation")
+    p.add_argument("--nets", default=None,
+                   help="comma list: regression,segmentation (default both; not with --pretrain)")
     p.add_argument("--batch", type=int, default=16, help="clouds per step, each freshly augmented (default 16)")
     p.add_argument("--points", type=int, default=2048, help="points per cloud (default 2048, the paper's)")
     p.add_argument("--steps-per-call", type=int, default=100, help="training steps per jit call (lax.scan)")
@@ -342,8 +371,9 @@ def main(argv=None) -> int:
     p.add_argument("--lr", type=float, default=1e-3, help="Adam learning rate (default 1e-3)")
     p.add_argument("--lr-halve-every", type=int, default=500, help="halve the learning rate every N steps (default 500)")
     p.add_argument("--width-scale", type=float, default=1.0, help="shrink all layer widths (CPU runs)")
-    p.add_argument("--demo-noise-level", type=int, default=3, choices=[0, 1, 2, 3, 4, 5],
-                   help="--task: noise level of the simulated human demo (paper levels 1-5)")
+    p.add_argument("--demo-noise-level", type=int, default=None, choices=[0, 1, 2, 3, 4, 5],
+                   help="--task only: noise level of the simulated human demo (paper levels 1-5; 0: none; "
+                        "default 3)")
     add_camera_args(p)
     p.add_argument("--grasp-radius", type=float, default=0.03, help="m, contact labels from g_l/g_r")
     p.add_argument("--no-progress", action="store_true", help="no progress bar (logs, batch jobs)")
@@ -351,7 +381,7 @@ def main(argv=None) -> int:
     args = p.parse_args(argv)
     require(p, args, steps=">= 1", batch=">= 1", points=">= 1", steps_per_call=">= 1", save_every=">= 1",
             lr="> 0", lr_halve_every=">= 1", width_scale="> 0", grasp_radius="> 0", pretrain_views=">= 1",
-            depth_noise=">= 0", mask_bleed=">= 0", seed=">= 0")
+            depth_noise=">= 0", mask_bleed=">= 0", seed=SEED_RANGE)
     require_writable(p, args, out="dir")
     nets = check_args(p, args)
     check_pretrained(p, args, args.width_scale)
@@ -376,8 +406,6 @@ def main(argv=None) -> int:
         else:
             from tasks import TASKS
             holdout = None if args.pretrain_holdout == "none" else args.pretrain_holdout
-            if holdout is not None and holdout not in TASKS:
-                raise SystemExit(f"--pretrain-holdout {holdout!r}: not a task ({', '.join(TASKS)}) or 'none'")
             cam = camera_config(args)
             clouds, classes, objects = task_suite_views(args.pretrain_views, cam, args.seed, holdout)
             # The same objects at other poses measure the accuracy.
@@ -404,7 +432,7 @@ def main(argv=None) -> int:
     for name, cfg, tcfg, pool in jobs:
         ckpt = os.path.abspath(os.path.join(args.out, name))
         tr = learn.Trainer(cfg, tcfg, pool)
-        has_ckpt = os.path.isdir(ckpt) and any(d.isdigit() for d in os.listdir(ckpt))
+        has_ckpt = holds_checkpoints(ckpt)
         if has_ckpt and not args.resume:
             raise SystemExit(f"{ckpt} already holds checkpoints: pass --resume or a new --out")
         if has_ckpt:

@@ -111,8 +111,26 @@ def test_task_names_accepts_lists_and_refuses_unknown_or_none(capsys):
     ("sweep", "parse", ["--sigma-s", "nan"], "--sigma-s"),
     ("finetune", "main", ["--instance", "9", "--out", "{tmp}"], "--instance"),
     ("sweep", "main", ["--instance", "9", "--tasks", "stir", "--out", "{tmp}"], "--instance"),
-    ("finetune", "parse", ["--seed", "-1"], "--seed must be an integer >= 0"),
-    ("rollout", "main", ["--seed", "-1"], "--seed must be an integer >= 0"),
+    ("finetune", "parse", ["--seed", "-1"], "--seed must be an integer in [0, 4294967295], got -1"),
+    ("rollout", "main", ["--seed", "-1"], "--seed must be an integer in [0, 4294967295], got -1"),
+    # jax.random.PRNGKey would overflow on it, not say which flag.
+    ("finetune", "parse", ["--seed", str(2 ** 63)], "--seed must be an integer in [0, 4294967295]"),
+    ("sweep", "parse", ["--seeds", "0", str(2 ** 32)], "--seeds: expected a comma-separated list of integers in "
+                                                      "0..4294967295"),
+    # CEMConfig's own bounds, before any cell runs (were one .error.json a cell).
+    ("sweep", "parse", ["--sigma-s", "100"], "--sigma-s must be a number in [0, 2], got 100.0"),
+    ("sweep", "parse", ["--demo-sigma-scale", "1e6"], "--demo-sigma-scale must be a finite number in [0, 100]"),
+    ("sweep", "parse", ["--demo-sigma", "fixed", "--demo-sigma-scale", "3"], "--demo-sigma-scale applies to"),
+    ("ablate", "parse", ["--axis-noise-cm", "1e6"], "--axis-noise-cm must be a finite number in [0, 100]"),
+    ("train", "main", ["--pretrain", "--loss", "geometric", "--out", "{tmp}"],
+     "--loss applies to training on a data source only"),
+    ("train", "main", ["--pretrain", "--nets", "segmentation", "--out", "{tmp}"], "--nets applies to"),
+    ("train", "main", ["--synthetic", "bottle", "--demo-noise-level", "2", "--out", "{tmp}"],
+     "--demo-noise-level applies to --task only"),
+    ("train", "main", ["--pretrain", "--pretrain-views", "4", "--out", "{tmp}"],
+     "--pretrain-views applies to --pretrain --pretrain-data tasks only"),
+    ("train", "main", ["--pretrain", "--pretrain-data", "tasks", "--pretrain-holdout", "foo", "--out", "{tmp}"],
+     "--pretrain-holdout 'foo': not a task"),
     ("train", "main", ["--task", "open_bottle", "--seed", "-1", "--out", "{tmp}"], "--seed"),
 ])
 def test_scripts_refuse_bad_numbers(script, call, argv, flag, tmp_path, capsys):
@@ -314,3 +332,14 @@ def test_finetune_out_of_memory_is_a_clear_exit(backend, monkeypatch, tmp_path, 
     if backend == "c":
         assert msg.split("\n")[0].endswith("GiB failed; lower --population"), msg  # (stderr follows)
     assert screwjax.cli._backend_in_use[0] is None  # the guard forgets the engine when main is done
+
+
+def test_self_improve_refuses_an_out_holding_an_earlier_runs_nets(tmp_path, capsys):
+    # orbax skips a save whose step exists: the new run would quietly predict with the old nets.
+    mod = load_script("self_improve")
+    mod.parse(["--out", str(tmp_path)])  # an empty or new folder is fine
+    (tmp_path / "M2" / "regression" / "400").mkdir(parents=True)
+    with pytest.raises(SystemExit) as e:
+        mod.parse(["--out", str(tmp_path)])
+    assert e.value.code == 2
+    assert "already holds M2's checkpoints from an earlier run" in capsys.readouterr().err

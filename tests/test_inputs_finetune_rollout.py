@@ -89,8 +89,11 @@ def test_finetune_budget_and_init_defaults(ckpts):
     assert (a.budget, a.population, a.epochs, a.elites) == ("custom", 7, 5, 3)
     a = finetune.parse([])[1]
     assert (a.budget, a.population, a.epochs, a.elites) == ("paper", 5, 5, 3)
-    assert (a.init_noise_deg, a.init_noise_cm, a.demo_noise_level, a.demo_sigma, a.demo_sigma_scale,
-            a.checkpoint, a.tta) == (10.0, 2.0, 3, "fit", 2.0, None, None)
+    flags = lambda a: (a.init_noise_deg, a.init_noise_cm, a.demo_noise_level, a.demo_sigma, a.demo_sigma_scale,
+                       a.checkpoint, a.tta)
+    # Only the chosen source's flags get defaults: finetune.json's config records what the run used.
+    assert flags(a) == (None, None, 3, "fit", 2.0, None, None)
+    assert flags(finetune.parse(["--init", "gt"])[1]) == (10.0, 2.0, None, None, None, None, None)
     a = finetune.parse(["--budget", "batched"])[1]
     assert (a.population, a.epochs, a.elites) == (256, 5, 26)
     assert finetune.parse(["--budget", "custom", "--population", "9", "--elites", "2"])[1].population == 9

@@ -403,6 +403,19 @@ def test_sweep_cell_error_is_recorded_and_retried(tmp_path, monkeypatch):
     assert not (tmp_path / "cells" / "stir__L3__s0__P5.error.json").exists()
 
 
+def test_sweep_with_every_cell_failed_still_finishes_with_a_plot_asked_for(tmp_path, monkeypatch):
+    sweep = _load_sweep()
+
+    def cell(task, level, seed, population, a, mesh=None):
+        raise ValueError("the demo fit failed")
+
+    monkeypatch.setattr(sweep, "run_cell", cell)
+    out = sweep.main(["--tasks", "stir", "--noise-levels", "1", "--populations", "5", "--epochs", "1",
+                      "--backend", "c", "--out", str(tmp_path), "--no-progress"])
+    assert out["summary"] == [] and len(out["errors"]) == 1
+    assert (tmp_path / "sweep.json").exists() and not (tmp_path / "sweep.png").exists()
+
+
 def test_sweep_help():
     r = subprocess.run([sys.executable, str(_ROOT / "scripts" / "sweep.py"), "--help"], capture_output=True,
                        text=True, cwd=_ROOT, timeout=60)
