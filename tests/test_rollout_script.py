@@ -75,6 +75,26 @@ def test_bad_input_exits_2_with_message(script, capsys, args, msg):
     assert msg in err and "Traceback" not in err
 
 
+def test_video_without_gl_is_refused_before_any_rollout(script, capsys, tmp_path, monkeypatch):
+    import screwjax.render as render
+    monkeypatch.setattr(render, "gl_available", lambda: (False, "no display and no MUJOCO_GL backend"))
+    out = tmp_path / "r.json"
+    with pytest.raises(SystemExit) as e:
+        script.main(["--backend", "c", "--quiet", "--out", str(out), "--video", str(tmp_path / "r.mp4")])
+    assert e.value.code == 2 and "--video: no display" in capsys.readouterr().err
+    assert not out.exists()  # not after the rollouts and the JSON
+
+
+def test_a_batch_beyond_the_host_stops_before_its_actions_are_built(script, monkeypatch):
+    def build(*a, **k):
+        raise AssertionError("actions built before the memory check")
+    monkeypatch.setattr(script, "build_actions", build)
+    with pytest.raises(SystemExit) as e:  # its message is what Python prints, with exit status 1
+        script.main(["--backend", "c", "--quiet", "--batch", "50000000"])
+    msg = str(e.value.code)
+    assert msg.startswith("out of memory on the cpu: 50,000,000 rollouts at once") and msg.endswith("lower --batch")
+
+
 def test_help_lists_flags(script, capsys):
     with pytest.raises(SystemExit) as e:
         script.main(["--help"])
