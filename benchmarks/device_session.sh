@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
 # The GPU benchmarks, as run through the device tool (see ../shared/docs/DEVICE.md).
 # Usage on the device machine, from the repository root, with .whl carried:
-#   bash benchmarks/device_session.sh PHASE      (PHASE: cem_bottle | tasks | final | sweep | s3a | s3b | s3c | s3d | s4a | s5 | s6b | s6c | s7 | s7m | s7n | s7b | s9a | s9b | s9c | s9d | s10 | s12a | s12n | s12b | s14 | s16 | s17 | s18 | s18r | s19 | s20 | s21 | s21s | s21t | s21b | s23 | s23t | s24m | s32a | s32b | s36a | s36b | s36c | s37a | s37b | s37c | s37d)
+#   bash benchmarks/device_session.sh PHASE      (PHASE: cem_bottle | tasks | final | sweep | s3a | s3b | s3c | s3d | s4a | s5 | s6b | s6c | s7 | s7m | s7n | s7b | s9a | s9b | s9c | s9d | s10 | s12a | s12n | s12b | s14 | s16 | s17 | s18 | s18r | s19 | s20 | s21 | s21s | s21t | s21b | s23 | s23t | s24m | s32a | s32b | s36a | s36b | s36c | s37a | s37b | s37c | s37d | s38a)
 # Results go to $OUT (or runs/device when OUT is unset). Each step has its own time limit
 # so that a slow compile costs one step, not the whole call; bench_cem writes its JSON after
 # every row.
@@ -617,6 +617,29 @@ case "${1:-cem_bottle}" in
     log "compiles"; compile_row close_laptop 32768 150 & compile_row close_laptop 32768 150 4_8 --solver 4,8 & wait
     log "close_laptop 32768, caps 6,12"; timed_mjx close_laptop 32768 90
     log "close_laptop 32768, caps 4,8"; timed_mjx close_laptop 32768 90 4_8 --solver 4,8
+    ;;
+  s38a)
+    # Session 38 (<= 8 min): did the session's fixes (pitch and left_traj in the plans, MJX's
+    # divergence test as C's, the reward's overflow guard) slow MJX? The same rows on the code
+    # before them (the second argument: a checkout of 5f85f3f) and on this one, compiled side by
+    # side, then timed twice each, the trees taking turns, MJX only: open_bottle at 32768 and
+    # close_laptop at 512 (5 epochs each). Files: bench_cem_TASK_N_TREE_TAG.json.
+    gpu_phase; R=$PWD/$R; OLD=${2:?a checkout of the code before session 38}; NEW=$PWD
+    # TREE DIR TASK N LIMIT_S TAG [bench_cem.py flags]
+    row() { local tree=$1 dir=$2 t=$3 n=$4 lim=$5 tag=$6; shift 6
+      (cd $dir && PYTHONPATH=$NEW/.site:$dir timeout $lim python3 benchmarks/bench_cem.py --tasks $t \
+        --populations $n --c-populations none "$@" --out $R/bench_cem_${t}_${n}_${tree}_$tag.json \
+        > $R/${tree}_${t}_${n}_$tag.log 2>&1); }
+    log "compiles"
+    for x in "old $OLD" "new $NEW"; do set -- $x
+      row $1 $2 open_bottle 32768 200 compile --compile-only & row $1 $2 close_laptop 512 200 compile --compile-only &
+    done; wait
+    grep -hs mjx_compile_s $R/*_compile.log | cut -c1-160
+    for k in 1 2; do for x in "old $OLD" "new $NEW"; do set -- $x
+      log "$1 open_bottle 32768 ($k)"; row $1 $2 open_bottle 32768 90 r$k
+      log "$1 close_laptop 512 ($k)"; row $1 $2 close_laptop 512 60 r$k; done; done
+    grep -h "rollouts_per_s\|epochs_s" $R/*_r?.log | cut -c1-200
+    pack
     ;;
   s32b)
     # Session 32 (<= 9 min): does TF32 change the paper-size M1? Scratch regression nets, seeds
