@@ -121,8 +121,9 @@ class Observation(NamedTuple):
 
     points (B, n, 3) m; labels (B, n) int32 (0 none, 1 left, 2 right; zeros without
     grasps); geom (B, n) int32 geom id of each point; n_hits (B,) object pixels (with
-    ``mask_bleed``, plus the rim's) before resampling (``< n`` means points were repeated); depth (B, H, W) m (-1: no object; with
-    ``mask_bleed``, the rim's pixels read the table's depth).
+    ``mask_bleed``, plus the rim's) before resampling (``< n`` means points were repeated); depth (B, H, W) m: the
+    range along each pixel's ray, before ``depth_noise`` (-1: no object; with ``mask_bleed``, the rim's pixels read
+    the table's).
     """
 
     points: np.ndarray
@@ -316,12 +317,14 @@ class DepthCamera:
             g_l = np.stack([np.asarray(a.g_l) for a in acts])
             g_r = np.stack([np.asarray(a.g_r) for a in acts])
         elif grasps is False:
-            g_l = g_r = np.full((B, 3), 1e6)  # far away: every label 0
+            g_l = g_r = np.full((B, 3), 1e6)  # any points will do: the labels are zeroed below
         else:
             g_l, g_r = (np.broadcast_to(np.asarray(g, np.float64), (B, 3)) for g in grasps)
         keys = jax.random.split(jax.random.PRNGKey(seed), B)
         out = self._scene(keys, w2s, jnp.asarray(g_l, jnp.float32), jnp.asarray(g_r, jnp.float32))
         obs = Observation(*(np.asarray(x) for x in out))
+        if grasps is False:  # contact_labels marks a patch round the cloud point nearest g, however far g is
+            obs = obs._replace(labels=np.zeros_like(obs.labels))
         empty = np.flatnonzero(obs.n_hits == 0)
         if empty.size and not allow_empty:
             bad = ", ".join(f"{poses[i]}" for i in empty[:3])

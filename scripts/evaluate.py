@@ -54,7 +54,8 @@ def test_instances(args) -> tuple[dict, dict]:
         out = {}
         for spec in learn.TEST_BOTTLES:
             out[spec.name] = [learn.synthetic_bottle(spec, n_points=args.points, seed=args.seed * 1000 + i + 17,
-                                                     **learn.random_bottle_pose(rng)) for i in range(args.poses)]
+                                                     grasp_radius=args.grasp_radius, **learn.random_bottle_pose(rng))
+                              for i in range(args.poses)]
         return out, {}
     if args.task:
         # Novel poses of the training object (instance 0) and of every unseen instance

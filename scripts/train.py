@@ -129,7 +129,7 @@ def load_training_example(args) -> tuple[list, dict]:
         if args.synthetic != "bottle":
             raise ValueError(f"unknown --synthetic {args.synthetic!r}; available: bottle")
         n = max(3000, args.points)
-        ex = learn.synthetic_bottle(learn.TRAIN_BOTTLE, n_points=n, seed=args.seed)
+        ex = learn.synthetic_bottle(learn.TRAIN_BOTTLE, n_points=n, seed=args.seed, grasp_radius=args.grasp_radius)
         return [ex], dict(source="synthetic", name="bottle", kind="revolute",
                           bottle=learn.TRAIN_BOTTLE.__dict__)
     if args.task:

@@ -61,6 +61,13 @@ def test_shapes_ids_and_labels(bottle):
             assert np.linalg.norm(pts - np.asarray(g), axis=1).max() < 0.03 + 0.05
 
 
+def test_no_grasps_means_no_contact_labels(bottle):
+    task, cam, _ = bottle
+    labelled, bare = cam.capture(POSES[:1], seed=0), cam.capture(POSES[:1], seed=0, grasps=False)
+    assert labelled.labels.any() and not bare.labels.any()
+    np.testing.assert_array_equal(bare.points, labelled.points)  # the same cloud, only unlabelled
+
+
 def test_points_lie_on_object_surface(bottle):
     """Every point, mapped to the simulation frame, is within 2 mm of an object geom's
     surface (analytic box / cylinder distance) and of the very geom its id names."""

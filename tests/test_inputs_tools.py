@@ -116,6 +116,10 @@ def test_extract_demo_refuses_bad_frames(tmp_path, capsys):
     rec = _rec(tmp_path / "corruptdepth")
     (rec / "depth" / "0001.png").write_bytes(b"\x89PNG junk")
     assert "depth/0001.png: not a readable image" in _refused(ex.main, [str(rec), "--out", str(tmp_path / "o")], capsys)
+    rec = _rec(tmp_path / "eightbit")
+    Image.fromarray(np.zeros((48, 64), np.uint8)).save(rec / "depth" / "0001.png")  # mode L
+    assert "depth/0001.png: depth must be a 16-bit single-channel PNG, got mode L (8 bits hold" in _refused(
+        ex.main, [str(rec), "--out", str(tmp_path / "o")], capsys)
     rec = _rec(tmp_path / "dir")
     (rec / "color" / "0003.jpg").mkdir()
     assert "color/0003.jpg is a folder, not an image" in _refused(

@@ -217,8 +217,9 @@ def load_recording(folder: str | Path) -> Recording:
         (wd, hd), mode = _header(p, "a 16-bit depth PNG")
         if (wd, hd) != (wc, hc):
             raise ValueError(f"{p}: depth is {wd}x{hd} but colour is {wc}x{hc}; depth must be aligned to colour")
-        if mode not in ("I;16", "I;16B", "I;16L", "I", "L"):
-            raise ValueError(f"{p}: depth must be a 16-bit single-channel PNG, got mode {mode}")
+        if mode not in ("I;16", "I;16B", "I;16L", "I"):
+            raise ValueError(f"{p}: depth must be a 16-bit single-channel PNG, got mode {mode}"
+                             + (" (8 bits hold at most 255 depth units, 0.255 m in millimetres)" if mode == "L" else ""))
     if K.width and K.height and (K.width, K.height) != (wc, hc):
         raise ValueError(f"{folder}: intrinsics are for {K.width}x{K.height} but frames are {wc}x{hc}")
     if not K.width:
