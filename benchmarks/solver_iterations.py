@@ -9,6 +9,13 @@ same axis tilted by ``--tilt-deg``, which ends in ``high_force`` on most tasks) 
 time in MuJoCo C and records, per step, the Newton iterations used (``mjData.solver_niter``)
 and the cost evaluations of each iteration's line search (``mjData.solver[i].neval``).
 
+MuJoCo C splits a scene into independent islands of bodies (on by default) and solves each on
+its own, so each step has one count per island (``mjData.nisland``; island ``k``'s iterations
+are ``solver_niter[k]``, its line-search records ``solver[k * mjNSOLVER + i]``). Reported per
+step: the largest island's count (``newton_mean`` / ``newton_max``; at the cap when any island
+is) and the sum over islands (``newton_sum_mean``, C's total iterations); batched MJX solves the
+whole scene as one system and pays the caps every step.
+
 Together with ``success_region.py --solver ITERS,LS`` (which caps lower still keep every
 task's true action succeeding) it says what an MJX epoch could save. Prints one line per
 task and action, writes JSON.
@@ -24,7 +31,7 @@ import numpy as np
 
 
 def main(argv=None):
-    from screwjax.cli import add_solver_arg, require, task_names
+    from screwjax.cli import SEED_RANGE, add_solver_arg, require, task_names
     from tasks import TASKS
     p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("--tasks", default="all", help=f"comma list or 'all' ({', '.join(TASKS)})")
@@ -36,7 +43,7 @@ def main(argv=None):
                    help="output JSON (default runs/solver_iterations.json)")
     a = p.parse_args(argv)
     names = task_names(p, a.tasks)
-    require(p, a, tilt_deg=">= 0", seed=">= 0")
+    require(p, a, tilt_deg=">= 0", seed=SEED_RANGE)
     from screwjax.cli import device_info, require_writable, setup_jax, write_json
     require_writable(p, a, out="file")
     setup_jax()
@@ -67,22 +74,28 @@ def main(argv=None):
         for b, label in enumerate(labels):
             mujoco.mj_resetData(m, d)
             d.qpos[:] = qpos[b]
-            niter, neval = [], []
+            niter, nsum, nisl, neval = [], [], [], []
             for u in ctrl[b]:
                 mujoco.mj_setState(m, d, u, eng.spec)
                 mujoco.mj_step(m, d)
-                k = int(d.solver_niter[0])
-                niter.append(k)
-                neval.extend(int(d.solver[i].neval) for i in range(min(k, m.opt.iterations)))
-            niter, neval = np.array(niter), np.array(neval)
+                n_isl = max(int(d.nisland), 1)
+                ks = [int(k) for k in d.solver_niter[:n_isl]]
+                niter.append(max(ks))
+                nsum.append(sum(ks))
+                nisl.append(int(d.nisland))
+                for isl, k in enumerate(ks):
+                    neval.extend(int(d.solver[isl * mujoco.mjNSOLVER + i].neval) for i in range(min(k, m.opt.iterations)))
+            niter, nsum, neval = np.array(niter), np.array(nsum), np.array(neval)
             row = {"steps": len(niter), "newton_mean": float(niter.mean()), "newton_max": int(niter.max()),
                    "newton_frac_at_cap": float((niter >= m.opt.iterations).mean()),
+                   "newton_sum_mean": float(nsum.mean()), "islands_mean": float(np.mean(nisl)),
                    "ls_evals_mean": float(neval.mean()) if neval.size else 0.0,
                    "ls_evals_max": int(neval.max()) if neval.size else 0}
             res["tasks"][name]["actions"][label] = row
-            print(f"{name:13s} {label:13s} Newton iterations a step: mean {row['newton_mean']:.2f}, "
+            print(f"{name:13s} {label:13s} Newton iterations a step: largest island mean {row['newton_mean']:.2f}, "
                   f"max {row['newton_max']} (cap {m.opt.iterations}; at the cap {100 * row['newton_frac_at_cap']:.1f} % "
-                  f"of steps); line-search evaluations an iteration: mean {row['ls_evals_mean']:.2f}, "
+                  f"of steps), summed over {row['islands_mean']:.2f} islands {row['newton_sum_mean']:.2f}; "
+                  f"line-search evaluations an iteration: mean {row['ls_evals_mean']:.2f}, "
                   f"max {row['ls_evals_max']} (cap {m.opt.ls_iterations})", flush=True)
     write_json(a.out, res)
     print(f"wrote {a.out}")

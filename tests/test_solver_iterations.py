@@ -18,6 +18,9 @@ def test_counts_stay_within_the_caps_and_follow_them(tmp_path):
     row = res["actions"]["true"]
     assert row["steps"] == 390 and 0 < row["newton_mean"] <= row["newton_max"] <= 4
     assert 0 <= row["newton_frac_at_cap"] < 1 and 1 <= row["ls_evals_mean"] <= row["ls_evals_max"]
+    # MuJoCo C solves each island of bodies on its own: the scene has two or more at most steps
+    # (the hands and what each holds), and every island's iterations count.
+    assert row["islands_mean"] > 1.5 and row["newton_sum_mean"] > 1.5 * row["newton_mean"]
     # Measured: the cap's grasp needs the fourth iteration at a few steps; capped at 2, no step
     # may use more, and some steps that needed more now stop at the cap.
     si.main(["--tasks", "open_bottle", "--tilt-deg", "0", "--solver", "2,8", "--out", str(out)])
