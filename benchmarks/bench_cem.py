@@ -2,8 +2,12 @@
 """CEM epoch wall time and rollout throughput: MJX (vmap of scan) vs MuJoCo C (mujoco.rollout).
 
 For each task and population P: compile the fused MJX epoch (ask -> rollout -> score ->
-tell, one jit call), time 5 epochs after compilation, and time the same rollouts (same
-plans, same episode) in MuJoCo C with one thread per CPU core. Writes JSON.
+tell, one jit call), time 5 epochs after compilation, and time rollouts of the same episode in
+MuJoCo C with one thread per CPU core: by default CEM's first-epoch candidates at that
+population (uniform within the spreads around the initial axis), which at a population MJX
+also runs are exactly the candidates of its first timed epoch; ``--c-plans initial`` rolls out
+P copies of the initial axis instead, as every row before session 38 did (on the 2-core CPU,
+C ran those about 5 % faster than the candidates). Writes JSON.
 
   python benchmarks/bench_cem.py --quick                 # CPU smoke run
   python benchmarks/bench_cem.py --tasks open_bottle --populations 64,256,512,1024,4096
@@ -43,6 +47,9 @@ def main(argv=None):
                    help="timed C batches per row after a warm-up; the row reports their median and keeps "
                         "each (c_batch_s_each): one batch's rate varied 1.6x on one warm GPU machine "
                         "(docs/benchmarks.md, session 18) (default 3; --quick: 1)")
+    p.add_argument("--c-plans", choices=["candidates", "initial"], default="candidates",
+                   help="what C rolls out: CEM's first-epoch candidates (default; MJX's first timed epoch "
+                        "at the same population) or P copies of the initial axis (the rows before session 38)")
     add_solver_arg(p)
     add_precision_arg(p)
     p.add_argument("--skip-mjx", action="store_true", help="no MJX compile or timing: MuJoCo C rows only")
@@ -129,8 +136,11 @@ def main(argv=None):
                            mjx_success_frac=float(np.mean(np.asarray(sig.success))))
             if P in cpops:
                 from screwjax.finetune import candidate_plans
-                plans = candidate_plans(cfg, task.kind, float(task.theta_total), task.timing, ini,
-                                        jnp.zeros((P, cfg.dim)), consts)
+                if a.c_plans == "candidates":  # the state MJX's timed epochs start from: its first epoch
+                    _, eps_c = cem.ask(cfg, cem.init_state(cfg, jax.random.PRNGKey(0)))
+                else:
+                    eps_c = jnp.zeros((P, cfg.dim))
+                plans = candidate_plans(cfg, task.kind, float(task.theta_total), task.timing, ini, eps_c, consts)
                 eng = CEngine(task.model(0), task.timing, gripper.FINGER_OPEN)
                 eng.rollout(plans)  # warm-up: jit of the control sequence for this batch shape
                 each = []
@@ -139,8 +149,8 @@ def main(argv=None):
                     eng.rollout(plans)
                     each.append(time.perf_counter() - t0)
                 dt = float(np.median(each))
-                row.update(c_threads=eng.nthread, c_batch_s=dt, c_batch_s_each=each, c_rollouts_per_s=P / dt,
-                           c_steps_per_s=P * nstep / dt)
+                row.update(c_plans=a.c_plans, c_threads=eng.nthread, c_batch_s=dt, c_batch_s_each=each,
+                           c_rollouts_per_s=P / dt, c_steps_per_s=P * nstep / dt)
             if "mjx_rollouts_per_s" in row and "c_rollouts_per_s" in row:
                 row["mjx_over_c"] = row["mjx_rollouts_per_s"] / row["c_rollouts_per_s"]
             res["rows"].append(row)

@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
 # The GPU benchmarks, as run through the device tool (see ../shared/docs/DEVICE.md).
 # Usage on the device machine, from the repository root, with .whl carried:
-#   bash benchmarks/device_session.sh PHASE      (PHASE: cem_bottle | tasks | final | sweep | s3a | s3b | s3c | s3d | s4a | s5 | s6b | s6c | s7 | s7m | s7n | s7b | s9a | s9b | s9c | s9d | s10 | s12a | s12n | s12b | s14 | s16 | s17 | s18 | s18r | s19 | s20 | s21 | s21s | s21t | s21b | s23 | s23t | s24m | s32a | s32b | s36a | s36b | s36c | s37a | s37b | s37c | s37d | s38a)
+#   bash benchmarks/device_session.sh PHASE      (PHASE: cem_bottle | tasks | final | sweep | s3a | s3b | s3c | s3d | s4a | s5 | s6b | s6c | s7 | s7m | s7n | s7b | s9a | s9b | s9c | s9d | s10 | s12a | s12n | s12b | s14 | s16 | s17 | s18 | s18r | s19 | s20 | s21 | s21s | s21t | s21b | s23 | s23t | s24m | s32a | s32b | s36a | s36b | s36c | s37a | s37b | s37c | s37d | s38a | s38b | s38c)
 # Results go to $OUT (or runs/device when OUT is unset). Each step has its own time limit
 # so that a slow compile costs one step, not the whole call; bench_cem writes its JSON after
 # every row.
@@ -640,6 +640,22 @@ case "${1:-cem_bottle}" in
       log "$1 close_laptop 512 ($k)"; row $1 $2 close_laptop 512 60 r$k; done; done
     grep -h "rollouts_per_s\|epochs_s" $R/*_r?.log | cut -c1-200
     pack
+    ;;
+  s38b|s38c)
+    # Session 38 (<= 8 min each): bench_cem now times C on CEM's first-epoch candidates (what MJX
+    # rolls out) instead of copies of the initial axis. MJX at 32768 against five C batches of
+    # 16384 both ways, in the same call: s38b compiles both tasks and times close_laptop, s38c
+    # (on the warm machine, the compiles cached) open_bottle.
+    gpu_phase
+    if [ "$1" = s38b ]; then
+      log "compiles"; compile_row close_laptop 32768 150 & compile_row open_bottle 32768 150 & wait
+      grep -hs mjx_compile_s $R/compile_*_32768.log | cut -c1-160; t=close_laptop
+    else t=open_bottle; fi
+    log "$t 32768 against C on the candidates"; timed_c5 $t 32768 230
+    log "$t: C on copies of the initial axis"
+    timed 170 --tasks $t --populations 16384 --skip-mjx --c-repeats 5 --c-plans initial \
+      --out $R/bench_cem_${t}_16384_c5_initial.json
+    grep -h '"c_rollouts_per_s"\|"mjx_rollouts_per_s"' $R/bench_cem_${t}_*.json | tr -s ' '
     ;;
   s32b)
     # Session 32 (<= 9 min): does TF32 change the paper-size M1? Scratch regression nets, seeds

@@ -55,7 +55,9 @@ def relabel_fn(ranking: str, task, pose, cfg, init):
     def truth(eps, sig):
         s, q = (np.asarray(x) for x in cem.candidates(cfg, init, jnp.asarray(eps))[:2])
         cost = [sum(w * e for w, e in zip((1.0, 2.0), axis_errors(task, s[i], q[i], pose))) for i in range(len(s))]
-        return sig._replace(waypoints=-jnp.asarray(cost, jnp.float32))
+        # The axis error alone: without the zeroed wrench, rank_key's tie-break (< 1) would add to it.
+        return sig._replace(waypoints=-jnp.asarray(cost, jnp.float32),
+                            mean_wrench=jnp.where(jnp.isfinite(sig.mean_wrench), 0.0, sig.mean_wrench))
     return truth
 
 

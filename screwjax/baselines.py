@@ -384,7 +384,7 @@ def run_cem(task: Task, sampler, cfg: cem.CEMConfig, key, backend: str = "c", in
         if cost[i] < best_cost:
             best_cost, ranked_prog, best_eps = float(cost[i]), float(prog[i]), np.asarray(eps[i])
         rec = {"epoch": epoch + 1, "best_waypoints": int(sig.waypoints[i]),
-               "best_progress": float(prog.max()), "successes": int(sig.success.sum()),
+               "best_progress": float(prog.max()), "successes": int(sig.success[:n_run].sum()),
                "failures": {f: int((sig.failure[:n_run] == k).sum()) for k, f in enumerate(FAILURES)},
                "sigma_mean": float(np.asarray(st.sigma).mean())}
         history.append(rec)

@@ -249,7 +249,7 @@ def test_run_cem_bookkeeping(monkeypatch, bottle):
         n = plans.right_wp.shape[0]
         ep = len(calls)  # epoch number, 1-based
         prog = jnp.linspace(0.1, 0.4, n) * ep
-        succ = jnp.zeros(n, bool).at[2].set(ep == 2)
+        succ = jnp.zeros(n, bool).at[2].set(ep == 2).at[3].set(ep == 2)  # episode 4 is never run
         return Signals(failure=jnp.zeros(n, jnp.int32), waypoints=jnp.full(n, K // 2, jnp.int32),
                        mean_wrench=jnp.ones(n), success=succ, progress=jnp.where(succ, 1.0, prog),
                        stop_record=jnp.zeros(n, jnp.int32))
@@ -259,6 +259,9 @@ def test_run_cem_bookkeeping(monkeypatch, bottle):
     r = B.run_cem(task, B.WaypointSampler(base, cfg), cfg, jax.random.PRNGKey(0))
     assert calls == [4, 4] and r["success"] and r["episodes"] == 4 + 3 and r["epochs"] == 1
     assert r["dense_metric"] == pytest.approx(1.0)
+    # The success epoch's record counts the three episodes run, successes and failures alike.
+    last = r["history"][-1]
+    assert last["successes"] == 1 and sum(last["failures"].values()) == 3
     cfg1 = dataclasses.replace(cfg, epochs=1)
     calls.clear()
     r = B.run_cem(task, B.WaypointSampler(base, cfg1), cfg1, jax.random.PRNGKey(0))

@@ -49,3 +49,26 @@ def test_solver_what_if_is_recorded_in_the_row(tmp_path):
 ])
 def test_bad_arguments_name_the_flag(args, msg, capsys):
     assert msg in refused(bench.main, args, capsys)
+
+
+@pytest.mark.parametrize("c_plans", ["candidates", "initial"])
+def test_c_rolls_out_cem_first_epoch_candidates_or_copies_of_the_initial_axis(c_plans, tmp_path, monkeypatch):
+    import numpy as np
+    from screwjax import engines
+    seen = []
+
+    class Recording(engines.CEngine):
+        def rollout(self, plans):
+            seen.append(np.asarray(plans.right_wp))
+            return super().rollout(plans)
+
+    monkeypatch.setattr(engines, "CEngine", Recording)  # bench_cem imports it inside main
+    out = tmp_path / "b.json"
+    bench.main(["--quick", "--skip-mjx", "--c-plans", c_plans, "--out", str(out)])
+    (row,) = json.loads(out.read_text())["rows"]
+    assert row["c_plans"] == c_plans
+    wp = seen[-1]  # (P, K + 1, 4, 4): the timed batch
+    spread = float(np.abs(wp - wp[:1]).max())
+    # The candidates are CEM's first epoch (candidate 0 is the initial axis itself, the others
+    # drawn around it); the copies are one plan P times.
+    assert (spread > 1e-3) if c_plans == "candidates" else (spread == 0.0)

@@ -78,3 +78,23 @@ def test_bound_refuses_non_positive_high_force_scale(capsys):
 def test_bound_refuses_malformed_solver_caps(capsys):
     bound = load_script("ranking_bound", "benchmarks")
     assert "--solver: must be two integers >= 1" in refused(bound.main, ["--solver", "4,8,2"], capsys)
+
+
+def test_the_truth_oracle_ranks_by_the_axis_error_alone():
+    import jax.numpy as jnp
+    from screwjax.reward import Signals, rank_key
+    bound = load_script("ranking_bound", "benchmarks")
+    task = get_task("open_bottle")
+    pose = task.sample_pose(np.random.default_rng(4))
+    cfg = cem.CEMConfig(population=3, elites=1)
+    init = cem.Init.of(task.true_action(pose))
+    eps = jnp.zeros((3, cfg.dim)).at[1, 0].set(0.05).at[2, 0].set(0.05)  # 0: the truth; 1 and 2 tilted alike
+    sig = Signals(failure=jnp.array([0, 2, 4]), waypoints=jnp.array([20, 3, 3]),
+                  mean_wrench=jnp.array([30.0, 1.0, jnp.nan]), success=jnp.array([True, False, False]),
+                  progress=jnp.array([1.0, 0.2, 0.2]), stop_record=jnp.array([77, 20, 20]))
+    out = bound.relabel_fn("truth", task, pose, cfg, init)(eps, sig)
+    cost = np.asarray(rank_key(out.waypoints, out.mean_wrench, out.failure))
+    # The true axis ranks first however hard it pushed (30 N), at exactly its axis error (0),
+    # and a diverged rollout (failure 4, NaN wrench) still ranks last.
+    assert cost[0] == 0.0 and 0 < cost[1] < np.inf and cost[2] == np.inf
+    assert float(out.mean_wrench[0]) == 0.0 and np.isnan(float(out.mean_wrench[2]))

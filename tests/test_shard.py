@@ -250,7 +250,7 @@ def test_padding_never_ranks(fake4):
     assert pad["padded_shape"] == [8, 6]
     assert all(ps == [True, True] for ps in pad["pad_success"])  # padding would have won
     assert all(len(w) == 6 for w in pad["waypoints"])
-    assert len(pad["archive_cost"]) == 4 * 6 and all(i < 4 * 6 for i in pad["elite_index"])
+    assert len(pad["archive_cost"]) == 4 * 6  # 4 epochs of the 6 real rows, no padded ones
     # identical to the unpadded, unsharded run: padding changed nothing
     assert pad["eps"] == plain["eps"] and pad["success"] == plain["success"]
     assert pad["elite_index"] == plain["elite_index"]
