@@ -5,7 +5,7 @@ For each task and population P: compile the fused MJX epoch (ask -> rollout -> s
 tell, one jit call), time 5 epochs after compilation, and time rollouts of the same episode in
 MuJoCo C with one thread per CPU core: by default CEM's first-epoch candidates at that
 population (uniform within the spreads around the initial axis), which at a population MJX
-also runs are exactly the candidates of its first timed epoch; ``--c-plans initial`` rolls out
+also runs are the same draws as its first timed epoch; ``--c-plans initial`` rolls out
 P copies of the initial axis instead, as every row before session 38 did (on the 2-core CPU,
 C ran those about 5 % faster than the candidates). Writes JSON.
 

@@ -212,3 +212,18 @@ def test_diverging_loss_exits_with_the_message(tmp_path, monkeypatch, capsys):
     a = si.parse(["--lr", "1e30", "--out", str(tmp_path / "si")])
     with pytest.raises(SystemExit, match=r"training M1: training loss became NaN/inf .* \(--lr 1e\+30\)"):
         si.train_model([None], a, str(tmp_path / "si" / "M1"), train.camera_config(a), 0)
+
+
+def test_grasp_radius_reaches_the_synthetic_bottle():
+    """--grasp-radius sets how far from g_l / g_r a point counts as a contact, for every data
+    source: with --synthetic bottle train.py and evaluate.py once kept the 3 cm default."""
+    from types import SimpleNamespace
+    ev = load_script("evaluate")
+    counts = {}
+    for r in (0.01, 0.05):
+        a = SimpleNamespace(synthetic="bottle", task=None, demo_dir=None, points=512, seed=0, grasp_radius=r,
+                            poses=1)
+        (ex,), _ = train.load_training_example(a)
+        inst, _ = ev.test_instances(a)
+        counts[r] = (int((ex.labels > 0).sum()), int((next(iter(inst.values()))[0].labels > 0).sum()))
+    assert counts[0.01][0] < counts[0.05][0] and counts[0.01][1] < counts[0.05][1]
