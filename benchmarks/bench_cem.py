@@ -111,11 +111,12 @@ def main(argv=None):
             cfg = cem.CEMConfig(population=P, elites=max(1, P // 10), epochs=a.epochs)
             row = {"task": name, "population": P, "nstep": nstep}
             row["solver_iterations"], row["ls_iterations"] = task.solver_caps
+            st0 = cem.init_state(cfg, jax.random.PRNGKey(0))  # where MJX's timed epochs start; C's candidates too
             if a.matmul_precision != "default":
                 row["matmul_precision"] = a.matmul_precision
             if P in pops and not a.skip_mjx:
                 step = _epoch_fns(task, 0, cfg, task.kind, "mjx", True)
-                st = cem.init_state(cfg, jax.random.PRNGKey(0))
+                st = st0
                 t0 = time.perf_counter()
                 st1, eps, sig = step(st, ini, consts)
                 jax.block_until_ready(sig)
@@ -136,8 +137,8 @@ def main(argv=None):
                            mjx_success_frac=float(np.mean(np.asarray(sig.success))))
             if P in cpops:
                 from screwjax.finetune import candidate_plans
-                if a.c_plans == "candidates":  # the state MJX's timed epochs start from: its first epoch
-                    _, eps_c = cem.ask(cfg, cem.init_state(cfg, jax.random.PRNGKey(0)))
+                if a.c_plans == "candidates":  # MJX's first timed epoch at this population
+                    _, eps_c = cem.ask(cfg, st0)
                 else:
                     eps_c = jnp.zeros((P, cfg.dim))
                 plans = candidate_plans(cfg, task.kind, float(task.theta_total), task.timing, ini, eps_c, consts)

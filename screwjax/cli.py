@@ -77,7 +77,8 @@ def require_cem_config(parser, build):
 
 
 # jax.random.PRNGKey takes 32 bits: a larger seed aliases a smaller one (2**32 is 0) or overflows.
-SEED_RANGE = "0..4294967295"
+SEED_MAX = 2**32 - 1
+SEED_RANGE = f"0..{SEED_MAX}"
 
 
 def holds_checkpoints(folder) -> bool:

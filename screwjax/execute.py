@@ -32,9 +32,10 @@ def validate_action(a: ScrewAction, name: str = "action") -> None:
         raise ValueError(f"{name}: pitch h must be finite (m/rad), got {h.tolist()}")
     if a.left_traj is not None:
         lt = np.asarray(a.left_traj, np.float64)
-        if lt.ndim < 3 or lt.shape[-2:] != (4, 4) or not np.all(np.isfinite(lt)):
-            raise ValueError(f"{name}: left_traj must be finite (K, 4, 4) world poses, got shape {lt.shape}"
-                             + ("" if lt.ndim < 3 or lt.shape[-2:] != (4, 4) else " with NaN or inf"))
+        if lt.ndim < 3 or lt.shape[-2:] != (4, 4):
+            raise ValueError(f"{name}: left_traj must be finite (K, 4, 4) world poses, got shape {lt.shape}")
+        if not np.all(np.isfinite(lt)):
+            raise ValueError(f"{name}: left_traj must be finite (K, 4, 4) world poses, got NaN or inf")
     for k in ("g_l", "g_r"):
         g = np.asarray(getattr(a, k), np.float64)
         if not np.all(np.isfinite(g)):
@@ -80,7 +81,9 @@ def check_batch_memory(task: Task, n: int, instance: int = 0, backend: str = "au
     """Raise :class:`screwjax.memory.TooLargeForDevice` if ``n`` rollouts of ``task`` at once would
     not fit the engine's memory, from shapes alone: before any of their plans is built."""
     pose = Pose()
-    one = make_plans(task, task.true_action(pose, instance), [pose], instance)
+    action = task.true_action(pose, instance)
+    # Shapes only: tracing the one plan compiles nothing.
+    one = jax.eval_shape(lambda: make_plans(task, action, [pose], instance))
     shapes = jax.tree.map(lambda x: jax.ShapeDtypeStruct((int(n),) + x.shape[1:], x.dtype), one)
     eng = _task_engine(task, instance, backend)
     if isinstance(eng, CEngine):

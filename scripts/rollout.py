@@ -151,17 +151,14 @@ def _check_args(a, p):
     require_writable(p, a, out="file", plot="file", video="file")
 
 
-def build_actions(a, task, p):
+def build_actions(a, task):
     """Per-rollout poses and world-frame actions (object-frame inputs carried to each pose)."""
     import jax.numpy as jnp
     import numpy as np
     from screwjax.screw import perturb_axis
     from tasks.base import Pose, transform_action
     rng = np.random.default_rng(a.seed)
-    try:
-        local = task.true_action_local(task.params(a.instance))
-    except ValueError as e:
-        p.error(f"--instance: {e}")
+    local = task.true_action_local(task.params(a.instance))  # --instance was checked in run()
     if a.axis != "gt":
         s = np.asarray(a.axis[:3], float)
         local = local.replace(s_hat=jnp.asarray(s / np.linalg.norm(s), jnp.float32),
@@ -198,7 +195,7 @@ def run(a, p):
     # A batch beyond the memory stops here, before its actions are built one by one on the host.
     backend = note_backend(a.backend)
     check_batch_memory(task, a.batch, a.instance, backend)
-    poses, actions = build_actions(a, task, p)
+    poses, actions = build_actions(a, task)
     for i, act in enumerate(actions):
         try:
             validate_action(jax.tree.map(np.asarray, act), name=f"rollout {i}")

@@ -44,7 +44,7 @@ import traceback
 from types import SimpleNamespace
 from typing import Any, Optional
 
-from screwjax.cli import (SEED_RANGE, add_cem_search_args, device_info, exits_on_out_of_memory, note_backend,
+from screwjax.cli import (SEED_MAX, add_cem_search_args, device_info, exits_on_out_of_memory, note_backend,
                           number_list, read_json_object, require, require_cem_config, require_elites,
                           require_writable, start_distributed, task_names, write_json)
 
@@ -93,8 +93,7 @@ def parse(argv: Optional[list[str]] = None) -> tuple[argparse.ArgumentParser, ar
     a = p.parse_args(argv)
     a.tasks = task_names(p, a.tasks)
     a.noise_levels = number_list(p, "--noise-levels", a.noise_levels, int, maximum=5)
-    low, high = (int(x) for x in SEED_RANGE.split(".."))
-    a.seeds = number_list(p, "--seeds", a.seeds, int, minimum=low, maximum=high)
+    a.seeds = number_list(p, "--seeds", a.seeds, int, maximum=SEED_MAX)
     a.populations = number_list(p, "--populations", a.populations, int, minimum=1)
     require(p, a, epochs=">= 1", devices=">= 1", demo_sigma_scale="> 0", sigma_s=">= 0", sigma_q=">= 0",
             instance=">= 0")

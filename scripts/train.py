@@ -205,7 +205,7 @@ def check_mode_flags(p, args) -> None:
     """Refuse a flag that this way of training would silently ignore (``--loss`` with
     ``--pretrain``, ``--pretrain-views`` without ``--pretrain-data tasks``, ...); then give the
     unset ones their defaults, and check ``--pretrain-holdout`` against the tasks."""
-    pretrain, data = getattr(args, "pretrain", False), getattr(args, "pretrain_data", None) or "primitives"
+    pretrain, data = args.pretrain, args.pretrain_data or "primitives"
     reads = {"training on a data source": not pretrain, "--task": args.task is not None, "--pretrain": pretrain,
              "--pretrain --pretrain-data tasks": pretrain and data == "tasks"}
     for attr, flag, who, default in MODE_FLAGS:

@@ -101,13 +101,12 @@ def test_bad_input_is_refused():
 
 def test_a_left_hand_trajectory_reaches_the_plan_in_any_frame():
     from screwjax.execute import make_plans
-    from tasks.base import transform_action
+    from tasks.base import transform_action, world_to_sim
     task = get_task("open_bottle")
     pose = task.sample_pose(np.random.default_rng(4))
     t = task.true_action(pose)
     still = make_plans(task, t, [pose])
     TL = np.asarray(still.left_wp[0, 0], np.float64)  # sim frame; world_to_sim maps the world here
-    from tasks.base import world_to_sim
     X = np.asarray(world_to_sim(pose), np.float64)
     lift = np.tile(np.linalg.inv(X) @ TL, (K, 1, 1))
     lift[:, 2, 3] += np.linspace(0.0, 0.05, K)  # the left hand rises 5 cm while the right turns
