@@ -208,6 +208,27 @@ class DemoResult:
     report: dict = field(default_factory=dict)
 
 
+def cloud_frame(n_det: list[int], first_used: int) -> tuple[int, bool]:
+    """Which frame the object cloud is taken from, and whether its hands must be masked.
+
+    The cloud must show the object as it was before the manipulation (the predictor learns
+    the screw action from the unmoved object), so a hand-free frame counts only before
+    ``first_used``, the first frame in which both hands are tracked: one after it shows the
+    object moved (a lid closed, a roll inside its box) or hands the detector missed.
+
+    Args:
+      n_det: (T,) number of hands detected in each frame.
+      first_used: index of the first frame whose two hand poses enter the fit.
+    Returns:
+      ``(frame, mask_hands)``: the first hand-free frame before ``first_used`` and False, or
+      frame 0 and True (its detected hands and forearms are then masked out of the depth).
+    """
+    if not 0 <= first_used < len(n_det):
+        raise ValueError(f"first_used={first_used} is not a frame of a {len(n_det)}-frame recording")
+    before = [t for t in range(first_used) if n_det[t] == 0]
+    return (before[0], False) if before else (0, True)
+
+
 def _default_fit():
     try:
         from screwjax.extract import fit_screw
@@ -370,10 +391,9 @@ def extract_demo(folder: str | Path, detector: Optional[HandDetector] = None, pr
     s_left, q_left = Tl0[:3, :3] @ s_base, Tl0[:3, :3] @ q_base + Tl0[:3, 3]
 
     # --- object cloud: the scene before the hands arrive if such a frame exists ---
-    empty = [t for t in range(T) if n_det[t] == 0]
-    ref = empty[0] if empty else 0
+    ref, mask_hands = cloud_frame(n_det, used[0])
     mask = None
-    if not empty:
+    if mask_hands:
         # No hand-free frame: mask the hands of frame 0 (tight margin, or the grasped
         # object would vanish under the mask) plus their forearms.
         mask = ~C.hand_mask([d.landmarks_px for d in dets[ref]], depths[ref].shape, C.CONTACT_DILATE_PX)
