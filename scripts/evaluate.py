@@ -216,18 +216,25 @@ def main(argv=None) -> int:
         json.dump(result, f, indent=2)
     print(json.dumps({k: v for k, v in result.items() if k != "per_instance"}))
     print_appendix_table(result, args.label or os.path.basename(os.path.normpath(args.checkpoint)))
-    iou = lambda x: "n/a" if x is None else f"{x:.2f}"  # None: the hand's class in neither prediction nor truth
     for k, v in result["per_instance"].items():
-        print(f"  {k:12s} {v['axis_error_deg']:6.2f} deg {v['axis_error_cm']:6.2f} cm  offset {v['offset_cm']:6.2f} cm"
-              + (f"  IoU L/R {iou(v['contacts']['iou_left'])} / {iou(v['contacts']['iou_right'])}"
-                 if "contacts" in v else "")
-              + (f"  (no tta: {v['no_tta']['axis_error_deg']:.2f} deg {v['no_tta']['axis_error_cm']:.2f} cm)"
-                 if "no_tta" in v else ""))
+        print(instance_line(k, v))
     if "label_vs_truth" in result:
         v, lt = result["per_instance"]["training object"], result["label_vs_truth"]
         print(f"  training object: {v['vs_label_deg']:.2f} deg / {v['vs_label_cm']:.2f} cm from the net's own training "
               f"label at each pose; that label is {lt['deg']:.2f} deg / {lt['cm']:.2f} cm off the truth")
     return 0
+
+
+def instance_line(name: str, v: dict) -> str:
+    """One object's row of the summary: axis error, offset, contact IoU (when a segmentation
+    net was evaluated; n/a where a hand's class is in neither the prediction nor the truth)
+    and the error without test-time augmentation (when ``--tta`` > 1)."""
+    iou = lambda x: "n/a" if x is None else f"{x:.2f}"
+    return (f"  {name:12s} {v['axis_error_deg']:6.2f} deg {v['axis_error_cm']:6.2f} cm  offset {v['offset_cm']:6.2f} cm"
+            + (f"  IoU L/R {iou(v['contacts']['iou_left'])} / {iou(v['contacts']['iou_right'])}"
+               if "contacts" in v else "")
+            + (f"  (no tta: {v['no_tta']['axis_error_deg']:.2f} deg {v['no_tta']['axis_error_cm']:.2f} cm)"
+               if "no_tta" in v else ""))
 
 
 if __name__ == "__main__":

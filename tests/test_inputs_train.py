@@ -227,3 +227,14 @@ def test_grasp_radius_reaches_the_synthetic_bottle():
         inst, _ = ev.test_instances(a)
         counts[r] = (int((ex.labels > 0).sum()), int((next(iter(inst.values()))[0].labels > 0).sum()))
     assert counts[0.01][0] < counts[0.05][0] and counts[0.01][1] < counts[0.05][1]
+
+
+def test_evaluate_summary_line_with_an_undefined_iou():
+    """A hand whose class is in neither the prediction nor the truth has no IoU (None in
+    eval.json): the summary prints n/a for it (it once raised formatting None)."""
+    ev = load_script("evaluate")
+    v = dict(axis_error_deg=1.234, axis_error_cm=0.5, offset_cm=0.25,
+             contacts=dict(iou_left=None, iou_right=0.75), no_tta=dict(axis_error_deg=2.0, axis_error_cm=1.0))
+    line = ev.instance_line("unseen 1", v)
+    assert "IoU L/R n/a / 0.75" in line and "1.23 deg" in line and "(no tta: 2.00 deg 1.00 cm)" in line
+    assert "IoU" not in ev.instance_line("unseen 1", {k: v[k] for k in ("axis_error_deg", "axis_error_cm", "offset_cm")})
