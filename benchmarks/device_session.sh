@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
 # The GPU benchmarks, as run through the device tool (see ../shared/docs/DEVICE.md).
 # Usage on the device machine, from the repository root, with .whl carried:
-#   bash benchmarks/device_session.sh PHASE      (PHASE: cem_bottle | tasks | final | sweep | s3a | s3b | s3c | s3d | s4a | s5 | s6b | s6c | s7 | s7m | s7n | s7b | s9a | s9b | s9c | s9d | s10 | s12a | s12n | s12b | s14 | s16 | s17 | s18 | s18r | s19 | s20 | s21 | s21s | s21t | s21b | s23 | s23t | s24m | s32a | s32b | s36a | s36b | s36c | s37a | s37b | s37c | s37d | s38a | s38b | s38c)
+#   bash benchmarks/device_session.sh PHASE      (PHASE: cem_bottle | tasks | final | sweep | s3a | s3b | s3c | s3d | s4a | s5 | s6b | s6c | s7 | s7m | s7n | s7b | s9a | s9b | s9c | s9d | s10 | s12a | s12n | s12b | s14 | s16 | s17 | s18 | s18r | s19 | s20 | s21 | s21s | s21t | s21b | s23 | s23t | s24m | s32a | s32b | s36a | s36b | s36c | s37a | s37b | s37c | s37d | s38a | s38b | s38c | s39a)
 # Results go to $OUT (or runs/device when OUT is unset). Each step has its own time limit
 # so that a slow compile costs one step, not the whole call; bench_cem writes its JSON after
 # every row.
@@ -656,6 +656,17 @@ case "${1:-cem_bottle}" in
     timed 170 --tasks $t --populations 16384 --skip-mjx --c-repeats 5 --c-plans initial \
       --out $R/bench_cem_${t}_16384_c5_initial.json
     grep -h '"c_rollouts_per_s"\|"mjx_rollouts_per_s"' $R/bench_cem_${t}_*.json | tr -s ' '
+    ;;
+  s39a)
+    # Session 39 (<= 9.5 min): open_bottle's 5x rows were all measured with C on copies of the
+    # initial axis; since session 38 C rolls out CEM's first-epoch candidates. Both revolute
+    # tasks at 32768 against five C batches of 16384 on the candidates, on one machine:
+    # compiles side by side, then open_bottle, then close_laptop, each timed alone.
+    gpu_phase
+    log "compiles"; compile_row open_bottle 32768 140 & compile_row close_laptop 32768 140 & wait
+    grep -hs mjx_compile_s $R/compile_*_32768.log | cut -c1-160
+    for t in open_bottle close_laptop; do log "$t 32768 against C on the candidates"; timed_c5 $t 32768 200; done
+    grep -h '"c_rollouts_per_s"\|"mjx_rollouts_per_s"' $R/bench_cem_*.json | tr -s ' '
     ;;
   s32b)
     # Session 32 (<= 9 min): does TF32 change the paper-size M1? Scratch regression nets, seeds
