@@ -50,7 +50,7 @@ class CEMConfig:
     floor_q: float = 0.004
     smoothing: float = 0.7  # sigma <- max(floor, a * std(elites) + (1 - a) * sigma)
     first_uniform: bool = True
-    include_mean: bool = True  # candidate 0 of each epoch is the current mean
+    include_mean: bool = True  # candidate 0 of each epoch is the current mean (population 1: of the first epoch only)
     antithetic: bool = False  # candidates after the mean come in pairs mu +- d
     elite_pool: str = "all"  # "all" | "epoch"
     param: str = "q"  # "q" | "plucker"
@@ -96,8 +96,10 @@ class CEMConfig:
         return jnp.asarray(s, jnp.float32)
 
     def floors(self) -> Array:
-        """The spreads' lower bounds ``(D,)`` (the pitch's and grasps' a tenth of their first spread)."""
-        f = [self.floor_s] * 3 + [self.floor_q] * 3
+        """The spreads' lower bounds ``(D,)``: ``floor_s`` / ``floor_q``, or the first spread where
+        that is smaller (``sigma_s = 0`` keeps the direction fixed in every epoch); the pitch's
+        and grasps' a tenth of their first spread."""
+        f = [min(self.floor_s, self.sigma_s)] * 3 + [min(self.floor_q, self.sigma_q)] * 3
         f += [0.1 * self.sigma_h] if self.explore_pitch else []
         f += [0.1 * self.sigma_g] * 6 if self.explore_grasp else []
         return jnp.asarray(f, jnp.float32)
@@ -175,8 +177,12 @@ def ask(cfg: CEMConfig, st: CEMState) -> tuple[CEMState, Array]:
         src = jnp.clip(i - ((i - first) % 2), 0, P - 1)
         sign = jnp.where((i - first) % 2 == 0, 1.0, -1.0)
         eps = st.mu + sign[:, None] * (eps[src] - st.mu)
-    if cfg.include_mean:
+    if cfg.include_mean and P > 1:
         eps = eps.at[0].set(st.mu)
+    elif cfg.include_mean:
+        # A population of one that replayed the mean every epoch would never explore: the
+        # initial action is tried once, then every epoch draws.
+        eps = jnp.where(st.epoch == 0, st.mu[None], eps)
     return st.replace(key=key), eps
 
 

@@ -201,7 +201,10 @@ class ScrewAction:
 
 
 def validate_axis(s_hat, q, name: str = "axis") -> None:
-    """Raise ``ValueError`` for NaN/inf or zero-length directions (host-side check)."""
+    """Raise ``ValueError`` for NaN/inf, zero-length or non-unit directions (host-side check).
+
+    ``s_hat`` must be a unit vector (within 1e-3): a longer one would scale every rotation
+    angle and, in CEM's Plücker parameterisation, move the line (``q = s x m``)."""
     s = np.asarray(s_hat, dtype=np.float64)
     qq = np.asarray(q, dtype=np.float64)
     if s.shape[-1:] != (3,) or qq.shape[-1:] != (3,):
@@ -210,6 +213,11 @@ def validate_axis(s_hat, q, name: str = "axis") -> None:
         raise ValueError(f"{name}: s_hat and q must be finite (got NaN or inf)")
     if np.any(np.linalg.norm(s, axis=-1) < 1e-9):
         raise ValueError(f"{name}: s_hat has zero length; give a direction such as [0, 0, 1]")
+    norm = np.linalg.norm(s, axis=-1)
+    if np.any(np.abs(norm - 1.0) > 1e-3):
+        bad = float(np.ravel(norm)[np.argmax(np.abs(np.ravel(norm) - 1.0))])
+        raise ValueError(f"{name}: s_hat must be a unit vector, got length {bad:.4g}; normalise it "
+                         f"(s_hat / |s_hat|, as ScrewAction.from_dict does)")
 
 
 

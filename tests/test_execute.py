@@ -85,6 +85,8 @@ def test_bad_input_is_refused():
         validate_action(ScrewAction(t.g_l, t.g_r, jnp.array([jnp.nan, 0, 1.0]), t.q, kind="revolute"))
     with pytest.raises(ValueError, match="zero length"):
         validate_action(ScrewAction(t.g_l, t.g_r, jnp.zeros(3), t.q, kind="revolute"))
+    with pytest.raises(ValueError, match="unit vector, got length 2"):  # would scale every angle
+        validate_action(ScrewAction(t.g_l, t.g_r, 2 * t.s_hat, t.q, kind="revolute"))
     with pytest.raises(ValueError, match="workspace"):
         validate_action(ScrewAction(t.g_l, jnp.array([5.0, 0, 0.2]), t.s_hat, t.q, kind="revolute"))
     with pytest.raises(ValueError, match="unknown screw kind"):

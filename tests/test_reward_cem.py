@@ -152,6 +152,33 @@ def test_cem_elite_refit_and_nan():
         np.testing.assert_allclose(two.sigma, want, rtol=1e-5)
 
 
+def test_population_one_explores_after_trying_the_initial_action():
+    """With one episode an epoch, candidate 0 being the mean every epoch would replay the
+    initial action forever (the elite is the mean itself); it is the mean only in epoch 0."""
+    cfg = cem.CEMConfig(population=1, elites=1, epochs=4)
+    st = cem.init_state(cfg, jax.random.PRNGKey(0))
+    drawn = []
+    for e in range(cfg.epochs):
+        st, eps = cem.ask(cfg, st)
+        drawn.append(np.asarray(eps[0]))
+        st = cem.tell(cfg, st, eps, jnp.array([3 + e]), jnp.ones(1), jnp.array([FAIL_HIGH]))
+    assert np.all(drawn[0] == 0)  # the initial action itself
+    assert all(np.linalg.norm(d) > 0 for d in drawn[1:])
+    assert np.linalg.norm(st.mu) > 0  # the later, longer episodes moved the mean
+
+
+def test_a_zero_first_spread_stays_zero():
+    """``sigma_s = 0`` freezes the direction: the floors never widen a spread past its start."""
+    cfg = cem.CEMConfig(population=6, elites=3, epochs=3, sigma_s=0.0)
+    st = cem.init_state(cfg, jax.random.PRNGKey(0))
+    for e in range(cfg.epochs):
+        st, eps = cem.ask(cfg, st)
+        assert np.all(np.asarray(eps[:, :3]) == 0), e
+        assert np.abs(np.asarray(eps[:, 3:])).max() > 0
+        st = cem.tell(cfg, st, eps, jnp.arange(6), jnp.ones(6), jnp.full(6, FAIL_HIGH))
+    np.testing.assert_allclose(cfg.floors(), [0, 0, 0, cfg.floor_q, cfg.floor_q, cfg.floor_q])
+
+
 def test_cem_archive_pool():
     cfg = cem.CEMConfig(population=2, elites=1, epochs=2, elite_pool="all")
     st = cem.init_state(cfg, jax.random.PRNGKey(0))
