@@ -173,8 +173,14 @@ def resample_cloud(key: Array, cloud, labels=None, n: int = 2048,
     return out, jnp.asarray(lab, jnp.int32)[idx]
 
 
-def point_line_distance(p: Array, s_hat: Array, q: Array) -> Array:
-    """Distance of points ``p (..., 3)`` to the line ``(s_hat, q)`` (same units as ``p``)."""
+def point_line_sq_distance(p: Array, s_hat: Array, q: Array) -> Array:
+    """Squared distance of points ``p (..., 3)`` to the line ``(s_hat, q)`` (units of ``p``,
+    squared); smooth where a point lies on the line, unlike the distance itself."""
     s = s_hat / jnp.linalg.norm(s_hat, axis=-1, keepdims=True)
     d = p - q
-    return jnp.linalg.norm(d - jnp.sum(d * s, -1, keepdims=True) * s, axis=-1)
+    return jnp.sum(jnp.square(d - jnp.sum(d * s, -1, keepdims=True) * s), -1)
+
+
+def point_line_distance(p: Array, s_hat: Array, q: Array) -> Array:
+    """Distance of points ``p (..., 3)`` to the line ``(s_hat, q)`` (same units as ``p``)."""
+    return jnp.sqrt(point_line_sq_distance(p, s_hat, q))

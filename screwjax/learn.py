@@ -393,8 +393,8 @@ def geometric_axis_loss(out: Array, s: Array, q: Array, w_dir: float = 1.0, w_li
     raw = out[..., :3]
     nrm = jnp.linalg.norm(raw, axis=-1)
     cos = jnp.abs(jnp.sum(raw * s, -1)) / jnp.maximum(nrm, 1e-6)
-    d = aug.point_line_distance(out[..., 3:], s, q)
-    line = jnp.sqrt(d * d + eps * eps) - eps
+    # From the squared distance: the gradient of a norm is NaN where the point is on the line.
+    line = jnp.sqrt(aug.point_line_sq_distance(out[..., 3:], s, q) + eps * eps) - eps
     return jnp.mean(w_dir * (1 - cos) + w_line * line + w_norm * jnp.square(nrm - 1))
 
 

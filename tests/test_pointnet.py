@@ -131,6 +131,11 @@ def test_losses_geometry():
     assert float(learn.geometric_axis_loss(out, s, q)) < 1e-6
     assert float(learn.mse_axis_loss(out, s, q)) > 0.1
     assert float(learn.geometric_axis_loss(jnp.array([[1.0, 0, 0, 0.3, 0, 0]]), s, q)) > 0.5
+    # A predicted point exactly on the true line: the loss is smooth there (its gradient was
+    # NaN through the norm of a zero vector, and one exact hit poisoned the parameters).
+    g = jax.grad(lambda o: learn.geometric_axis_loss(o, s, q))(jnp.array([[0.1, 0.2, 0.9, 0.1, 0.0, 0.5]]))
+    assert np.all(np.isfinite(np.asarray(g)))
+    np.testing.assert_allclose(np.asarray(g)[0, 3:], 0.0, atol=1e-6)
 
 
 # ------------------------------------------------------------------ training + checkpoints
