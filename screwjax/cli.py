@@ -288,15 +288,33 @@ def add_solver_arg(p) -> None:
                         "(both engines; default: each task's own, 4,8, close_laptop 6,12)")
 
 
+# The depth-camera flags: (attribute, flag, default).
+CAMERA_FLAGS = (("camera_size", "--camera-size", "160x160"), ("depth_noise", "--depth-noise", 0.0),
+                ("mask_bleed", "--mask-bleed", 0))
+
+
+def refuse_unused_camera_flags(parser, args, used: bool, who: str) -> None:
+    """``parser.error`` for a camera flag set away from its default where no camera runs
+    (``used`` False): a cloud from ``--synthetic`` or ``--demo-dir`` would silently ignore
+    it, and the results would still record it."""
+    if used:
+        return
+    for attr, flag, default in CAMERA_FLAGS:
+        if getattr(args, attr) != default:
+            parser.error(f"{flag} applies to {who} only (the simulated depth camera); drop it")
+
+
 def add_camera_args(p, what: str = "--task") -> None:
     """``--camera-size WxH``, ``--depth-noise M`` and ``--mask-bleed PX`` of the scripts that see an object through
     the simulated depth camera (:class:`screwjax.camera.CameraConfig`; ``train.camera_config``
     turns them into one). ``what`` says which clouds they are for, in the help."""
-    p.add_argument("--camera-size", default="160x160", help=f"{what}: depth-camera window WxH pixels (default 160x160)")
-    p.add_argument("--depth-noise", type=float, default=0.0, metavar="M",
+    d = {attr: default for attr, _, default in CAMERA_FLAGS}
+    p.add_argument("--camera-size", default=d["camera_size"],
+                   help=f"{what}: depth-camera window WxH pixels (default {d['camera_size']})")
+    p.add_argument("--depth-noise", type=float, default=d["depth_noise"], metavar="M",
                    help=f"{what}: m, Gaussian noise along each camera ray (default 0: exact geometry; the paper's "
                         "Orbbec Astra S reads about 0.001 at 0.5-1.2 m, docs/pointnet.md)")
-    p.add_argument("--mask-bleed", type=int, default=0, metavar="PX",
+    p.add_argument("--mask-bleed", type=int, default=d["mask_bleed"], metavar="PX",
                    help=f"{what}: grow the object's segmentation mask by PX pixels, so the cloud also holds "
                         "the table just beside and behind the object, as a detector's mask spills over its edge "
                         "(default 0: the exact silhouette)")

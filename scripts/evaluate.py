@@ -29,7 +29,7 @@ sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))  # scripts/train.
 
 import numpy as np  # noqa: E402
 
-from screwjax.cli import (SEED_RANGE, add_camera_args, add_precision_arg, add_tta_arg,  # noqa: E402
+from screwjax.cli import (SEED_RANGE, add_camera_args, add_precision_arg, add_tta_arg, refuse_unused_camera_flags,  # noqa: E402
                           exits_on_out_of_memory, require, require_writable, set_precision)
 
 
@@ -142,6 +142,7 @@ def main(argv=None) -> int:
     # The data source before the checkpoint: a forgotten --task costs no checkpoint load.
     from train import check_data_source
     check_data_source(p, args)
+    refuse_unused_camera_flags(p, args, args.task is not None, "--task")
     set_precision(args)
 
     import jax

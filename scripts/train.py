@@ -24,8 +24,8 @@ sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), ".."
 import numpy as np  # noqa: E402
 
 from screwjax.cli import (SEED_RANGE, add_camera_args, add_precision_arg, add_pretrained_args, check_pretrained,  # noqa: E402
-                          exits_on_out_of_memory, holds_checkpoints, require, require_writable, set_precision,
-                          task_names)
+                          exits_on_out_of_memory, holds_checkpoints, refuse_unused_camera_flags, require,
+                          require_writable, set_precision, task_names)
 
 
 DEMO_HINT = "the output folder of scripts/extract_demo.py, holding cloud.npy and screw_action.json"
@@ -213,6 +213,11 @@ def check_mode_flags(p, args) -> None:
             p.error(f"{flag} applies to {who} only; drop it")
         if getattr(args, attr) is None:
             setattr(args, attr, default)
+    if args.pretrained and (pretrain or "regression" not in [n.strip() for n in args.nets.split(",")]):
+        p.error("--pretrained starts a regression net's encoder: it applies to training a regression net "
+                "(--nets regression) only; drop it")
+    refuse_unused_camera_flags(p, args, (args.task is not None and not pretrain) or (pretrain and data == "tasks"),
+                               "--task or --pretrain --pretrain-data tasks")
     from tasks import TASKS
     if args.pretrain_holdout != "none" and args.pretrain_holdout not in TASKS:
         p.error(f"--pretrain-holdout {args.pretrain_holdout!r}: not a task ({', '.join(TASKS)}) or 'none'")
@@ -465,7 +470,8 @@ def main(argv=None) -> int:
                 logged[0] = step
         try:
             state = tr.train(state, args.steps, args.steps_per_call, checkpoint_dir=ckpt, save_every=args.save_every,
-                             progress=progress, extra_meta=dict(source=source, pretrained=args.pretrained))
+                             progress=progress,
+                             extra_meta=dict(source=source, pretrained=args.pretrained if name == "regression" else None))
         except FloatingPointError as e:  # the loss diverged (learn.Trainer.train checks every chunk)
             bar.close()
             raise SystemExit(f"{name}: {e} (--lr {args.lr:g})") from None

@@ -132,6 +132,16 @@ def test_task_names_accepts_lists_and_refuses_unknown_or_none(capsys):
     ("train", "main", ["--pretrain", "--pretrain-data", "tasks", "--pretrain-holdout", "foo", "--out", "{tmp}"],
      "--pretrain-holdout 'foo': not a task"),
     ("train", "main", ["--task", "open_bottle", "--seed", "-1", "--out", "{tmp}"], "--seed"),
+    # Flags no camera or no regression net would read (the results still recorded them).
+    ("train", "main", ["--synthetic", "bottle", "--depth-noise", "0.01", "--out", "{tmp}"],
+     "--depth-noise applies to --task or --pretrain --pretrain-data tasks only"),
+    ("train", "main", ["--pretrain", "--mask-bleed", "3", "--out", "{tmp}"], "--mask-bleed applies to"),
+    ("train", "main", ["--pretrain", "--pretrained", "{tmp}", "--out", "{tmp}"],
+     "--pretrained starts a regression net's encoder"),
+    ("train", "main", ["--synthetic", "bottle", "--nets", "segmentation", "--pretrained", "{tmp}", "--out", "{tmp}"],
+     "--pretrained starts a regression net's encoder"),
+    ("evaluate", "main", ["--checkpoint", "{tmp}", "--synthetic", "bottle", "--depth-noise", "0.005",
+                          "--out", "{tmp}/e.json"], "--depth-noise applies to --task only"),
 ])
 def test_scripts_refuse_bad_numbers(script, call, argv, flag, tmp_path, capsys):
     mod = load_script(script)
