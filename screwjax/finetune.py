@@ -19,7 +19,7 @@ from jax.sharding import Mesh
 from screwjax import cem, shard
 from screwjax.engines import make_engine, resolve_backend
 from screwjax.episode import FAILURES, Plan, Timing
-from screwjax.execute import _plans, _scorer, validate_action
+from screwjax.execute import _plans, _scorer, check_batch_memory, validate_action
 from screwjax.metrics import axis_angle_error_deg, line_distance
 from screwjax.reward import rank_key
 from screwjax.screw import ScrewAction
@@ -154,6 +154,10 @@ def run_trial(task: Task, init: ScrewAction, pose: Pose, cfg: cem.CEMConfig, key
     R_l, R_r = task.grasp_rotations(pose, instance)
     consts = tuple(jnp.asarray(x, jnp.float32) for x in (R_l, R_r, world_to_sim(pose)))
     ini = cem.Init.of(init)
+    if mesh is None:
+        # From shapes alone, before the archive and the first epoch's draws are allocated (the
+        # sharded path checks each device's share while tracing).
+        check_batch_memory(task, cfg.population, instance, backend)
     st = cem.init_state(cfg, key, sigma0)
     if mesh is not None:
         st, ini, consts = shard.replicate((st, ini, consts), mesh)

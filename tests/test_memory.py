@@ -200,3 +200,14 @@ def test_finetune_on_c_checks_the_host_before_computing_the_plans(one_gib, tmp_p
     assert "more than the host's 1.0 GiB" in msg
     # already on --backend c: the host's hint, not the advice to switch to it or to shard over GPUs
     assert msg.splitlines()[0].endswith("; lower --population") and "--devices" not in msg, msg
+
+
+def test_finetune_checks_the_batch_before_the_archive_and_the_draws(one_gib, tmp_path, capsys, monkeypatch):
+    """A population whose archive fits but whose rollouts do not stops before the archive and
+    the first epoch's draws are allocated (several GB at 50 million candidates, minutes on a
+    CPU before the message came)."""
+    from scripts_util import load_script, refused
+    monkeypatch.setattr(cem, "init_state", lambda *a, **k: pytest.fail("the archive came before the batch check"))
+    msg = refused(load_script("finetune").main, ["--backend", "c", "--population", "30000000", "--epochs", "1",
+                                                 "--out", str(tmp_path / "ft"), "--no-plot"], capsys)
+    assert msg.startswith("out of memory on the cpu: 30,000,000 rollouts at once"), msg
