@@ -118,7 +118,8 @@ def table(out: dict, tasks: list[str], trials: int) -> str:
 
 def main(argv=None):
     sys.path.insert(0, str(_ROOT))
-    from screwjax.cli import add_solver_arg, number_list, require, require_writable, setup_jax, task_names, write_json
+    from screwjax.cli import (SEED_MAX, add_solver_arg, number_list, require, require_writable, setup_jax, task_names,
+                              write_json)
     from tasks import TASKS
     p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("--tasks", default="all", help=f"comma list or 'all' ({', '.join(TASKS)}); 'all' "
@@ -135,7 +136,7 @@ def main(argv=None):
     a = p.parse_args(argv)
     require(p, a, trials=">= 1", high_force_scale="> 0")
     a.tasks = task_names(p, a.tasks)
-    a.seeds = number_list(p, "--seeds", a.seeds, int)
+    a.seeds = number_list(p, "--seeds", a.seeds, int, maximum=SEED_MAX)
     a.rankings = [r.strip() for r in a.rankings.split(",") if r.strip()]
     require_writable(p, a, out="dir")
     bad = [r for r in a.rankings if r not in RANKINGS]

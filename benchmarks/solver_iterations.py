@@ -43,7 +43,7 @@ def main(argv=None):
                    help="output JSON (default runs/solver_iterations.json)")
     a = p.parse_args(argv)
     names = task_names(p, a.tasks)
-    require(p, a, tilt_deg=">= 0", seed=SEED_RANGE)
+    require(p, a, tilt_deg="0..180", seed=SEED_RANGE)  # past 180 deg a tilt wraps round to a smaller one
     from screwjax.cli import device_info, require_writable, setup_jax, write_json
     require_writable(p, a, out="file")
     setup_jax()

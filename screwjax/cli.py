@@ -496,13 +496,18 @@ def exits_on_out_of_memory(hint: str, host_hint: Optional[str] = None) -> Callab
     def wrap(main: Callable) -> Callable:
         @functools.wraps(main)
         def run(*args, **kwargs):
-            import jax
-            from screwjax.memory import TooLargeForDevice
             outer, _backend_in_use[0] = _backend_in_use[0], None
             try:
                 return main(*args, **kwargs)
-            except (TooLargeForDevice, jax.errors.JaxRuntimeError) as e:
-                if not isinstance(e, TooLargeForDevice) and "RESOURCE_EXHAUSTED" not in str(e):
+            except Exception as e:
+                # jax and screwjax.memory are looked up only now: importing jax up front would
+                # cost every --help and every argument error about 3 s. Neither error can come
+                # from a module that was never imported.
+                jax, mem = sys.modules.get("jax"), sys.modules.get("screwjax.memory")
+                too_large = mem is not None and isinstance(e, mem.TooLargeForDevice)
+                xla_oom = (jax is not None and isinstance(e, jax.errors.JaxRuntimeError)
+                           and "RESOURCE_EXHAUSTED" in str(e))
+                if not (too_large or xla_oom):
                     raise
                 raise SystemExit(out_of_memory_message(e, hint, host_hint, _backend_in_use[0])) from None
             finally:

@@ -28,8 +28,8 @@ import pathlib
 import sys
 import time
 
-from screwjax.cli import (SEED_RANGE, add_budget_args, budget_args, device_info, exits_on_out_of_memory, note_backend,
-                          require, require_writable, setup_jax, task_names, write_json)
+from screwjax.cli import (SEED_MAX, SEED_RANGE, add_budget_args, budget_args, device_info, exits_on_out_of_memory,
+                          note_backend, require, require_writable, setup_jax, task_names, write_json)
 
 # The paper's numbers (Tables III and IV): (success, episodes, dense metric in %; None = not reported).
 PAPER = {
@@ -49,17 +49,17 @@ def parse(argv=None):
                    help="comma-separated tasks; each table uses those of its tasks listed here "
                         "(III: open_bottle, insert_roll, close_laptop; IV: open_bottle, insert_roll, stir)")
     p.add_argument("--tables", default="III,IV", help="comma-separated: III, IV (default both)")
-    p.add_argument("--seeds", type=int, default=3, help="trials per (method, task); seed i = pose, demo, CEM key")
-    p.add_argument("--seed0", type=int, default=0, help="first seed")
+    p.add_argument("--seeds", type=int, default=3, help="trials per (method, task); seed i = pose, demo, CEM key (default 3)")
+    p.add_argument("--seed0", type=int, default=0, help="first seed (default 0)")
     add_budget_args(p)
     p.add_argument("--demo-noise-level", type=int, default=5, choices=[0, 1, 2, 3, 4, 5],
-                   help="tracker noise of the simulated human demo (the paper's levels; 5 = 3 cm, 12.5 deg)")
+                   help="tracker noise of the simulated human demo (the paper's levels; 5 = 3 cm, 12.5 deg; default 5)")
     p.add_argument("--axis-noise-deg", type=float, default=10.0,
-                   help="turn the extracted axis by this angle (the paper's real-video error, Q1: 11.2 deg)")
+                   help="deg: turn the extracted axis by this angle (default 10; the paper's real-video error, Q1: 11.2 deg)")
     p.add_argument("--axis-noise-cm", type=float, default=1.5,
-                   help="shift the extracted axis by this distance (paper Q1: 1.42 cm)")
+                   help="cm: shift the extracted axis by this distance (default 1.5; paper Q1: 1.42 cm)")
     p.add_argument("--backend", choices=["auto", "mjx", "c"], default="c",
-                   help="rollout engine; c (MuJoCo C, threads over the batch) is the fast one on a CPU")
+                   help="rollout engine; c (MuJoCo C, threads over the batch) is the fast one on a CPU (default c)")
     p.add_argument("--out", default="runs/ablate",
                    help="output folder: ablate.json (rewritten after every trial), ablate.png (default runs/ablate)")
     p.add_argument("--no-plot", action="store_true", help="skip ablate.png (bar charts of the tables)")
@@ -78,6 +78,9 @@ def parse(argv=None):
         p.error(f"--tasks {','.join(a.tasks)}: none is used by table(s) {','.join(a.tables)} "
                 f"(III: {', '.join(TABLE_TASKS['III'])}; IV: {', '.join(TABLE_TASKS['IV'])})")
     require(p, a, seeds=">= 1", seed0=SEED_RANGE, axis_noise_deg="0..180", axis_noise_cm="0..100")
+    if a.seed0 + a.seeds - 1 > SEED_MAX:  # seed 2**32 would reuse seed 0's CEM key
+        p.error(f"--seed0 {a.seed0} --seeds {a.seeds}: the last seed, {a.seed0 + a.seeds - 1}, is past {SEED_MAX}; "
+                f"lower --seed0 or --seeds")
     budget_args(p, a)
     require_writable(p, a, out="dir")
     a.out = pathlib.Path(a.out)

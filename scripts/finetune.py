@@ -35,7 +35,7 @@ def parse(argv=None):
     add_cem_search_args(p)
     p.add_argument("--antithetic", action="store_true",
                    help="sample candidates in mirrored pairs mu +- d around the current mean (not the paper's)")
-    p.add_argument("--trials", type=int, default=1, help="trials per task, each at a novel pose")
+    p.add_argument("--trials", type=int, default=1, help="trials per task, each at a novel pose (default 1)")
     p.add_argument("--seed", type=int, default=0, help="seeds poses, demos and CEM sampling (default 0)")
     p.add_argument("--init", choices=["gt", "demo", "model"], default="demo",
                    help="demo (default, the paper's Table I): fit_screw on a simulated noisy human "
@@ -86,6 +86,11 @@ def parse(argv=None):
         if problem:
             p.error(f"--checkpoint {a.checkpoint}: {problem}")
     require_cem_config(p, lambda: cem_config(a))  # the CEM settings' own bounds, before anything compiles
+    if a.video:  # before the trials, not after them (as rollout.py)
+        from screwjax.render import gl_available
+        ok, why = gl_available()
+        if not ok:
+            p.error(f"--video: {why}")
     return p, a
 
 

@@ -68,7 +68,6 @@ def _positive_int(text: str) -> int:
 
 
 def parser() -> argparse.ArgumentParser:
-    from screwjax.engines import BACKENDS
     from tasks import TASKS
     p = argparse.ArgumentParser(prog="rollout.py", description=__doc__,
                                 formatter_class=argparse.RawDescriptionHelpFormatter)
@@ -84,13 +83,14 @@ def parser() -> argparse.ArgumentParser:
     p.add_argument("--perturb-cm", type=float, default=0.0, metavar="Y",
                    help="shift the axis line by Y cm in a random direction normal to it, 0-100 (default 0)")
     p.add_argument("--batch", type=_positive_int, default=1, metavar="B",
-                   help="number of rollouts, each at its own random pose (and perturbation)")
+                   help="number of rollouts, each at its own random pose (and perturbation; default 1)")
     p.add_argument("--pose", type=_floats(3, "--pose"), metavar="x,y,yaw",
                    help="fix the object pose (m, m, rad) for every rollout instead of sampling "
-                        "(x, y within 5 m of the origin)")
+                        "(x, y within 5 m of the origin; the grasp points carried there must lie in the hands' "
+                        "workspace, tasks.base.WORKSPACE_LO/HI, or the rollout is refused)")
     p.add_argument("--seed", type=int, default=0, help="seed for poses and perturbations (default 0)")
     p.add_argument("--instance", type=int, default=0, help="object instance (0 = training object)")
-    p.add_argument("--backend", choices=BACKENDS, default="auto",
+    p.add_argument("--backend", choices=["auto", "mjx", "c"], default="auto",
                    help="auto: MJX on a GPU/TPU, MuJoCo C on a CPU (default auto)")
     p.add_argument("--no-grasp-check", action="store_true", help="ablate grasp-lost detection")
     p.add_argument("--out", type=pathlib.Path, metavar="FILE.json", help="write the results as JSON")
@@ -200,7 +200,9 @@ def run(a, p):
         try:
             validate_action(jax.tree.map(np.asarray, act), name=f"rollout {i}")
         except ValueError as e:
-            p.error(str(e))
+            given = [f"--{k} {','.join(f'{x:g}' for x in v)}" for k, v in (("pose", a.pose), ("grasp", a.grasp))
+                     if v is not None]
+            p.error(f"{e}" + (f" (check {' and '.join(given)})" if given else ""))
     batch = ScrewAction(**{k: jnp.stack([jnp.asarray(getattr(x, k), jnp.float32) for x in actions])
                            for k in ("g_l", "g_r", "s_hat", "q")},
                         h=jnp.stack([jnp.asarray(x.h, jnp.float32) for x in actions]), kind=actions[0].kind)
@@ -222,7 +224,8 @@ def run(a, p):
         rollouts.append(r)
     result = {"task": task.name, "kind": task.kind, "backend": backend, "instance": a.instance,
               "seed": a.seed, "axis": "gt" if a.axis == "gt" else list(a.axis),
-              "perturb_deg": a.perturb_deg, "perturb_cm": a.perturb_cm,
+              "perturb_deg": a.perturb_deg, "perturb_cm": a.perturb_cm, "grasp_check": not a.no_grasp_check,
+              "pose": None if a.pose is None else list(a.pose), "grasp": None if a.grasp is None else list(a.grasp),
               "thresholds": task.describe()["thresholds"], "waypoints_total": task.timing.waypoints,
               "success_rate": float(np.mean([r["success"] for r in rollouts])),
               "rollout_seconds": elapsed, "rollouts": rollouts}

@@ -329,9 +329,15 @@ def main(argv: Optional[list[str]] = None) -> Optional[dict]:
                 new = json.loads(json.dumps(settings_of(a, backend, P)))
                 diff = {k: (old.get(k), v) for k, v in new.items() if old.get(k) != v}
                 if diff:
+                    # Summarizing cells copied back from a GPU: give their settings, not --force
+                    # (which --summarize-only refuses).
+                    todo = ("pass the flags they were written with (" +
+                            ", ".join(f"--{k.replace('_', '-')} {o}" if o is not None else f"no --{k.replace('_', '-')}"
+                                      for k, (o, _) in diff.items()) + ")"
+                            if a.summarize_only else "use another --out or --force")
                     parser.error(f"{f} was written with other settings "
                                  f"({', '.join(f'{k}: {o!r} there, {n!r} now' for k, (o, n) in diff.items())}); "
-                                 f"use another --out or --force")
+                                 f"{todo}")
                 done[i] = 1
     done = shard.broadcast_from_main(done)
     todo = [c for c, d in zip(grid, done) if not d]

@@ -33,6 +33,7 @@ from tqdm import tqdm
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
 from screwjax import extract, lie, metrics, noise, screw  # noqa: E402
+from screwjax.cli import exits_on_out_of_memory  # noqa: E402
 
 PAPER_DISTANCE_CM = [0.5, 0.8, 1.1, 1.7, 2.1]
 PAPER_ANGLE_DEG = [4.0, 6.5, 9.4, 11.1, 13.1]
@@ -277,6 +278,11 @@ def plot(out: dict, path: Path) -> None:
     plt.close(fig)
 
 
+# Far beyond the paper's 20 a level; a count past int32 once aborted inside XLA.
+MAX_TRAJECTORIES = 100_000
+
+
+@exits_on_out_of_memory("lower --trajectories or --frames")
 def main(argv: list[str] | None = None) -> dict:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0],
                                  formatter_class=argparse.RawDescriptionHelpFormatter)
@@ -287,10 +293,10 @@ def main(argv: list[str] | None = None) -> dict:
                     help="frames per trajectory (default 21: the authors' 20 waypoints plus the start)")
     ap.add_argument("--no-progress", action="store_true", help="hide the progress bar")
     args = ap.parse_args(argv)
-    if args.trajectories < 1:
-        ap.error("--trajectories must be >= 1")
-    if args.frames < 3:
-        ap.error("--frames must be >= 3")
+    if not 1 <= args.trajectories <= MAX_TRAJECTORIES:
+        ap.error(f"--trajectories must be an integer in 1..{MAX_TRAJECTORIES:,}, got {args.trajectories}")
+    if not 3 <= args.frames <= 10_000:
+        ap.error(f"--frames must be an integer in 3..10000, got {args.frames}")
     from screwjax.cli import SEED_RANGE, require, require_writable
     require(ap, args, seed=SEED_RANGE)
     require_writable(ap, args, out="dir")

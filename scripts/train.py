@@ -359,7 +359,7 @@ def main(argv=None) -> int:
     p.add_argument("--out", required=True,
                    help="output folder: regression/ and segmentation/ (or classification/) checkpoints, "
                         "summary.json, loss.png")
-    p.add_argument("--steps", type=int, default=2000, help="total training steps (one batch each)")
+    p.add_argument("--steps", type=int, default=2000, help="total training steps (one batch each; default 2000, the paper's)")
     p.add_argument("--seed", type=int, default=0,
                    help="seeds the weights, the batches and, with --task, the demo's pose and noise (default 0)")
     p.add_argument("--resume", action="store_true", help="continue the checkpoints in --out")
@@ -371,11 +371,12 @@ def main(argv=None) -> int:
                    help="comma list: regression,segmentation (default both; not with --pretrain)")
     p.add_argument("--batch", type=int, default=16, help="clouds per step, each freshly augmented (default 16)")
     p.add_argument("--points", type=int, default=2048, help="points per cloud (default 2048, the paper's)")
-    p.add_argument("--steps-per-call", type=int, default=100, help="training steps per jit call (lax.scan)")
-    p.add_argument("--save-every", type=int, default=500, help="checkpoint interval in steps")
+    p.add_argument("--steps-per-call", type=int, default=100, help="training steps per jit call (lax.scan; default 100)")
+    p.add_argument("--save-every", type=int, default=500, help="checkpoint interval in steps (default 500)")
     p.add_argument("--lr", type=float, default=1e-3, help="Adam learning rate (default 1e-3)")
     p.add_argument("--lr-halve-every", type=int, default=500, help="halve the learning rate every N steps (default 500)")
-    p.add_argument("--width-scale", type=float, default=1.0, help="shrink all layer widths (CPU runs)")
+    p.add_argument("--width-scale", type=float, default=1.0,
+                   help="scale all layer widths, e.g. 0.25 for CPU runs (default 1: the paper's)")
     p.add_argument("--demo-noise-level", type=int, default=None, choices=[0, 1, 2, 3, 4, 5],
                    help="--task only: noise level of the simulated human demo (paper levels 1-5; 0: none; "
                         "default 3)")

@@ -132,6 +132,9 @@ def test_task_names_accepts_lists_and_refuses_unknown_or_none(capsys):
     ("train", "main", ["--pretrain", "--pretrain-data", "tasks", "--pretrain-holdout", "foo", "--out", "{tmp}"],
      "--pretrain-holdout 'foo': not a task"),
     ("train", "main", ["--task", "open_bottle", "--seed", "-1", "--out", "{tmp}"], "--seed"),
+    ("sweep_noise", "main", ["--trajectories", str(2 ** 40), "--out", "{tmp}"],
+     "--trajectories must be an integer in 1..100,000"),
+    ("ablate", "parse", ["--seed0", "4294967295", "--seeds", "2"], "the last seed, 4294967296, is past 4294967295"),
     # Flags no camera or no regression net would read (the results still recorded them).
     ("train", "main", ["--synthetic", "bottle", "--depth-noise", "0.01", "--out", "{tmp}"],
      "--depth-noise applies to --task or --pretrain --pretrain-data tasks only"),
@@ -271,7 +274,8 @@ def test_other_errors_pass_through_the_out_of_memory_guard():
 
 
 # Every entry point that sizes device work from its flags; the hint must name flags it has.
-GUARDED = [("scripts", n) for n in ("finetune", "sweep", "ablate", "rollout", "self_improve", "train", "evaluate")] + \
+GUARDED = [("scripts", n) for n in ("finetune", "sweep", "ablate", "rollout", "self_improve", "train", "evaluate",
+                                    "sweep_noise")] + \
           [("benchmarks", n) for n in ("bench_cem", "bench_pointnet", "engine_agreement", "success_region")]
 
 

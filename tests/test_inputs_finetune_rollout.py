@@ -144,3 +144,12 @@ def test_evaluate_refuses(argv, msgs, ckpts, capsys):
     assert "Traceback" not in err
     for m in msgs:
         assert m in err, (m, err)
+
+
+def test_finetune_video_without_gl_is_refused_before_any_trial(monkeypatch, capsys, tmp_path):
+    """As rollout.py: without an OpenGL backend --video is an argument error at parse time, not
+    a "video skipped" note after every trial has run."""
+    import screwjax.render as render
+    monkeypatch.setattr(render, "gl_available", lambda: (False, "no display and no MUJOCO_GL backend"))
+    err = refused(finetune.parse, ["--video", "--out", str(tmp_path / "ft")], capsys, code=2)
+    assert "--video: no display and no MUJOCO_GL backend" in err

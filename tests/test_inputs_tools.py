@@ -37,6 +37,23 @@ def test_sweep_refuses_a_bad_cell_file(body, why, summarize, tmp_path, capsys):
     assert ("rerun without --summarize-only" if summarize else "rerun with --force") in err
 
 
+def test_sweep_summarize_only_names_the_settings_of_cells_from_elsewhere(tmp_path, capsys):
+    """Cells copied back from a GPU machine (backend mjx) summarized on a CPU, where --backend
+    auto is c: the message gives the flag to pass, not --force, which --summarize-only refuses."""
+    sweep = load_script("sweep")
+    _, a = sweep.parse(["--noise-levels", "1", "--out", str(tmp_path)])
+    cell = dict(settings=dict(sweep.settings_of(a, "mjx", 5)), task="open_bottle", noise_level=1, seed=0,
+                population=5, success=True, episodes=3, epochs=0, init_axis_error_deg=2.0, axis_error_deg=1.0,
+                axis_error_cm=0.1)
+    (tmp_path / "cells").mkdir()
+    (tmp_path / "cells" / "open_bottle__L1__s0__P5.json").write_text(json.dumps(cell))
+    argv = ["--noise-levels", "1", "--out", str(tmp_path), "--no-progress", "--backend", "c"]
+    err = _refused(sweep.main, argv + ["--summarize-only"], capsys)
+    assert "backend: 'mjx' there, 'c' now" in err and "pass the flags they were written with (--backend mjx)" in err
+    assert "--force" not in err.splitlines()[-1]  # (the usage line above it lists every flag)
+    assert "use another --out or --force" in _refused(sweep.main, argv, capsys)
+
+
 # ------------------------------------------------------------------ ablate.py
 
 @pytest.mark.parametrize("argv, msg", [

@@ -75,6 +75,14 @@ def test_bound_refuses_non_positive_high_force_scale(capsys):
     assert "--high-force-scale must be a finite number > 0" in refused(bound.main, ["--high-force-scale", "0"], capsys)
 
 
+def test_bound_refuses_a_seed_past_the_range_at_parse_time(capsys):
+    """Once caught only when finetune.parse met it, after the earlier seeds' trials had run,
+    under finetune's usage and its flag's name."""
+    bound = load_script("ranking_bound", "benchmarks")
+    msg = refused(bound.main, ["--seeds", "7,4294967296"], capsys)
+    assert "--seeds: expected a comma-separated list of integers in 0..4294967295" in msg
+
+
 def test_bound_refuses_malformed_solver_caps(capsys):
     bound = load_script("ranking_bound", "benchmarks")
     assert "--solver: must be two integers >= 1" in refused(bound.main, ["--solver", "4,8,2"], capsys)

@@ -27,6 +27,7 @@ def bottle_run(script, tmp_path_factory):
 def test_json_shape_and_values(bottle_run):
     res, js, plot = bottle_run
     assert js["task"] == "open_bottle" and js["backend"] == "c"
+    assert js["grasp_check"] is True and js["pose"] is None and js["grasp"] is None  # the run's own settings
     assert len(js["rollouts"]) == 2
     poses = []
     for r in js["rollouts"]:
@@ -48,10 +49,11 @@ def test_json_shape_and_values(bottle_run):
 
 def test_perturbed_axis_is_perturbed_by_the_requested_amount(script):
     res = script.main(["--task", "open_bottle", "--batch", "2", "--backend", "c", "--seed", "2",
-                       "--perturb-deg", "25", "--quiet"])
+                       "--perturb-deg", "25", "--quiet", "--no-grasp-check"])
+    assert res["grasp_check"] is False  # an ablation's result file says it was one
     for r in res["rollouts"]:
         assert abs(r["axis_error_deg"] - 25) < 0.01
-        assert not r["success"] and r["failure"] in ("high_force", "grasp_lost")
+        assert not r["success"] and r["failure"] == "high_force"  # grasp_lost is not sensed here
 
 
 @pytest.mark.parametrize("args, msg", [
@@ -64,6 +66,7 @@ def test_perturbed_axis_is_perturbed_by_the_requested_amount(script):
     (["--axis", "0,0,1"], "6 comma-separated"),
     (["--grasp", "3,0,0.1,0,0,0.2"], "outside the workspace"),
     (["--pose", "5,0,0"], "outside the workspace"),
+    (["--pose", "4,0,0"], "(check --pose 4,0,0)"),  # the error names the flag that put it there
     (["--batch", "0"], "positive integer"),
     (["--backend", "gpu"], "invalid choice"),
 ])
