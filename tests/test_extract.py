@@ -257,7 +257,14 @@ def test_noise_statistics_and_rigidity():
     d = T_c[:, :3, 3]
     corr = np.corrcoef(d[1:, 0], d[:-1, 0])[0, 1]
     assert 0.8 < corr < 0.97 and abs(d.std() - 0.02) < 0.006
-    assert len(noise.PAPER_LEVELS) == 5 and noise.PAPER_LEVELS[4].sigma_pos == 0.03
+    # The paper's appendix levels 1-5, every value (a wrong one would mislabel the noise study).
+    assert [round(lv.sigma_pos * 100, 6) for lv in noise.PAPER_LEVELS] == [1.0, 1.5, 2.0, 2.5, 3.0]
+    assert [round(math.degrees(lv.sigma_rot), 6) for lv in noise.PAPER_LEVELS] == [2.5, 5.0, 7.5, 10.0, 12.5]
+    # Both wrists get their own noise: the same draw on both would cancel in the relative motion.
+    Ts = np.broadcast_to(np.eye(4), (400, 4, 4))
+    left, right = noise.perturb_demo(jax.random.PRNGKey(0), Ts, Ts, 0.01, 0.05)
+    rel = np.asarray(lie.inv_se3(left) @ right)
+    assert abs(rel[:, :3, 3].std() - 0.01 * math.sqrt(2)) < 0.002
     with pytest.raises(ValueError, match="side"):
         noise.perturb_poses(jax.random.PRNGKey(0), T, 0.01, 0.01, side="up")
 

@@ -148,3 +148,13 @@ def test_inv_and_make_se3(dtype):
     np.testing.assert_allclose(lie.make_se3(T[:, :3, :3], T[:, :3, 3]), T, atol=0)
     R = lie.rot_axis_angle(jnp.array([0.0, 0.0, 2.0], dtype), jnp.asarray(np.pi / 2, dtype))
     np.testing.assert_allclose(R, [[0, -1, 0], [1, 0, 0], [0, 0, 1]], atol=1e-6)
+
+
+def test_log_so3_of_half_turns_about_the_coordinate_axes():
+    """Near pi the axis comes from R's largest diagonal entry: rotations about x, y or z (a
+    hand turned upside down) are where a wrong pick shows, and random axes rarely are."""
+    for ax in np.eye(3):
+        for th in (2.5, np.pi - 1e-2, np.pi):
+            R = _lie.exp_so3(jnp.asarray(ax * th, jnp.float32))
+            np.testing.assert_allclose(_lie.exp_so3(_lie.log_so3(R)), R, atol=1e-5)
+            np.testing.assert_allclose(np.abs(np.asarray(_lie.log_so3(R))), ax * th, atol=1e-3)

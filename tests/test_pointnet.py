@@ -60,6 +60,10 @@ def test_augment_keeps_axis_and_labels_consistent():
     np.testing.assert_allclose(np.asarray(cosang), 1.0, atol=1e-5)
     # per-sample keys: the samples differ; yaw covers the circle, tilt stays small
     assert float(jnp.std(s2[:, 0])) > 1e-3
+    R = jax.vmap(lambda k: aug.random_transform(k, aug.AugmentConfig(max_tilt=0.0))[0])(
+        jax.random.split(jax.random.PRNGKey(0), 2000))
+    yaw = np.arctan2(np.asarray(R[:, 1, 0]), np.asarray(R[:, 0, 0]))
+    assert yaw.min() < -0.95 * np.pi and yaw.max() > 0.95 * np.pi  # the full circle, not a part of it
     assert float(jnp.min(s2 @ jnp.array([0.0, 0, 1]))) > np.cos(np.arccos(float(s[2])) + cfg.max_tilt) - 1e-5
     # rigid + uniform scale: pairwise distance ratios are preserved
     d0 = jnp.linalg.norm(cloud[2] - cloud[3]) / jnp.linalg.norm(cloud[4] - cloud[5])

@@ -1,6 +1,8 @@
 """Episode scoring, ranking and the CEM's statistics (no physics: synthetic traces)."""
 from __future__ import annotations
 
+import dataclasses
+
 import jax
 import jax.numpy as jnp
 import numpy as np
@@ -94,7 +96,8 @@ def test_cem_sampling_statistics():
     cfg = cem.CEMConfig(population=4000, elites=10, epochs=2, first_uniform=False, include_mean=False)
     st = cem.init_state(cfg, jax.random.PRNGKey(0))
     st, eps = cem.ask(cfg, st)
-    np.testing.assert_allclose(eps.mean(0), 0.0, atol=0.01)
+    # Within 5 standard errors of the mean (sigma / sqrt(4000)) per component, not an absolute 1 cm.
+    np.testing.assert_array_less(np.abs(eps.mean(0)), 5 * cfg.sigma0() / np.sqrt(cfg.population))
     np.testing.assert_allclose(eps.std(0), cfg.sigma0(), rtol=0.05)
     cfg_u = cem.CEMConfig(population=4000, elites=10, epochs=2)
     _, eps_u = cem.ask(cfg_u, cem.init_state(cfg_u, jax.random.PRNGKey(1)))
@@ -257,3 +260,79 @@ def test_every_explored_parameter_reaches_the_plan():
     pitched = true.replace(h=jnp.asarray(0.01, jnp.float32))
     one = make_plans(task, jax.tree.map(lambda x: jnp.asarray(x)[None], pitched), [pose])
     np.testing.assert_allclose(np.asarray(one.right_wp[0]), np.asarray(plans.right_wp[1]), atol=1e-6)
+
+
+# ------------------------------------------------------------------ signals a mutation test found unchecked
+
+def test_low_force_is_judged_on_each_waypoints_mean():
+    """0.6 N over waypoint 2 (two of its three records) against a 1 N floor is a low-force stop:
+    a sum over the waypoint's records (1.2 N, or 3x the floor at three records) would hide it."""
+    base = np.where((np.arange(12) >= 6) & (np.arange(12) < 8), 0.6, 5.0) * (np.arange(12) >= 4)
+    s = score(trace(base))
+    assert s.failure == FAIL_LOW and s.waypoints == 1
+
+
+def test_high_force_and_a_lost_grasp_at_one_record_report_high_force():
+    sd = trace(np.where(np.arange(12) >= 8, 50.0, 5.0) * (np.arange(12) >= 4))
+    sd[8:, 12:14] = 0.0  # the right fingers close at the record the force limit is passed
+    s = score(sd)
+    assert s.failure == FAIL_HIGH and s.waypoints == 2
+
+
+def test_a_turning_hands_own_weight_reads_no_wrench():
+    """The F/T sensor reads the hand's weight (2.94 N at 6.67 cm) in its own frame as the hand
+    turns 90 deg about world x: payload compensation and the rotation to the world frame
+    must leave nothing (the shared layout's zero payload and fixed sensor never test them)."""
+    from screwjax import lie
+    from screwjax.reward import wrench_norm
+    f0, c = np.array([0.0, 0.0, 2.94]), np.array([0.0, 0.0, 0.0667])
+    lay = dataclasses.replace(LAY, payload_force=tuple(f0), payload_com=tuple(c))
+    sd = trace(np.zeros(12)).astype(np.float64)
+    for k, a in enumerate(np.linspace(0, np.pi / 2, 12)):
+        R = np.asarray(lie.rot_axis_angle(np.array([1.0, 0.0, 0.0]), a), np.float64)
+        fs = R.T @ f0
+        sd[k, 0:3], sd[k, 3:6], sd[k, 6:10] = fs, np.cross(c, fs), [np.cos(a / 2), np.sin(a / 2), 0.0, 0.0]
+    w = np.asarray(wrench_norm(jnp.asarray(sd, jnp.float32), lay, 3))
+    assert w.max() < 1e-3, w
+    sd[6:, 2] += 1.5  # a real 1.5 N push along the sensor's z still reads 1.5 N
+    w = np.asarray(wrench_norm(jnp.asarray(sd, jnp.float32), lay, 3))
+    np.testing.assert_allclose(w[6:], 1.5, atol=1e-3)
+
+
+def test_one_finite_elite_moves_the_mean_and_keeps_the_spread():
+    cfg = cem.CEMConfig(population=5, elites=3, epochs=2, elite_pool="epoch")
+    st, eps = cem.ask(cfg, cem.init_state(cfg, jax.random.PRNGKey(1)))
+    one = cem.tell(cfg, st, eps, jnp.array([4, 9, 9, 9, 9]), jnp.ones(5),
+                   jnp.array([FAIL_HIGH, FAIL_NAN, FAIL_NAN, FAIL_NAN, FAIL_NAN]))
+    np.testing.assert_allclose(one.mu, eps[0], rtol=1e-6)
+    np.testing.assert_array_equal(one.sigma, st.sigma)  # one sample has no spread
+
+
+def test_only_the_first_epoch_is_uniform():
+    cfg = cem.CEMConfig(population=4000, elites=10, epochs=3, include_mean=False)
+    st = cem.init_state(cfg, jax.random.PRNGKey(0)).replace(epoch=jnp.ones((), jnp.int32))
+    _, eps = cem.ask(cfg, st)
+    beyond = np.mean(np.abs(np.asarray(eps)) > np.asarray(st.sigma))
+    assert 0.28 < beyond < 0.36  # a Gaussian's 32 % beyond one sigma; uniform in +-sigma has none
+
+
+def test_best_searches_every_epoch_of_the_archive():
+    """A failed trial's final axis is ``cem.best``: the best episode of any epoch, here the second."""
+    cfg = cem.CEMConfig(population=2, elites=1, epochs=2)
+    st = cem.init_state(cfg, jax.random.PRNGKey(0))
+    st = cem.tell(cfg, st, jnp.zeros((2, 6)), jnp.array([1, 1]), jnp.ones(2), jnp.zeros(2, int))
+    st = cem.tell(cfg, st, jnp.full((2, 6), 0.3).at[1].set(0.5), jnp.array([5, 1]), jnp.ones(2), jnp.zeros(2, int))
+    e, c = cem.best(cfg, st)
+    np.testing.assert_allclose(e, 0.3)
+    assert float(c) < float(rank_key(jnp.array([1]), jnp.ones(1), jnp.zeros(1, int))[0])
+
+
+def test_candidates_plucker_perturbs_the_moment():
+    """A moment perturbation ``dm`` normal to ``s`` moves the line by ``s x dm`` (m)."""
+    init = cem.Init(s_hat=jnp.array([0.0, 0.0, 1.0]), q=jnp.array([0.4, 0.1, 0.0]), h=jnp.zeros(()),
+                    g_l=jnp.zeros(3), g_r=jnp.zeros(3))
+    dm = jnp.array([[0.0, 0.0, 0.0, 0.02, -0.01, 0.0]])
+    s, q, *_ = cem.candidates(cem.CEMConfig(param="plucker"), init, dm)
+    np.testing.assert_allclose(s[0], init.s_hat, atol=1e-6)
+    want = np.asarray(init.q) + np.cross([0.0, 0.0, 1.0], [0.02, -0.01, 0.0])
+    np.testing.assert_allclose(np.asarray(q[0])[:2], want[:2], atol=1e-6)
