@@ -211,9 +211,9 @@ def validate_axis(s_hat, q, name: str = "axis") -> None:
         raise ValueError(f"{name}: s_hat and q must have a last axis of size 3, got {s.shape} and {qq.shape}")
     if not (np.all(np.isfinite(s)) and np.all(np.isfinite(qq))):
         raise ValueError(f"{name}: s_hat and q must be finite (got NaN or inf)")
-    if np.any(np.linalg.norm(s, axis=-1) < 1e-9):
-        raise ValueError(f"{name}: s_hat has zero length; give a direction such as [0, 0, 1]")
     norm = np.linalg.norm(s, axis=-1)
+    if np.any(norm < 1e-9):
+        raise ValueError(f"{name}: s_hat has zero length; give a direction such as [0, 0, 1]")
     if np.any(np.abs(norm - 1.0) > 1e-3):
         bad = float(np.ravel(norm)[np.argmax(np.abs(np.ravel(norm) - 1.0))])
         raise ValueError(f"{name}: s_hat must be a unit vector, got length {bad:.4g}; normalise it "

@@ -49,17 +49,21 @@ def parse(argv=None):
                    help="comma-separated tasks; each table uses those of its tasks listed here "
                         "(III: open_bottle, insert_roll, close_laptop; IV: open_bottle, insert_roll, stir)")
     p.add_argument("--tables", default="III,IV", help="comma-separated: III, IV (default both)")
-    p.add_argument("--seeds", type=int, default=3, help="trials per (method, task); seed i = pose, demo, CEM key (default 3)")
+    p.add_argument("--seeds", type=int, default=3,
+                   help="trials per (method, task); seed i = pose, demo, CEM key (default 3)")
     p.add_argument("--seed0", type=int, default=0, help="first seed (default 0)")
     add_budget_args(p)
     p.add_argument("--demo-noise-level", type=int, default=5, choices=[0, 1, 2, 3, 4, 5],
-                   help="tracker noise of the simulated human demo (the paper's levels; 5 = 3 cm, 12.5 deg; default 5)")
+                   help="tracker noise of the simulated human demo (the paper's levels; 5 = 3 cm, 12.5 deg; "
+                        "default 5)")
     p.add_argument("--axis-noise-deg", type=float, default=10.0,
-                   help="deg: turn the extracted axis by this angle (default 10; the paper's real-video error, Q1: 11.2 deg)")
+                   help="deg: turn the extracted axis by this angle (default 10; the paper's real-video error, "
+                        "Q1: 11.2 deg)")
     p.add_argument("--axis-noise-cm", type=float, default=1.5,
                    help="cm: shift the extracted axis by this distance (default 1.5; paper Q1: 1.42 cm)")
     p.add_argument("--backend", choices=["auto", "mjx", "c"], default="c",
-                   help="rollout engine; c (MuJoCo C, threads over the batch) is the fast one on a CPU (default c)")
+                   help="rollout engine; c (MuJoCo C, threads over the batch) is the fast one on a CPU "
+                        "(default c)")
     p.add_argument("--out", default="runs/ablate",
                    help="output folder: ablate.json (rewritten after every trial), ablate.png (default runs/ablate)")
     p.add_argument("--no-plot", action="store_true", help="skip ablate.png (bar charts of the tables)")

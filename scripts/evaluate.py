@@ -29,8 +29,9 @@ sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))  # scripts/train.
 
 import numpy as np  # noqa: E402
 
-from screwjax.cli import (SEED_RANGE, add_camera_args, add_precision_arg, add_tta_arg, refuse_unused_camera_flags,  # noqa: E402
-                          exits_on_out_of_memory, require, require_writable, set_precision)
+from screwjax.cli import (SEED_RANGE, add_camera_args, add_precision_arg, add_tta_arg,  # noqa: E402
+                          exits_on_out_of_memory, refuse_unused_camera_flags, require, require_writable,
+                          set_precision)
 
 
 def label_at_poses(label_object_frame: dict, poses) -> tuple[np.ndarray, np.ndarray]:

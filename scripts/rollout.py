@@ -225,7 +225,8 @@ def run(a, p):
     result = {"task": task.name, "kind": task.kind, "backend": backend, "instance": a.instance,
               "seed": a.seed, "axis": "gt" if a.axis == "gt" else list(a.axis),
               "perturb_deg": a.perturb_deg, "perturb_cm": a.perturb_cm, "grasp_check": not a.no_grasp_check,
-              "pose": None if a.pose is None else list(a.pose), "grasp": None if a.grasp is None else list(a.grasp),
+              "pose": None if a.pose is None else list(a.pose),
+              "grasp": None if a.grasp is None else list(a.grasp),
               "thresholds": task.describe()["thresholds"], "waypoints_total": task.timing.waypoints,
               "success_rate": float(np.mean([r["success"] for r in rollouts])),
               "rollout_seconds": elapsed, "rollouts": rollouts}

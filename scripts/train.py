@@ -359,7 +359,8 @@ def main(argv=None) -> int:
     p.add_argument("--out", required=True,
                    help="output folder: regression/ and segmentation/ (or classification/) checkpoints, "
                         "summary.json, loss.png")
-    p.add_argument("--steps", type=int, default=2000, help="total training steps (one batch each; default 2000, the paper's)")
+    p.add_argument("--steps", type=int, default=2000,
+                   help="total training steps (one batch each; default 2000, the paper's)")
     p.add_argument("--seed", type=int, default=0,
                    help="seeds the weights, the batches and, with --task, the demo's pose and noise (default 0)")
     p.add_argument("--resume", action="store_true", help="continue the checkpoints in --out")
@@ -371,7 +372,8 @@ def main(argv=None) -> int:
                    help="comma list: regression,segmentation (default both; not with --pretrain)")
     p.add_argument("--batch", type=int, default=16, help="clouds per step, each freshly augmented (default 16)")
     p.add_argument("--points", type=int, default=2048, help="points per cloud (default 2048, the paper's)")
-    p.add_argument("--steps-per-call", type=int, default=100, help="training steps per jit call (lax.scan; default 100)")
+    p.add_argument("--steps-per-call", type=int, default=100,
+                   help="training steps per jit call (lax.scan; default 100)")
     p.add_argument("--save-every", type=int, default=500, help="checkpoint interval in steps (default 500)")
     p.add_argument("--lr", type=float, default=1e-3, help="Adam learning rate (default 1e-3)")
     p.add_argument("--lr-halve-every", type=int, default=500, help="halve the learning rate every N steps (default 500)")
@@ -472,7 +474,8 @@ def main(argv=None) -> int:
         try:
             state = tr.train(state, args.steps, args.steps_per_call, checkpoint_dir=ckpt, save_every=args.save_every,
                              progress=progress,
-                             extra_meta=dict(source=source, pretrained=args.pretrained if name == "regression" else None))
+                             extra_meta=dict(source=source,
+                                             pretrained=args.pretrained if name == "regression" else None))
         except FloatingPointError as e:  # the loss diverged (learn.Trainer.train checks every chunk)
             bar.close()
             raise SystemExit(f"{name}: {e} (--lr {args.lr:g})") from None

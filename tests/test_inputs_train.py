@@ -237,4 +237,5 @@ def test_evaluate_summary_line_with_an_undefined_iou():
              contacts=dict(iou_left=None, iou_right=0.75), no_tta=dict(axis_error_deg=2.0, axis_error_cm=1.0))
     line = ev.instance_line("unseen 1", v)
     assert "IoU L/R n/a / 0.75" in line and "1.23 deg" in line and "(no tta: 2.00 deg 1.00 cm)" in line
-    assert "IoU" not in ev.instance_line("unseen 1", {k: v[k] for k in ("axis_error_deg", "axis_error_cm", "offset_cm")})
+    plain = {k: v[k] for k in ("axis_error_deg", "axis_error_cm", "offset_cm")}
+    assert "IoU" not in ev.instance_line("unseen 1", plain)
