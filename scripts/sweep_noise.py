@@ -25,14 +25,11 @@ import sys
 import time
 from pathlib import Path
 
-import jax
-import jax.numpy as jnp
 import numpy as np
-from tqdm import tqdm
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
-from screwjax import extract, lie, metrics, noise, screw  # noqa: E402
+# jax and the fits are imported where they run: --help and argument errors stay fast.
 from screwjax.cli import exits_on_out_of_memory  # noqa: E402
 
 PAPER_DISTANCE_CM = [0.5, 0.8, 1.1, 1.7, 2.1]
@@ -48,6 +45,7 @@ def true_setups(n_frames: int) -> dict:
     prismatic: zipper, displacement 0, 0.015, ... m (authors' 0.015 m steps, 0.30 m for 21).
     revolute3d: stirring, 6 cm radius, one full turn spread over the frames, orientation fixed.
     """
+    from screwjax import lie, screw
     k = np.arange(n_frames, dtype=np.float64)
     down = np.asarray(lie.rot_axis_angle(np.array([1.0, 0.0, 0.0]), math.pi))
     setups = {}
@@ -78,6 +76,10 @@ def _stats(x: np.ndarray) -> dict:
 def run_sweep(trajectories: int = 20, seed: int = 0, n_frames: int = 21,
               progress: bool = True) -> dict:
     """Run the whole study; returns the JSON-ready result dict (see docs/extraction.md)."""
+    import jax
+    import jax.numpy as jnp
+    from tqdm import tqdm
+    from screwjax import extract, metrics, noise, screw
     if trajectories < 1 or n_frames < 3:
         raise ValueError(f"need trajectories >= 1 and n_frames >= 3, got {trajectories}, {n_frames}")
     t_start = time.perf_counter()
