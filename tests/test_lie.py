@@ -153,8 +153,7 @@ def test_inv_and_make_se3(dtype):
 def test_log_so3_of_half_turns_about_the_coordinate_axes():
     """Near pi the axis comes from R's largest diagonal entry: rotations about x, y or z (a
     hand turned upside down) are where a wrong pick shows, and random axes rarely are."""
-    for ax in np.eye(3):
-        for th in (2.5, np.pi - 1e-2, np.pi):
-            R = _lie.exp_so3(jnp.asarray(ax * th, jnp.float32))
-            np.testing.assert_allclose(_lie.exp_so3(_lie.log_so3(R)), R, atol=1e-5)
-            np.testing.assert_allclose(np.abs(np.asarray(_lie.log_so3(R))), ax * th, atol=1e-3)
+    w = np.array([ax * th for ax in np.eye(3) for th in (2.5, np.pi - 1e-2, np.pi)])  # (9, 3), batched
+    R = _lie.exp_so3(jnp.asarray(w, jnp.float32))
+    np.testing.assert_allclose(_lie.exp_so3(_lie.log_so3(R)), R, atol=1e-5)
+    np.testing.assert_allclose(np.abs(np.asarray(_lie.log_so3(R))), w, atol=1e-3)
