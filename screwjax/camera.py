@@ -175,6 +175,71 @@ def object_geoms(m) -> np.ndarray:
     return np.flatnonzero(under[m.geom_bodyid])
 
 
+@functools.lru_cache(maxsize=None)
+def _scene_fn(cfg: "CameraConfig", exclude: tuple, behind_exclude: tuple, has_cyl: bool):
+    """``jit(vmap(scene))`` for cameras of config ``cfg`` whose rays skip the bodies ``exclude``
+    (the rim rays of ``mask_bleed``: ``behind_exclude``) and which have cylinder geoms or not;
+    ``scene(arrays, key, w2s, g_l, g_r)`` takes the scene's arrays (``DepthCamera._arrays``)."""
+    from mujoco import mjx
+    W, H, n = cfg.width, cfg.height, cfg.points
+    u = (np.arange(W) + 0.5 - W / 2) / cfg.fx
+    v = (np.arange(H) + 0.5 - H / 2) / cfg.fy
+    uu, vv = np.meshgrid(u, v)
+    pix = jnp.asarray(np.stack([uu, vv, np.ones_like(uu)], -1).reshape(-1, 3), jnp.float32)  # (HW, 3)
+
+    def one_ray(a, pnt, vec):
+        dist, gid = mjx.ray(a["mx"], a["dx"], pnt, vec, bodyexclude=list(exclude))
+        dist = jnp.where(gid >= 0, dist, jnp.inf)
+        if has_cyl:
+            lp = jnp.einsum("gji,gj->gi", a["cyl_mat"], pnt - a["cyl_pos"])
+            lv = jnp.einsum("gji,j->gi", a["cyl_mat"], vec)
+            dc = jax.vmap(ray_cylinder)(a["cyl_size"], lp, lv)
+            k = jnp.argmin(dc)
+            better = dc[k] < dist
+            dist = jnp.where(better, dc[k], dist)
+            gid = jnp.where(better, a["cyl_ids"][k], gid)
+        hit = jnp.isfinite(dist) & (dist <= cfg.max_depth) & (gid >= 0)
+        hit = hit & a["obj_mask"][jnp.maximum(gid, 0)]
+        return jnp.where(hit, dist, -1.0), jnp.where(hit, gid, -1)
+
+    def behind_ray(a, pnt, vec):
+        dist, gid = mjx.ray(a["mx"], a["dx"], pnt, vec, bodyexclude=list(behind_exclude))
+        hit = (gid >= 0) & jnp.isfinite(dist) & (dist <= cfg.max_depth)
+        return jnp.where(hit, dist, -1.0), jnp.where(hit, gid, -1)
+
+    def bleed(a, origin, dirs, dist, gid):
+        k = int(cfg.mask_bleed)
+        on = (dist > 0).reshape(H, W).astype(jnp.float32)
+        grown = jax.lax.reduce_window(on, 0.0, jax.lax.max, (2 * k + 1, 2 * k + 1), (1, 1), "SAME")
+        rim = (grown > 0).reshape(-1) & (dist <= 0)
+        bdist, bgid = jax.vmap(behind_ray, in_axes=(None, None, 0))(a, origin, dirs)
+        return jnp.where(rim, bdist, dist), jnp.where(rim, bgid, gid)
+
+    def scene(a, key, w2s, g_l, g_r):
+        s2w = jnp.linalg.inv(w2s)
+        origin = w2s[:3, :3] @ a["cam_pos"] + w2s[:3, 3]  # camera in the sim frame
+        R = _look_rotation(origin, a["target"]) if cfg.aim == "object" else w2s[:3, :3] @ a["fixed_R"]
+        dirs = pix @ R.T
+        dirs = dirs / jnp.linalg.norm(dirs, axis=-1, keepdims=True)
+        dist, gid = jax.vmap(one_ray, in_axes=(None, None, 0))(a, origin, dirs)
+        if cfg.mask_bleed:
+            dist, gid = bleed(a, origin, dirs, dist, gid)
+        k_noise, k_perm = jax.random.split(key)
+        valid = dist > 0
+        noisy = dist + cfg.depth_noise * jax.random.normal(k_noise, dist.shape)
+        pts_sim = origin + noisy[:, None] * dirs
+        pts = pts_sim @ s2w[:3, :3].T + s2w[:3, 3]  # world frame of the pose
+        n_hits = jnp.sum(valid)
+        # valid pixels first, in random order; cycle through them if there are fewer than n
+        order = jnp.argsort(jnp.where(valid, 0.0, 2.0) + jax.random.uniform(k_perm, dist.shape))
+        idx = order[jnp.arange(n) % jnp.maximum(n_hits, 1)]
+        p, g = pts[idx], gid[idx]
+        lab = contact_labels(p, g_l, g_r, cfg.grasp_radius)
+        return p, lab, g, n_hits, dist.reshape(H, W)
+
+    return jax.jit(jax.vmap(scene, in_axes=(None, 0, 0, 0, 0)))
+
+
 def _look_rotation(origin, target):
     """Camera rotation (columns: image right, image down, forward) looking at ``target``
     with world z up; ``origin``, ``target`` (3,)."""
@@ -226,6 +291,11 @@ class DepthCamera:
         mx = mjx.put_model(m)
         if m.nmat == 0:  # mjx.ray indexes mat_rgba even for geoms without a material
             mx = mx.replace(mat_rgba=jnp.ones((1, 4), jnp.float32))
+        impl = getattr(mx, "_impl", None)
+        if impl is not None and hasattr(impl, "geom_rbound_hfield"):
+            # A static (numpy) field that differs between an object's instances would make every
+            # instance its own compile; mjx.ray never reads it (height fields only).
+            mx = mx.replace(_impl=impl.replace(geom_rbound_hfield=np.zeros_like(impl.geom_rbound_hfield)))
         dx = mjx.put_data(m, d)
         cyl = np.array([g for g in visible if m.geom_type[g] == mujoco.mjtGeom.mjGEOM_CYLINDER], int)
         cyl_pos = jnp.asarray(d.geom_xpos[cyl], jnp.float32) if cyl.size else None
@@ -234,70 +304,16 @@ class DepthCamera:
         obj_mask = np.zeros(m.ngeom, bool)
         obj_mask[visible] = True
         obj_mask = jnp.asarray(obj_mask)
-        W, H, n = cfg.width, cfg.height, cfg.points
-        u = (np.arange(W) + 0.5 - W / 2) / cfg.fx
-        v = (np.arange(H) + 0.5 - H / 2) / cfg.fy
-        uu, vv = np.meshgrid(u, v)
-        pix = jnp.asarray(np.stack([uu, vv, np.ones_like(uu)], -1).reshape(-1, 3), jnp.float32)  # (HW, 3)
-        target = jnp.asarray(self.target_sim, jnp.float32)
-        fixed_R = jnp.asarray(cam_R_cv, jnp.float32)
-        cam_pos_w = jnp.asarray(cam_pos, jnp.float32)
-
-        def one_ray(pnt, vec):
-            dist, gid = mjx.ray(mx, dx, pnt, vec, bodyexclude=exclude)
-            dist = jnp.where(gid >= 0, dist, jnp.inf)
-            if cyl.size:
-                lp = jnp.einsum("gji,gj->gi", cyl_mat, pnt - cyl_pos)
-                lv = jnp.einsum("gji,j->gi", cyl_mat, vec)
-                dc = jax.vmap(ray_cylinder)(cyl_size, lp, lv)
-                k = jnp.argmin(dc)
-                better = dc[k] < dist
-                dist = jnp.where(better, dc[k], dist)
-                gid = jnp.where(better, jnp.asarray(cyl)[k], gid)
-            hit = jnp.isfinite(dist) & (dist <= cfg.max_depth) & (gid >= 0)
-            hit = hit & obj_mask[jnp.maximum(gid, 0)]
-            return jnp.where(hit, dist, -1.0), jnp.where(hit, gid, -1)
-
+        # Per-scene arrays are arguments of one compiled function shared by every camera of the
+        # same structure (an object's instances differ in sizes, not in geoms), so a new instance
+        # costs no compile; what decides the program's shape stays static.
+        self._arrays = dict(mx=mx, dx=dx, cyl_pos=cyl_pos, cyl_mat=cyl_mat, cyl_size=cyl_size,
+                            cyl_ids=jnp.asarray(cyl, jnp.int32), obj_mask=obj_mask,
+                            target=jnp.asarray(self.target_sim, jnp.float32),
+                            fixed_R=jnp.asarray(cam_R_cv, jnp.float32), cam_pos=jnp.asarray(cam_pos, jnp.float32))
         # The mask's rim sees what is behind the object: only the world body's geoms (the
         # table), since a rim pixel missed every object geom and the hands are out of view.
-        behind_exclude = list(range(1, m.nbody))
-
-        def behind_ray(pnt, vec):
-            dist, gid = mjx.ray(mx, dx, pnt, vec, bodyexclude=behind_exclude)
-            hit = (gid >= 0) & jnp.isfinite(dist) & (dist <= cfg.max_depth)
-            return jnp.where(hit, dist, -1.0), jnp.where(hit, gid, -1)
-
-        def bleed(origin, dirs, dist, gid):
-            k = int(cfg.mask_bleed)
-            on = (dist > 0).reshape(H, W).astype(jnp.float32)
-            grown = jax.lax.reduce_window(on, 0.0, jax.lax.max, (2 * k + 1, 2 * k + 1), (1, 1), "SAME")
-            rim = (grown > 0).reshape(-1) & (dist <= 0)
-            bdist, bgid = jax.vmap(behind_ray, in_axes=(None, 0))(origin, dirs)
-            return jnp.where(rim, bdist, dist), jnp.where(rim, bgid, gid)
-
-        def scene(key, w2s, g_l, g_r):
-            s2w = jnp.linalg.inv(w2s)
-            origin = w2s[:3, :3] @ cam_pos_w + w2s[:3, 3]  # camera in the sim frame
-            R = _look_rotation(origin, target) if cfg.aim == "object" else w2s[:3, :3] @ fixed_R
-            dirs = pix @ R.T
-            dirs = dirs / jnp.linalg.norm(dirs, axis=-1, keepdims=True)
-            dist, gid = jax.vmap(one_ray, in_axes=(None, 0))(origin, dirs)
-            if cfg.mask_bleed:
-                dist, gid = bleed(origin, dirs, dist, gid)
-            k_noise, k_perm = jax.random.split(key)
-            valid = dist > 0
-            noisy = dist + cfg.depth_noise * jax.random.normal(k_noise, dist.shape)
-            pts_sim = origin + noisy[:, None] * dirs
-            pts = pts_sim @ s2w[:3, :3].T + s2w[:3, 3]  # world frame of the pose
-            n_hits = jnp.sum(valid)
-            # valid pixels first, in random order; cycle through them if there are fewer than n
-            order = jnp.argsort(jnp.where(valid, 0.0, 2.0) + jax.random.uniform(k_perm, dist.shape))
-            idx = order[jnp.arange(n) % jnp.maximum(n_hits, 1)]
-            p, g = pts[idx], gid[idx]
-            lab = contact_labels(p, g_l, g_r, cfg.grasp_radius)
-            return p, lab, g, n_hits, dist.reshape(H, W)
-
-        self._scene = jax.jit(jax.vmap(scene))
+        self._scene = _scene_fn(cfg, tuple(exclude), tuple(range(1, m.nbody)), bool(cyl.size))
 
     def capture(self, poses: Sequence[Pose], seed: int = 0, grasps: Optional[tuple] = None,
                 allow_empty: bool = False) -> Observation:
@@ -321,7 +337,7 @@ class DepthCamera:
         else:
             g_l, g_r = (np.broadcast_to(np.asarray(g, np.float64), (B, 3)) for g in grasps)
         keys = jax.random.split(jax.random.PRNGKey(seed), B)
-        out = self._scene(keys, w2s, jnp.asarray(g_l, jnp.float32), jnp.asarray(g_r, jnp.float32))
+        out = self._scene(self._arrays, keys, w2s, jnp.asarray(g_l, jnp.float32), jnp.asarray(g_r, jnp.float32))
         obs = Observation(*(np.asarray(x) for x in out))
         if grasps is False:  # contact_labels marks a patch round the cloud point nearest g, however far g is
             obs = obs._replace(labels=np.zeros_like(obs.labels))
