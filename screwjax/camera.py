@@ -202,6 +202,9 @@ def _scene_fn(cfg: "CameraConfig", exclude: tuple, behind_exclude: tuple, has_cy
         hit = hit & a["obj_mask"][jnp.maximum(gid, 0)]
         return jnp.where(hit, dist, -1.0), jnp.where(hit, gid, -1)
 
+    # The mask's rim sees what is behind the object: only the world body's geoms (the table,
+    # ``behind_exclude`` = every other body), since a rim pixel missed every object geom and the
+    # hands are out of view.
     def behind_ray(a, pnt, vec):
         dist, gid = mjx.ray(a["mx"], a["dx"], pnt, vec, bodyexclude=list(behind_exclude))
         hit = (gid >= 0) & jnp.isfinite(dist) & (dist <= cfg.max_depth)
@@ -310,9 +313,8 @@ class DepthCamera:
         self._arrays = dict(mx=mx, dx=dx, cyl_pos=cyl_pos, cyl_mat=cyl_mat, cyl_size=cyl_size,
                             cyl_ids=jnp.asarray(cyl, jnp.int32), obj_mask=obj_mask,
                             target=jnp.asarray(self.target_sim, jnp.float32),
-                            fixed_R=jnp.asarray(cam_R_cv, jnp.float32), cam_pos=jnp.asarray(cam_pos, jnp.float32))
-        # The mask's rim sees what is behind the object: only the world body's geoms (the
-        # table), since a rim pixel missed every object geom and the hands are out of view.
+                            fixed_R=jnp.asarray(cam_R_cv, jnp.float32),
+                            cam_pos=jnp.asarray(cam_pos, jnp.float32))
         self._scene = _scene_fn(cfg, tuple(exclude), tuple(range(1, m.nbody)), bool(cyl.size))
 
     def capture(self, poses: Sequence[Pose], seed: int = 0, grasps: Optional[tuple] = None,

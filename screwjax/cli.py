@@ -288,6 +288,15 @@ def add_solver_arg(p) -> None:
                         "(both engines; default: each task's own, 4,8, close_laptop 6,12)")
 
 
+def require_gl(parser, flag: str = "--video") -> None:
+    """``parser.error`` naming ``flag`` unless an offscreen OpenGL render works here
+    (:func:`screwjax.render.gl_available`): for a script to call before its rollouts, not after."""
+    from screwjax.render import gl_available
+    ok, why = gl_available()
+    if not ok:
+        parser.error(f"{flag}: {why}")
+
+
 # The depth-camera flags: (attribute, flag, default).
 CAMERA_FLAGS = (("camera_size", "--camera-size", "160x160"), ("depth_noise", "--depth-noise", 0.0),
                 ("mask_bleed", "--mask-bleed", 0))

@@ -103,9 +103,8 @@ def _epoch_fns(task: Task, instance: int, cfg: cem.CEMConfig, kind: str, backend
 
     def split(st, init, consts, relabel=None):
         st, eps = ask(st)
-        # From the shapes alone: computing the plans first could bring a CPU that overcommits
-        # to its out-of-memory killer before the engine's own check ran.
-        eng.check_fits(jax.eval_shape(plans, init, eps, consts))
+        # (run_trial has checked this batch against the host's memory, from shapes, before the
+        # archive and the first draws: computing plans first could wake the out-of-memory killer.)
         sig = score(*eng.rollout(plans(init, eps, consts)))
         ranked = sig if relabel is None else relabel(eps, sig)
         return tell(st, eps, ranked), eps, sig

@@ -22,8 +22,8 @@ import sys
 import time
 
 from screwjax.cli import (SEED_RANGE, add_budget_args, add_cem_search_args, add_tta_arg, budget_args, device_info,
-                          exits_on_out_of_memory, note_backend, require, require_cem_config, require_writable,
-                          start_distributed, task_names, write_json)
+                          exits_on_out_of_memory, note_backend, require, require_cem_config, require_gl,
+                          require_writable, start_distributed, task_names, write_json)
 
 
 def parse(argv=None):
@@ -86,11 +86,8 @@ def parse(argv=None):
         if problem:
             p.error(f"--checkpoint {a.checkpoint}: {problem}")
     require_cem_config(p, lambda: cem_config(a))  # the CEM settings' own bounds, before anything compiles
-    if a.video:  # before the trials, not after them (as rollout.py)
-        from screwjax.render import gl_available
-        ok, why = gl_available()
-        if not ok:
-            p.error(f"--video: {why}")
+    if a.video:  # before the trials, not after them
+        require_gl(p)
     return p, a
 
 

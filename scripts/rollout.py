@@ -35,8 +35,8 @@ if str(ROOT) not in sys.path:
     sys.path.insert(0, str(ROOT))
 
 import screwjax.render  # noqa: E402,F401  (chooses MUJOCO_GL before mujoco is imported)
-from screwjax.cli import (SEED_RANGE, exits_on_out_of_memory, note_backend, require, require_writable,  # noqa: E402
-                          setup_jax, task_names, write_json)
+from screwjax.cli import (SEED_RANGE, exits_on_out_of_memory, note_backend, require, require_gl,  # noqa: E402
+                          require_writable, setup_jax, task_names, write_json)
 
 
 def _floats(n: int, what: str):
@@ -298,10 +298,7 @@ def main(argv=None) -> dict:
     a = p.parse_args(argv)
     _check_args(a, p)
     if a.video is not None:  # before the rollouts, not after them and the JSON
-        from screwjax.render import gl_available
-        ok, why = gl_available()
-        if not ok:
-            p.error(f"--video: {why}")
+        require_gl(p)
     setup_jax()
     res, task, trace, sig, actions, poses = run(a, p)
     if not a.quiet:
