@@ -728,7 +728,11 @@ def _restore_state(directory: str, step: int, like: TrainState) -> TrainState:
         raise ValueError(f"checkpoint in {directory} (step {step}) does not match this network: {e}") from e
     finally:
         mngr.close()
-    return TrainState(**got)
+    # Orbax returns arrays committed to a device, a fresh state's are uncommitted, and jit
+    # compiles the two placements apart: a resumed run, or a net fine-tuned from a pretrained
+    # encoder, would compile its training chunk again (10-20 s on a CPU) and never reuse a
+    # fresh run's persistent cache entry. Host copies are uncommitted, as a fresh state is.
+    return TrainState(**jax.tree.map(lambda a: jnp.asarray(np.asarray(a)), got))
 
 
 def load_trained(directory: str) -> tuple["Trainer", TrainState]:

@@ -183,12 +183,12 @@ def test_encoder_lr_scale_scales_only_the_encoder_steps(pool):
 
 
 def test_resume_with_other_train_settings_is_refused(pool, tmp_path):
-    tr = learn.Trainer(TINY, dataclasses.replace(TCFG, encoder_lr_scale=0.5), pool)
+    # Trained with the module's TCFG, whose training chunk the other tests here compile too.
+    tr = learn.Trainer(TINY, TCFG, pool)
     tr.train(tr.init_state(), 2, SPC, checkpoint_dir=str(tmp_path))
-    with pytest.raises(ValueError, match="trained with encoder_lr_scale 0.5, this run asks for 1"):
-        learn.Trainer(TINY, TCFG, pool).restore(str(tmp_path))
-    with pytest.raises(ValueError, match="trained with encoder_lr_scale 0.5, this run asks for 0.1"):
-        learn.Trainer(TINY, dataclasses.replace(TCFG, encoder_lr_scale=0.1), pool).restore(str(tmp_path))
+    for scale in (0.5, 0.1):
+        with pytest.raises(ValueError, match=f"trained with encoder_lr_scale 1, this run asks for {scale}"):
+            learn.Trainer(TINY, dataclasses.replace(TCFG, encoder_lr_scale=scale), pool).restore(str(tmp_path))
     # every other setting too, each differing field named
     other = dataclasses.replace(tr.cfg, lr=2 * tr.cfg.lr, seed=tr.cfg.seed + 1)
     with pytest.raises(ValueError, match=rf"lr {tr.cfg.lr:g}, this run asks for {2 * tr.cfg.lr:g}; "
@@ -199,7 +199,8 @@ def test_resume_with_other_train_settings_is_refused(pool, tmp_path):
     meta = dict(tr.cfg.to_dict())
     del meta["encoder_lr_scale"]
     assert learn._train_config_diff(meta, TCFG) == []
-    assert learn._train_config_diff(meta, tr.cfg) == [("encoder_lr_scale", "1", "0.5")]
+    assert learn._train_config_diff(meta, dataclasses.replace(TCFG, encoder_lr_scale=0.5)) == [
+        ("encoder_lr_scale", "1", "0.5")]
 
 
 def test_checkpoint_roundtrip_and_exact_resume(pool, tmp_path):
@@ -220,6 +221,9 @@ def test_checkpoint_roundtrip_and_exact_resume(pool, tmp_path):
     assert res.history == full.history
     assert _params_equal(s_full.params, s_res.params) and _params_equal(s_full.rest, s_res.rest)
     assert _params_equal(s_full.opt_state, s_res.opt_state)
+    # ... and the restored state reused the fresh run's compiled chunk: orbax's arrays are
+    # committed to a device, and jit compiles a committed placement apart (10-20 s here).
+    assert full._chunk_fn(SPC)._cache_size() == 1
     # a checkpoint from a different architecture is refused clearly
     other = learn.Trainer(pn.regression_config(1 / 8, input_transform=False), TCFG, pool)
     with pytest.raises(ValueError, match="different architecture"):
