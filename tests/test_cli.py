@@ -340,7 +340,9 @@ def test_finetune_out_of_memory_is_a_clear_exit(backend, monkeypatch, tmp_path, 
     import screwjax.finetune
     from scripts_util import refused
     monkeypatch.setattr(screwjax.finetune, "run_trial", lambda *a, **k: _out_of_memory())
-    msg = refused(load_script("finetune").main, ["--backend", backend, "--out", str(tmp_path / "ft")], capsys)
+    # --init gt: the demo's fit and bootstrap (two compiles, about a minute here) are not what is tested
+    msg = refused(load_script("finetune").main, ["--backend", backend, "--init", "gt", "--out", str(tmp_path / "ft")],
+                  capsys)
     assert "out of memory on the " in msg and "lower --population" in msg
     assert ("--backend c" in msg) == (backend == "mjx"), msg
     if backend == "c":

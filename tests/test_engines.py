@@ -1,7 +1,8 @@
 """The same episodes in MJX and in MuJoCo C give the same outcome (issue: two engines).
 
 The MJX model compiles in a few minutes on a 2-core CPU, so CI runs two tasks with a
-batch of three (true, slightly wrong, badly wrong); all six tasks are marked ``slow``.
+batch of three (true, slightly wrong, badly wrong), open_bottle's in chunks; all six tasks
+unchunked are marked ``slow``.
 Tolerances: same success and failure mode; waypoints within 3 of 20; mean wrench within
 30% + 1 N (MJX runs in float32, MuJoCo C in float64; contacts are solved iteratively).
 """
@@ -56,7 +57,9 @@ def test_chunked_mjx_matches_c():
     """A batch rolled out as a sequential ``lax.map`` of vmapped chunks (what jaxlib < 0.11
     needs on a CPU for large batches, ``engines.cpu_chunk``) has MuJoCo C's outcomes. Chunks
     of 1: a chunk size that does not divide the batch would only add ``lax.map``'s own
-    remainder vmap, a second compile of the episode (about 45 s on the 2-core CPU)."""
+    remainder vmap, a second compile of the episode (about 45 s on the 2-core CPU). This is
+    CI's open_bottle comparison of the signals; its unchunked episode is compared with C in
+    ``test_engine_agreement.py`` (outcomes and waypoints) and in the ``slow`` run below."""
     from screwjax.engines import MJXEngine
     from tasks import gripper
     task = get_task("open_bottle")
@@ -85,13 +88,13 @@ def test_cpu_chunk_only_for_old_jaxlib_on_a_cpu(monkeypatch):
 # edge contacts); the bottle's square cap (commit 285586e) made the engines agree, and the
 # expected-failure mark went. The batch's pose (rng 7) is yawed, so it keeps that case.
 
-@pytest.mark.parametrize("name", CI_TASKS)
+@pytest.mark.parametrize("name", [t for t in CI_TASKS if t != "open_bottle"])  # open_bottle: chunked, above
 def test_mjx_matches_c(name):
     check_engines_agree(name)
 
 
 @pytest.mark.slow
-@pytest.mark.parametrize("name", [t for t in TASKS if t not in CI_TASKS])
+@pytest.mark.parametrize("name", [t for t in TASKS if t not in CI_TASKS] + ["open_bottle"])
 def test_mjx_matches_c_all(name):
     check_engines_agree(name)
 

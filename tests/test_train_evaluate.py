@@ -105,21 +105,13 @@ def test_evaluate_reports_truth_and_label(trained, tmp_path, capsys):
 
 
 def test_resume_continues_to_the_new_step_count(trained, tmp_path):
-    import jax
     out = tmp_path / "resumed"
     shutil.copytree(trained, out)
-    # --matmul-precision rides along (the GPU's TF32 question): it must reach JAX's config.
-    was = jax.config.jax_default_matmul_precision
-    try:
-        assert train.main(TINY + ["--steps", "4", "--nets", "regression", "--resume", "--matmul-precision", "highest",
-                                  "--out", str(out)]) == 0
-        assert jax.config.jax_default_matmul_precision == "highest"
-    finally:
-        jax.config.update("jax_default_matmul_precision", was)
+    assert train.main(TINY + ["--steps", "4", "--nets", "regression", "--resume", "--out", str(out)]) == 0
     summary = json.loads((out / "summary.json").read_text())
     info = summary["nets"]["regression"]
     assert info["resumed_from"] == 2 and info["steps"] == 4
-    assert summary["args"]["matmul_precision"] == "highest"
+    assert summary["args"]["matmul_precision"] == "default"
 
 
 @pytest.mark.parametrize("args, msg", [
@@ -152,11 +144,20 @@ def test_pretrain_on_task_suite_views(tmp_path):
     assert train.main(TINY + ["--steps", "2", "--nets", "regression", "--pretrained", str(out / "classification"),
                               "--out", str(ft)]) == 0
     assert json.loads((ft / "summary.json").read_text())["nets"]["regression"]["pretrained"] == str(out / "classification")
-    # ... also with a slower encoder, which the summary records
+    # ... also with a slower encoder, which the summary records; --matmul-precision rides along
+    # (the GPU's TF32 question; this run compiles its own chunk anyway): it must reach JAX's config.
+    import jax
     ft2 = tmp_path / "ft_slow"
-    assert train.main(TINY + ["--steps", "2", "--nets", "regression", "--pretrained", str(out / "classification"),
-                              "--encoder-lr-scale", "0.1", "--out", str(ft2)]) == 0
-    assert json.loads((ft2 / "summary.json").read_text())["nets"]["regression"]["train_config"]["encoder_lr_scale"] == 0.1
+    was = jax.config.jax_default_matmul_precision
+    try:
+        assert train.main(TINY + ["--steps", "2", "--nets", "regression", "--pretrained", str(out / "classification"),
+                                  "--encoder-lr-scale", "0.1", "--matmul-precision", "highest", "--out", str(ft2)]) == 0
+        assert jax.config.jax_default_matmul_precision == "highest"
+    finally:
+        jax.config.update("jax_default_matmul_precision", was)
+    s2 = json.loads((ft2 / "summary.json").read_text())
+    assert s2["nets"]["regression"]["train_config"]["encoder_lr_scale"] == 0.1
+    assert s2["args"]["matmul_precision"] == "highest"
     with pytest.raises(SystemExit, match="--resume: .* trained with encoder_lr_scale 0.1, this run asks for 1"):
         train.main(TINY + ["--steps", "4", "--nets", "regression", "--pretrained", str(out / "classification"),
                            "--resume", "--out", str(ft2)])

@@ -333,8 +333,9 @@ def test_screw_seen_from_the_other_hand_flips_its_sign():
 
     a, c = np.array([0.0, 0.0, 1.0]), np.array([0.5, 0.0, 0.9])
     P0 = _pose(_rot([1, 1, 0], 30), [0.6, 0.05, 0.95])
-    left = np.stack([_pose(_rot(a, 6 * k), c - _rot(a, 6 * k) @ c) @ P0 for k in range(11)])
-    right = np.stack([_pose(_rot([0, 1, 0], 20), [0.45, -0.2, 0.8])] * 11)
+    # 12 frames, as the fixed-reference test below: the two share one compile of the fit.
+    left = np.stack([_pose(_rot(a, 6 * k), c - _rot(a, 6 * k) @ c) @ P0 for k in range(12)])
+    right = np.stack([_pose(_rot([0, 1, 0], 20), [0.45, -0.2, 0.8])] * 12)
     f_lr = fit_screw(left, right)
     f_rl = fit_screw(right, left)
     assert f_lr.kind == f_rl.kind == "revolute"
