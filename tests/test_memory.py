@@ -176,7 +176,8 @@ def test_finetune_stops_a_population_beyond_the_device_before_compiling(one_gib,
     """The whole script on the MJX engine: the archive fits, the epoch's batch does not; the
     check fires while the fused epoch is traced, so nothing is compiled."""
     from scripts_util import load_script, refused
-    msg = refused(load_script("finetune").main, ["--backend", "mjx", "--population", "1000000",
+    # --init gt: the demo's fit and bootstrap (two compiles, about a minute here) are not what is tested
+    msg = refused(load_script("finetune").main, ["--backend", "mjx", "--population", "1000000", "--init", "gt",
                                                  "--out", str(tmp_path / "ft"), "--no-plot"], capsys)
     assert msg.startswith("out of memory on the cpu: 1,000,000 rollouts at once")
     assert "more than the device's 1.0 GiB; lower --population" in msg
@@ -193,7 +194,8 @@ def test_finetune_on_c_checks_the_host_before_computing_the_plans(one_gib, tmp_p
     jax.config.update("jax_cpu_enable_async_dispatch", False)
     try:
         msg = refused(load_script("finetune").main, ["--backend", "c", "--population", "30000000", "--epochs", "1",
-                                                     "--out", str(tmp_path / "ft"), "--no-plot"], capsys)
+                                                     "--init", "gt", "--out", str(tmp_path / "ft"), "--no-plot"],
+                      capsys)
     finally:
         jax.config.update("jax_cpu_enable_async_dispatch", was)
     assert msg.startswith("out of memory on the cpu: 30,000,000 rollouts at once"), msg
