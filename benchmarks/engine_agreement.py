@@ -66,7 +66,8 @@ def precision_context(name: str):
 
 @exits_on_out_of_memory(GRID_OUT_OF_MEMORY_HINT)
 def main(argv=None):
-    from screwjax.cli import MATMUL_PRECISIONS as PRECISIONS, add_grid_args, add_solver_arg, grid_args, task_names
+    from screwjax.cli import (MATMUL_PRECISIONS as PRECISIONS, add_grid_args, add_solver_arg, grid_args, path_arg,
+                              task_names)
     from tasks import TASKS
     p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("--tasks", default="open_bottle", help=f"comma list or 'all' ({', '.join(TASKS)}; default open_bottle)")
@@ -75,7 +76,7 @@ def main(argv=None):
                    help=f"comma list of MJX matmul precisions to compare with C ({', '.join(PRECISIONS)}; "
                         "default default,highest)")
     add_solver_arg(p)
-    p.add_argument("--out", type=pathlib.Path, default=pathlib.Path("runs/engine_agreement.json"),
+    p.add_argument("--out", type=path_arg, default=pathlib.Path("runs/engine_agreement.json"),
                    help="output JSON, rewritten after every task (default runs/engine_agreement.json)")
     a = p.parse_args(argv)
     names = task_names(p, a.tasks)

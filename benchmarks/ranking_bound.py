@@ -118,8 +118,8 @@ def table(out: dict, tasks: list[str], trials: int) -> str:
 
 def main(argv=None):
     sys.path.insert(0, str(_ROOT))
-    from screwjax.cli import (SEED_MAX, add_solver_arg, number_list, require, require_writable, setup_jax, task_names,
-                              write_json)
+    from screwjax.cli import (SEED_MAX, add_solver_arg, number_list, path_arg, require, require_writable, setup_jax,
+                              task_names, write_json)
     from tasks import TASKS
     p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("--tasks", default="all", help=f"comma list or 'all' ({', '.join(TASKS)}); 'all' "
@@ -131,7 +131,7 @@ def main(argv=None):
     p.add_argument("--high-force-scale", type=float, default=1.0,
                    help="multiply each task's high_force threshold (a what-if; default 1 = the task's own)")
     add_solver_arg(p)
-    p.add_argument("--out", type=pathlib.Path, default=pathlib.Path("runs/ranking_bound"),
+    p.add_argument("--out", type=path_arg, default=pathlib.Path("runs/ranking_bound"),
                    help="output folder: ranking_bound.json (default runs/ranking_bound)")
     a = p.parse_args(argv)
     require(p, a, trials=">= 1", high_force_scale="> 0")

@@ -31,7 +31,7 @@ import numpy as np
 
 
 def main(argv=None):
-    from screwjax.cli import SEED_RANGE, add_solver_arg, require, task_names
+    from screwjax.cli import SEED_RANGE, add_solver_arg, path_arg, require, task_names
     from tasks import TASKS
     p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("--tasks", default="all", help=f"comma list or 'all' ({', '.join(TASKS)})")
@@ -39,7 +39,7 @@ def main(argv=None):
     p.add_argument("--tilt-deg", type=float, default=6.0,
                    help="also run the true axis tilted by this angle (deg; 0: only the true axis; default 6)")
     add_solver_arg(p)
-    p.add_argument("--out", type=pathlib.Path, default=pathlib.Path("runs/solver_iterations.json"),
+    p.add_argument("--out", type=path_arg, default=pathlib.Path("runs/solver_iterations.json"),
                    help="output JSON (default runs/solver_iterations.json)")
     a = p.parse_args(argv)
     names = task_names(p, a.tasks)

@@ -27,7 +27,7 @@ from screwjax.cli import GRID_OUT_OF_MEMORY_HINT, exits_on_out_of_memory
 
 @exits_on_out_of_memory(GRID_OUT_OF_MEMORY_HINT)
 def main(argv=None):
-    from screwjax.cli import add_grid_args, add_solver_arg, grid_args, task_names
+    from screwjax.cli import add_grid_args, add_solver_arg, grid_args, path_arg, task_names
     from tasks import TASKS
     p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("--tasks", default="all", help=f"comma list or 'all' ({', '.join(TASKS)})")
@@ -40,7 +40,7 @@ def main(argv=None):
     add_solver_arg(p)
     p.add_argument("--backend", default="c", choices=["c", "mjx", "auto"],
                    help="rollout engine: c (MuJoCo C, default), mjx, auto (MJX on a GPU/TPU, C on a CPU)")
-    p.add_argument("--out", type=pathlib.Path, default=pathlib.Path("runs/success_region"),
+    p.add_argument("--out", type=path_arg, default=pathlib.Path("runs/success_region"),
                    help="output folder: success_region.json, success_region.png (default runs/success_region)")
     a = p.parse_args(argv)
     names = task_names(p, a.tasks)

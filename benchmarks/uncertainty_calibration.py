@@ -18,13 +18,13 @@ import numpy as np
 
 
 def main(argv=None):
-    from screwjax.cli import task_names
+    from screwjax.cli import path_arg, task_names
     from tasks import TASKS
     p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("--tasks", default="all", help=f"comma list or 'all' ({', '.join(TASKS)})")
     p.add_argument("--level", type=int, default=3, choices=[1, 2, 3, 4, 5], help="demo noise level")
     p.add_argument("--demos", type=int, default=12, help="demos per task (>= 2)")
-    p.add_argument("--out", type=pathlib.Path, default=pathlib.Path("runs/uncertainty_calibration.json"),
+    p.add_argument("--out", type=path_arg, default=pathlib.Path("runs/uncertainty_calibration.json"),
                    help="output JSON file: per task, real rms vs bootstrap axis error, deg and cm "
                         "(default runs/uncertainty_calibration.json)")
     a = p.parse_args(argv)

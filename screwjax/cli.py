@@ -88,6 +88,16 @@ def holds_checkpoints(folder) -> bool:
     return folder.is_dir() and any(d.name.isdigit() for d in folder.iterdir())
 
 
+def path_arg(text: str) -> pathlib.Path:
+    """``type=`` of a path flag: a :class:`pathlib.Path`, refusing an empty string (argparse's
+    exit 2, the flag named), which ``pathlib.Path("")`` would silently turn into ``.``, the
+    current folder."""
+    import argparse
+    if not text.strip():
+        raise argparse.ArgumentTypeError("empty path; give a file or folder name")
+    return pathlib.Path(text)
+
+
 def require_writable(parser, args, **kinds: str) -> None:
     """Refuse an output path that could not be written, with ``parser.error`` (exit 2) before
     any work starts, rather than a traceback when the results are written at the end of a run.

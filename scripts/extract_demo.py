@@ -119,8 +119,9 @@ def check_png(ap, args) -> None:
 
 
 def main(argv=None) -> int:
+    from screwjax.cli import path_arg
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    ap.add_argument("folder", type=Path, help="recording folder (color/, depth/, camera.json)")
+    ap.add_argument("folder", type=path_arg, help="recording folder (color/, depth/, camera.json)")
     ap.add_argument("--out", required=True, help="output directory (created if missing)")
     ap.add_argument("--seed", type=int, default=0, help="seed of RANSAC and cloud resampling (default 0)")
     ap.add_argument("--no-progress", action="store_true", help="hide the tqdm progress bars")

@@ -22,7 +22,7 @@ import sys
 import time
 
 from screwjax.cli import (SEED_RANGE, add_budget_args, add_cem_search_args, add_tta_arg, budget_args, device_info,
-                          exits_on_out_of_memory, note_backend, require, require_cem_config, require_gl,
+                          exits_on_out_of_memory, note_backend, path_arg, require, require_cem_config, require_gl,
                           require_writable, start_distributed, task_names, write_json)
 
 
@@ -55,7 +55,7 @@ def parse(argv=None):
     p.add_argument("--demo-sigma-scale", type=float, default=None,
                    help="--demo-sigma fit only: spreads = this many bootstrap standard deviations, in (0, 100] "
                         "(default 2: about the 95 %% region)")
-    p.add_argument("--checkpoint", type=pathlib.Path,
+    p.add_argument("--checkpoint", type=path_arg,
                    help="--init model only (needed there): the predictor, a scripts/train.py --out folder "
                         "or its regression/ checkpoint folder")
     add_tta_arg(p, "--init model only: ")
@@ -65,7 +65,7 @@ def parse(argv=None):
                    help="devices to shard each CEM population over (MJX backend only; default: all "
                         "local devices; 1 = unsharded). Multi-host: devices per process")
     p.add_argument("--instance", type=int, default=0, help="object instance (0 = training object)")
-    p.add_argument("--out", type=pathlib.Path, default=pathlib.Path("runs/finetune"),
+    p.add_argument("--out", type=path_arg, default=pathlib.Path("runs/finetune"),
                    help="output folder: finetune.json, finetune.png (default runs/finetune)")
     p.add_argument("--no-plot", action="store_true", help="skip the progress PNG")
     p.add_argument("--video", action="store_true", help="render the first successful episode (needs a GL backend)")

@@ -35,8 +35,8 @@ if str(ROOT) not in sys.path:
     sys.path.insert(0, str(ROOT))
 
 import screwjax.render  # noqa: E402,F401  (chooses MUJOCO_GL before mujoco is imported)
-from screwjax.cli import (SEED_RANGE, exits_on_out_of_memory, note_backend, require, require_gl,  # noqa: E402
-                          require_writable, setup_jax, task_names, write_json)
+from screwjax.cli import (SEED_RANGE, exits_on_out_of_memory, note_backend, path_arg, require,  # noqa: E402
+                          require_gl, require_writable, setup_jax, task_names, write_json)
 
 
 def _floats(n: int, what: str):
@@ -93,10 +93,10 @@ def parser() -> argparse.ArgumentParser:
     p.add_argument("--backend", choices=["auto", "mjx", "c"], default="auto",
                    help="auto: MJX on a GPU/TPU, MuJoCo C on a CPU (default auto)")
     p.add_argument("--no-grasp-check", action="store_true", help="ablate grasp-lost detection")
-    p.add_argument("--out", type=pathlib.Path, metavar="FILE.json", help="write the results as JSON")
-    p.add_argument("--plot", type=pathlib.Path, metavar="FILE.png",
+    p.add_argument("--out", type=path_arg, metavar="FILE.json", help="write the results as JSON")
+    p.add_argument("--plot", type=path_arg, metavar="FILE.png",
                    help="plot each rollout's wrench norm vs time with the task's thresholds")
-    p.add_argument("--video", type=pathlib.Path, metavar="FILE.mp4",
+    p.add_argument("--video", type=path_arg, metavar="FILE.mp4",
                    help="render the first rollout (.mp4, or .gif; needs a GL backend, see below)")
     p.add_argument("--quiet", action="store_true", help="no per-rollout table on stdout")
     return p

@@ -30,7 +30,7 @@ import numpy as np
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
 # jax and the fits are imported where they run: --help and argument errors stay fast.
-from screwjax.cli import exits_on_out_of_memory  # noqa: E402
+from screwjax.cli import exits_on_out_of_memory, path_arg  # noqa: E402
 
 PAPER_DISTANCE_CM = [0.5, 0.8, 1.1, 1.7, 2.1]
 PAPER_ANGLE_DEG = [4.0, 6.5, 9.4, 11.1, 13.1]
@@ -288,7 +288,7 @@ MAX_TRAJECTORIES = 100_000
 def main(argv: list[str] | None = None) -> dict:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0],
                                  formatter_class=argparse.RawDescriptionHelpFormatter)
-    ap.add_argument("--out", required=True, type=Path, help="output directory (created if missing)")
+    ap.add_argument("--out", required=True, type=path_arg, help="output directory (created if missing)")
     ap.add_argument("--trajectories", type=int, default=20, help="noisy trajectories per level (default 20)")
     ap.add_argument("--seed", type=int, default=0, help="PRNG seed (default 0)")
     ap.add_argument("--frames", type=int, default=21,

@@ -9,7 +9,7 @@ import pathlib
 
 import pytest
 
-from scripts_util import load_script
+from scripts_util import load_script, refused
 from screwjax.cli import number_list, require, require_writable, task_names
 
 
@@ -229,6 +229,19 @@ def test_scripts_refuse_an_output_they_could_not_write(script, call, argv, a_fil
         getattr(load_script(script), call)([x.format(file=a_file) for x in argv])
     err = capsys.readouterr().err
     assert e.value.code == 2 and "--out" in err and str(a_file) in err and "Traceback" not in err
+
+
+@pytest.mark.parametrize("folder, script, argv", [
+    ("scripts", "finetune", ["--out", ""]), ("scripts", "finetune", ["--init", "model", "--checkpoint", " "]),
+    ("scripts", "sweep_noise", ["--out", ""]), ("scripts", "rollout", ["--plot", ""]),
+    ("scripts", "extract_demo", ["", "--out", "x"]), ("benchmarks", "success_region", ["--out", ""]),
+    ("benchmarks", "ranking_bound", ["--out", ""]), ("benchmarks", "engine_agreement", ["--out", ""]),
+    ("benchmarks", "solver_iterations", ["--out", ""]), ("benchmarks", "uncertainty_calibration", ["--out", ""]),
+])
+def test_path_flags_refuse_an_empty_path(folder, script, argv, capsys):
+    """``pathlib.Path("")`` is ``.``: an empty --out wrote the results into the current folder."""
+    err = refused(load_script(script, folder).main, argv, capsys, code=2)
+    assert "empty path; give a file or folder name" in err
 
 
 def test_device_info_names_the_xla_flags_that_ran(monkeypatch):
