@@ -32,7 +32,7 @@ def gpu_name() -> str:
         return "none"
 
 
-@exits_on_out_of_memory("lower --populations")
+@exits_on_out_of_memory("lower --populations or --epochs (CEM keeps every epoch's candidates)")
 def main(argv=None):
     p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("--tasks", default="open_bottle", help="comma-separated task names or 'all' (default open_bottle)")

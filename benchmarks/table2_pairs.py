@@ -12,6 +12,7 @@ successes and mean predicted angle error.
 from __future__ import annotations
 
 import argparse
+import math
 import sys
 
 from screwjax.cli import read_json_object
@@ -24,7 +25,8 @@ def _exit(msg: str):
 
 
 def _number(v) -> bool:
-    return isinstance(v, (int, float)) and not isinstance(v, bool)
+    """A finite number (a NaN in the file would print as the table's 'nan')."""
+    return isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v)
 
 
 def _check(r) -> str:
@@ -39,9 +41,9 @@ def _check(r) -> str:
         return "config lacks " + (", ".join(k for k in ("task", "seed", "epochs", "population") if k not in c)
                                   if isinstance(c, dict) else "everything (not an object)")
     if not all(_number(c[k]) for k in ("seed", "epochs", "population")):
-        return "config's seed, epochs and population must be numbers"
+        return "config's seed, epochs and population must be finite numbers"
     if not isinstance(d, dict) or not _number(d.get("demo_axis_error_deg")):
-        return "demo lacks the number demo_axis_error_deg"
+        return "demo lacks the finite number demo_axis_error_deg"
     if not isinstance(t, dict) or [k for k in CELLS if not isinstance(t.get(k), str)]:
         return f"table must map {', '.join(CELLS)} to text"
     if not isinstance(st, list) or len(st) != len(CELLS):
@@ -49,7 +51,7 @@ def _check(r) -> str:
     for i, x in enumerate(st):
         if not isinstance(x, dict) or not isinstance(x.get("success"), bool) or not all(
                 _number(x.get(k)) for k in ("episodes", "init_axis_error_deg")):
-            return f"stage {i} lacks success (true/false), episodes or init_axis_error_deg (numbers)"
+            return f"stage {i} lacks success (true/false), episodes or init_axis_error_deg (finite numbers)"
     return ""
 
 

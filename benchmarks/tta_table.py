@@ -41,6 +41,11 @@ def _number(v) -> bool:
     return v is None or (isinstance(v, (int, float)) and not isinstance(v, bool))
 
 
+def _error(v) -> bool:
+    """An axis error the tables can print: a finite number (evaluate.py writes no NaN or null)."""
+    return isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v)
+
+
 def read_eval(path: str, plain: bool, fail=_exit) -> dict:
     """``path`` parsed, or ``fail`` (default: exit with the message) naming the file when it is
     a folder, unreadable, not JSON, or lacks the ``per_instance`` errors (and, with ``plain``,
@@ -59,8 +64,8 @@ def read_eval(path: str, plain: bool, fail=_exit) -> dict:
         fail(f"{path}: lacks per_instance (errors per evaluated object); not {EVAL} --tta K > 1")
     for name, v in pi.items():
         for x, where in ((v, ""), *(((v.get("no_tta") if isinstance(v, dict) else None, ".no_tta"),) if plain else ())):
-            if not isinstance(x, dict) or not all(k in x and _number(x[k]) for k in ("axis_error_deg", "axis_error_cm")):
-                fail(f"{path}: per_instance[{name!r}]{where} lacks the numbers axis_error_deg and axis_error_cm; "
+            if not isinstance(x, dict) or not all(k in x and _error(x[k]) for k in ("axis_error_deg", "axis_error_cm")):
+                fail(f"{path}: per_instance[{name!r}]{where} lacks the finite numbers axis_error_deg and axis_error_cm; "
                      f"expected {EVAL} --tta K > 1")
     if not _number(r.get("checkpoint_step")) or not isinstance(r.get("label_vs_truth") or {}, dict):
         fail(f"{path}: checkpoint_step or label_vs_truth of the wrong type; expected {EVAL}")
@@ -212,7 +217,8 @@ def main(argv=None) -> int:
         print(paired(rows, _rows_or_exit(args.paired, fail)))
         return 0
     k = json.load(open(sorted(glob.glob(os.path.join(args.folder[0], "*", "eval.json")))[0]))["tta"]
-    cell = "{:.2f} deg, {:.2f} cm".format
+    # "-": no unseen instance was evaluated (evaluate.py --synthetic/--demo-dir of one object).
+    cell = lambda d, c: "-" if not (math.isfinite(d) and math.isfinite(c)) else f"{d:.2f} deg, {c:.2f} cm"  # noqa: E731
     lab = lambda x: "-" if x is None else f"{x:.2f}"  # noqa: E731
     print(f"| run | step | label vs truth (deg) | training object, plain | training object, TTA {k} "
           f"| unseen mean, plain | unseen mean, TTA {k} |")

@@ -107,6 +107,8 @@ def parse(argv: Optional[list[str]] = None) -> tuple[argparse.ArgumentParser, ar
         require_cem_config(p, lambda: cell_config(a, population))
     require_writable(p, a, out="dir")
     a.out = pathlib.Path(a.out)
+    if (a.out / "cells").exists() and not (a.out / "cells").is_dir():  # found only when the first cell is written
+        p.error(f"--out: {a.out / 'cells'} is a file; the sweep writes its cells into that folder")
     return p, a
 
 

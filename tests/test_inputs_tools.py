@@ -54,6 +54,13 @@ def test_sweep_summarize_only_names_the_settings_of_cells_from_elsewhere(tmp_pat
     assert "use another --out or --force" in _refused(sweep.main, argv, capsys)
 
 
+def test_sweep_refuses_a_file_where_its_cells_folder_goes(tmp_path, capsys):
+    """Found only when the first cell was written: a FileExistsError after the cell's run."""
+    (tmp_path / "cells").write_text("x")
+    err = _refused(load_script("sweep").parse, ["--noise-levels", "1", "--out", str(tmp_path)], capsys)
+    assert f"--out: {tmp_path / 'cells'} is a file; the sweep writes its cells into that folder" in err
+
+
 # ------------------------------------------------------------------ ablate.py
 
 @pytest.mark.parametrize("argv, msg", [
@@ -64,6 +71,9 @@ def test_sweep_summarize_only_names_the_settings_of_cells_from_elsewhere(tmp_pat
     (["--budget", "paper", "--population", "64"], "--budget paper is 5 epochs x 5 episodes, 3 elites; it cannot "
                                                   "be combined with --population"),
     (["--population", "2", "--elites", "3"], "--elites must be between 1 and --population (2), got 3"),
+    # cut is in neither table: it was recorded in ablate.json's config and silently never run.
+    (["--tables", "IV", "--tasks", "open_bottle,cut"], "--tasks: cut is used by no table of --tables IV (III: "),
+    (["--tables", "III", "--tasks", "stir"], "--tasks: stir is used by no table of --tables III"),
 ])
 def test_ablate_bad_arguments(argv, msg, tmp_path, capsys):
     ablate = load_script("ablate")
@@ -167,6 +177,8 @@ def test_extract_demo_checks_its_outputs(tmp_path, capsys):
     (["--width-scale", "nan"], "--width-scale must be a finite number > 0, got nan"),
     (["--width-scale", "-1"], "--width-scale must be a finite number > 0, got -1.0"),
     (["--quick", "--batch", "0"], "--batch must be an integer >= 1, got 0"),
+    (["--batch", str(2 ** 70)], "--batch must be an integer in [1, 65536]"),  # was MLIR's TypeError
+    (["--width-scale", "1e30"], "--width-scale must be a finite number in [0, 16]"),
 ])
 def test_bench_pointnet_bad_numbers(argv, msg, tmp_path, capsys):
     bp = load_script("bench_pointnet", "benchmarks")
@@ -200,6 +212,9 @@ def _bad_files(tmp_path):
     ("bad.json", None, "not valid JSON ("),
     ("nokeys.json", {"config": {"task": "stir"}, "stages": [], "table": {}, "demo": {}},
      "not a self_improve.json written by scripts/self_improve.py (config lacks seed, epochs, population)"),
+    ("nan.json", {"config": {"task": "stir", "seed": 0, "epochs": 5, "population": 5}, "stages": [],
+                  "table": {}, "demo": {"demo_axis_error_deg": float("nan")}},
+     "demo lacks the finite number demo_axis_error_deg"),  # was printed as '(nan deg)', exit 0
 ])
 def test_table2_pairs_bad_files(name, body, msg, tmp_path, capsys):
     t2 = load_script("table2_pairs", "benchmarks")
@@ -215,7 +230,10 @@ def test_table2_pairs_bad_files(name, body, msg, tmp_path, capsys):
     ("dir", "eval.json: is a folder, not a file; expected an eval.json written by scripts/evaluate.py"),
     ("badjson", "eval.json: not valid JSON ("),
     ("nokeys", "eval.json: lacks per_instance"),
-    ("noplain", "per_instance['training object'].no_tta lacks the numbers axis_error_deg and axis_error_cm"),
+    ("noplain", "per_instance['training object'].no_tta lacks the finite numbers axis_error_deg and axis_error_cm"),
+    # A null or NaN error was a TypeError in the table's format, or printed as 'nan deg' (exit 0).
+    ("null", "per_instance['training object'] lacks the finite numbers axis_error_deg and axis_error_cm"),
+    ("nan", "per_instance['training object'] lacks the finite numbers axis_error_deg and axis_error_cm"),
 ])
 def test_tta_table_bad_files(setup, msg, tmp_path, capsys):
     tt = load_script("tta_table", "benchmarks")
@@ -232,4 +250,19 @@ def test_tta_table_bad_files(setup, msg, tmp_path, capsys):
     elif setup == "noplain":
         f.write_text(json.dumps({"tta": 8, "per_instance": {"training object": {"axis_error_deg": 1.0,
                                                                               "axis_error_cm": 0.1}}}))
+    elif setup in ("null", "nan"):
+        bad = None if setup == "null" else float("nan")
+        f.write_text(json.dumps({"tta": 8, "per_instance": {"training object": {
+            "axis_error_deg": bad, "axis_error_cm": 0.1, "no_tta": {"axis_error_deg": 1.0, "axis_error_cm": 0.1}}}}))
     assert msg in _refused(tt.main, [str(root)], capsys)
+
+
+def test_tta_table_shows_no_unseen_instance_as_a_dash(tmp_path, capsys):
+    """evaluate.py of one object (--synthetic, --demo-dir) has no unseen instance: was 'nan deg'."""
+    row = {"axis_error_deg": 1.5, "axis_error_cm": 0.2, "no_tta": {"axis_error_deg": 2.0, "axis_error_cm": 0.3}}
+    (tmp_path / "m1").mkdir()
+    (tmp_path / "m1" / "eval.json").write_text(json.dumps({"tta": 8, "checkpoint_step": 4,
+                                                           "per_instance": {"training object": row}}))
+    assert load_script("tta_table", "benchmarks").main([str(tmp_path)]) == 0
+    out = capsys.readouterr().out
+    assert "| m1 | 4 | - | 2.00 deg, 0.30 cm | 1.50 deg, 0.20 cm | - | - |" in out and "nan" not in out
