@@ -29,9 +29,8 @@ def main(argv=None):
                         "(default runs/uncertainty_calibration.json)")
     a = p.parse_args(argv)
     names = task_names(p, a.tasks)
-    if a.demos < 2:
-        p.error(f"--demos must be >= 2, got {a.demos}")
-    from screwjax.cli import require_writable
+    from screwjax.cli import require, require_writable
+    require(p, a, demos="2..10000")
     require_writable(p, a, out="file")
     import jax.numpy as jnp
     from screwjax.extract import axis_uncertainty, fit_screw

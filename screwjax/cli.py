@@ -60,6 +60,18 @@ def require(parser, args, **rules: str) -> None:
             parser.error(f"--{name.replace('_', '-')} must be {what} {text}, got {v}")
 
 
+# Upper bounds of the PointNet scripts' size flags, far past any real run (the paper: 2048
+# points, batch 16, lr 1e-3) and low enough that a typo is an argument error rather than NumPy's
+# or MLIR's traceback on a size that does not fit an integer, or an allocation that never ends.
+NET_SIZE_LIMITS = {"points": "1..1000000", "batch": "1..65536", "width_scale": "0..16", "lr": "0..10"}
+
+
+def require_net_sizes(parser, args) -> None:
+    """:func:`require` with :data:`NET_SIZE_LIMITS` on those of ``--points``, ``--batch``,
+    ``--width-scale`` and ``--lr`` the script has (the lower bounds are the script's own)."""
+    require(parser, args, **{k: v for k, v in NET_SIZE_LIMITS.items() if hasattr(args, k)})
+
+
 # CEMConfig fields -> the flags that set them, for CEMConfig.validate()'s messages.
 CEM_FLAGS = {"population": "--population", "elites": "--elites", "epochs": "--epochs", "sigma_s": "--sigma-s",
              "sigma_q": "--sigma-q", "elite_pool": "--elite-pool", "param": "--param"}
@@ -258,14 +270,18 @@ def add_cem_search_args(p) -> None:
                    help="perturb the axis point q (default) or the Pl\u00fccker moment m = q x s_hat")
 
 
+TTA_MAX = 1024  # turned copies of one cloud, each a forward pass
+
+
 def _tta_count(text: str) -> int:
     try:
         k = int(text)
     except ValueError:
         k = 0
-    if k < 1:
+    if not 1 <= k <= TTA_MAX:
         import argparse
-        raise argparse.ArgumentTypeError(f"must be an integer >= 1 (1: no test-time augmentation), got {text!r}")
+        raise argparse.ArgumentTypeError(
+            f"must be an integer in 1..{TTA_MAX} (1: no test-time augmentation), got {text!r}")
     return k
 
 
@@ -278,15 +294,18 @@ def add_tta_arg(p, when: str = "") -> None:
                         "default screwjax.predict.DEFAULT_TTA = 8; 1: the plain prediction)")
 
 
+SOLVER_CAP_MAX = 1000  # MuJoCo C converges within 50,50 on every scene (docs/finetune.md)
+
+
 def _solver_caps(text: str) -> tuple[int, int]:
     try:
         caps = tuple(int(x) for x in text.split(","))
     except ValueError:
         caps = ()
-    if len(caps) != 2 or min(caps) < 1:
+    if len(caps) != 2 or min(caps) < 1 or max(caps) > SOLVER_CAP_MAX:
         import argparse
-        raise argparse.ArgumentTypeError(
-            f"must be two integers >= 1, ITERATIONS,LS_ITERATIONS (the scenes' own: 4,8), got {text!r}")
+        raise argparse.ArgumentTypeError(f"must be two integers in 1..{SOLVER_CAP_MAX}, ITERATIONS,LS_ITERATIONS "
+                                         f"(the scenes' own: 4,8), got {text!r}")
     return caps
 
 
@@ -478,6 +497,8 @@ def out_of_memory_message(err: BaseException, hint: str, host_hint: Optional[str
     import jax
     from screwjax.memory import TooLargeForDevice, device_name
     advice = host_hint if host_hint and backend == "c" else hint
+    if isinstance(err, MemoryError):  # NumPy's, on the host, whichever engine runs
+        return f"out of memory on the host: {err}; {host_hint or hint}"
     if isinstance(err, TooLargeForDevice):
         return f"out of memory on the {err.where}: {err}; {advice}"
     m = re.search(r"allocat\w* (\d+) bytes", str(err))
@@ -506,7 +527,8 @@ def note_backend(name: str) -> str:
 
 def exits_on_out_of_memory(hint: str, host_hint: Optional[str] = None) -> Callable[[Callable], Callable]:
     """Decorator for a script's ``main``: XLA's ``RESOURCE_EXHAUSTED`` (a population, batch or
-    camera too large for the device) and :class:`screwjax.memory.TooLargeForDevice` become
+    camera too large for the device), NumPy's ``MemoryError`` on the host and
+    :class:`screwjax.memory.TooLargeForDevice` become
     ``SystemExit`` with :func:`out_of_memory_message` (exit status 1, no traceback from inside
     JAX). ``hint`` names the flags to lower, e.g. ``"lower --population"``; ``host_hint``, for
     scripts with ``--backend``, what to say when ``main`` has called :func:`note_backend` and it
@@ -526,7 +548,7 @@ def exits_on_out_of_memory(hint: str, host_hint: Optional[str] = None) -> Callab
                 too_large = mem is not None and isinstance(e, mem.TooLargeForDevice)
                 xla_oom = (jax is not None and isinstance(e, jax.errors.JaxRuntimeError)
                            and "RESOURCE_EXHAUSTED" in str(e))
-                if not (too_large or xla_oom):
+                if not (too_large or xla_oom or isinstance(e, MemoryError)):
                     raise
                 raise SystemExit(out_of_memory_message(e, hint, host_hint, _backend_in_use[0])) from None
             finally:

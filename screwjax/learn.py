@@ -590,7 +590,7 @@ class Trainer:
         ``checkpoint_dir``, a checkpoint is written every ``save_every`` steps (rounded to
         chunk ends; default: every chunk) and at the end. ``progress(step, loss)`` is called
         after every chunk. ``stop_after`` (steps) simulates an interruption. Raises
-        ``FloatingPointError`` if a loss becomes NaN/inf.
+        ``FloatingPointError`` if a loss, or a weight before it is saved or returned, becomes NaN/inf.
         """
         if steps_per_call < 1:
             raise ValueError("steps_per_call must be >= 1")
@@ -614,7 +614,13 @@ class Trainer:
                 step = int(state.step)
                 if progress:
                     progress(step, float(losses[-1]))
-                if mngr and (step - last_saved >= save_every or step == n_steps):
+                saving = mngr is not None and (step - last_saved >= save_every or step == n_steps)
+                if saving or step == n_steps:
+                    # A loss is that of the weights before its step's update: the last update of
+                    # a run is checked only here, before it is saved or returned.
+                    _check_finite_weights(state, f"training weights became NaN/inf by step {step}; lower the "
+                                                 "learning rate or check the input clouds", FloatingPointError)
+                if saving:
                     self._save(mngr, state, extra_meta)
                     last_saved = step
                 if stop_after is not None and done >= stop_after:
@@ -709,12 +715,24 @@ def read_meta(directory: str, step: Optional[int] = None) -> dict:
         step = mngr.latest_step() if step is None else step
         if step is None:
             raise ValueError(f"no checkpoint in {directory}")
-        meta = mngr.restore(step, args=ocp.args.Composite(meta=ocp.args.JsonRestore()))["meta"]
+        try:
+            meta = mngr.restore(step, args=ocp.args.Composite(meta=ocp.args.JsonRestore()))["meta"]
+        except Exception as e:  # orbax: KeyError for an empty step folder, JSON errors for a broken file
+            raise ValueError(f"{os.path.join(directory, str(step))}: no readable checkpoint metadata "
+                             f"({type(e).__name__}: {e}); delete that step folder or give another checkpoint") from e
     finally:
         mngr.close()
     if meta.get("format") != CHECKPOINT_FORMAT:
         raise ValueError(f"{directory} is not a {CHECKPOINT_FORMAT} checkpoint")
     return meta
+
+
+def _check_finite_weights(state: TrainState, message: str, error: type = ValueError) -> None:
+    """Raise ``error(message)`` unless every weight and BatchNorm statistic of ``state`` is finite
+    (checked on the host: no compile)."""
+    leaves = jax.tree.leaves((state.params, state.rest))
+    if not all(np.all(np.isfinite(np.asarray(x))) for x in leaves if np.issubdtype(x.dtype, np.inexact)):
+        raise error(message)
 
 
 def _restore_state(directory: str, step: int, like: TrainState) -> TrainState:
@@ -732,7 +750,10 @@ def _restore_state(directory: str, step: int, like: TrainState) -> TrainState:
     # compiles the two placements apart: a resumed run, or a net fine-tuned from a pretrained
     # encoder, would compile its training chunk again (10-20 s on a CPU) and never reuse a
     # fresh run's persistent cache entry. Host copies are uncommitted, as a fresh state is.
-    return TrainState(**jax.tree.map(lambda a: jnp.asarray(np.asarray(a)), got))
+    state = TrainState(**jax.tree.map(lambda a: jnp.asarray(np.asarray(a)), got))
+    _check_finite_weights(state, f"checkpoint in {directory} (step {step}) holds NaN/inf weights: the run that "
+                                 "wrote it diverged; train it again with a lower learning rate")
+    return state
 
 
 def load_trained(directory: str) -> tuple["Trainer", TrainState]:

@@ -30,8 +30,8 @@ sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))  # scripts/train.
 import numpy as np  # noqa: E402
 
 from screwjax.cli import (SEED_RANGE, add_camera_args, add_precision_arg, add_tta_arg,  # noqa: E402
-                          exits_on_out_of_memory, refuse_unused_camera_flags, require, require_writable,
-                          set_precision)
+                          exits_on_out_of_memory, refuse_unused_camera_flags, require, require_net_sizes,
+                          require_writable, set_precision, write_json)
 
 
 def label_at_poses(label_object_frame: dict, poses) -> tuple[np.ndarray, np.ndarray]:
@@ -139,6 +139,8 @@ def main(argv=None) -> int:
     args = p.parse_args(argv)
     require(p, args, poses=">= 1", points=">= 1", grasp_radius="> 0", depth_noise=">= 0", mask_bleed=">= 0",
             seed=SEED_RANGE)
+    require_net_sizes(p, args)
+    require(p, args, poses="1..100000")
     require_writable(p, args, out="file")
     # The data source before the checkpoint: a forgotten --task costs no checkpoint load.
     from train import check_data_source
@@ -176,7 +178,10 @@ def main(argv=None) -> int:
                                                   and source.get("instance", 0) == 0) else None
     seg = None
     if has_seg:
-        str_, sst = learn.load_trained(seg_dir)
+        try:
+            str_, sst = learn.load_trained(seg_dir)
+        except (ValueError, FileNotFoundError) as e:
+            p.error(f"--checkpoint {args.checkpoint}: {e}")
         seg = learn.Predictor(str_, sst)
 
     key = jax.random.PRNGKey(args.seed)
@@ -192,6 +197,9 @@ def main(argv=None) -> int:
         cl, lab = np.stack(cl), np.stack(lab)
         s_true, q_true = np.stack([e.s_hat for e in exs]), np.stack([e.q for e in exs])
         (s, q), (s0, q0) = pred.axes_and_unturned(cl, tta=args.tta)
+        if not (np.all(np.isfinite(s)) and np.all(np.isfinite(q))):
+            raise SystemExit(f"--checkpoint {args.checkpoint}: the net predicts NaN/inf axes for the {name}'s clouds "
+                             "(its weights are finite but overflow: a diverged run?); train it again with a lower --lr")
         err = learn.axis_errors(s, q, s_true, q_true, centroid=cl.mean(1))
         r = dict(axis_error_deg=float(err["angle_deg"].mean()), axis_error_cm=float(err["dist_cm"].mean()),
                  offset_cm=float(err["offset_cm"].mean()),
@@ -213,9 +221,7 @@ def main(argv=None) -> int:
     if others:
         result["unseen_axis_error_deg"] = float(np.mean([v["axis_error_deg"] for v in others]))
         result["unseen_axis_error_cm"] = float(np.mean([v["axis_error_cm"] for v in others]))
-    os.makedirs(os.path.dirname(os.path.abspath(args.out)), exist_ok=True)
-    with open(args.out, "w") as f:
-        json.dump(result, f, indent=2)
+    write_json(args.out, result)
     print(json.dumps({k: v for k, v in result.items() if k != "per_instance"}))
     print_appendix_table(result, args.label or os.path.basename(os.path.normpath(args.checkpoint)))
     for k, v in result["per_instance"].items():

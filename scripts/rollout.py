@@ -26,6 +26,7 @@ without it the video is written as .gif.
 from __future__ import annotations
 
 import argparse
+import math
 import pathlib
 import sys
 import time
@@ -86,8 +87,8 @@ def parser() -> argparse.ArgumentParser:
                    help="number of rollouts, each at its own random pose (and perturbation; default 1)")
     p.add_argument("--pose", type=_floats(3, "--pose"), metavar="x,y,yaw",
                    help="fix the object pose (m, m, rad) for every rollout instead of sampling "
-                        "(x, y within 5 m of the origin; the grasp points carried there must lie in the hands' "
-                        "workspace, tasks.base.WORKSPACE_LO/HI, or the rollout is refused)")
+                        "(x, y within 5 m of the origin, yaw within one turn; the grasp points carried there must "
+                        "lie in the hands' workspace, tasks.base.WORKSPACE_LO/HI, or the rollout is refused)")
     p.add_argument("--seed", type=int, default=0, help="seed for poses and perturbations (default 0)")
     p.add_argument("--instance", type=int, default=0, help="object instance (0 = training object)")
     p.add_argument("--backend", choices=["auto", "mjx", "c"], default="auto",
@@ -141,6 +142,8 @@ def _check_args(a, p):
     _finite(a.pose, "--pose", p)
     if a.pose is not None:
         _near(a.pose[:2], f"--pose: the position (x,y) = {a.pose[:2]}", "the origin (world frame)", p)
+        if abs(a.pose[2]) > 2 * math.pi:  # float32 poses: a yaw of 1e30 rad is no angle at all
+            p.error(f"--pose: the yaw {a.pose[2]:g} rad is more than a turn; accepted: -6.2832..6.2832")
     for suffix, flag, ok in ((a.out, "--out", (".json",)), (a.plot, "--plot", (".png", ".pdf", ".svg")),
                              (a.video, "--video", (".mp4", ".gif"))):
         if suffix is not None and suffix.suffix.lower() not in ok:

@@ -38,7 +38,7 @@ import numpy as np  # noqa: E402
 
 from screwjax.cli import (SEED_RANGE, add_camera_args, add_pretrained_args, add_tta_arg, check_pretrained,  # noqa: E402
                           exits_on_out_of_memory, holds_checkpoints, note_backend, require, require_elites,
-                          require_writable)
+                          require_net_sizes, require_writable)
 
 
 def parse(argv=None):
@@ -82,6 +82,7 @@ def parse(argv=None):
     require(p, a, steps=">= 1", width_scale="> 0", points=">= 1", batch=">= 1", lr="> 0", lr_halve_every=">= 1",
             steps_per_call=">= 1", population=">= 1", epochs=">= 1", elites=">= 1", grasp_radius="> 0",
             depth_noise=">= 0", mask_bleed=">= 0", seed=SEED_RANGE)
+    require_net_sizes(p, a)
     require_elites(p, a.elites, a.population)
     require_writable(p, a, out="dir")
     for m in ("M1", "M2", "M3"):  # orbax would skip saving over them, and the run would use the old nets

@@ -25,7 +25,7 @@ import numpy as np  # noqa: E402
 
 from screwjax.cli import (SEED_RANGE, add_camera_args, add_precision_arg, add_pretrained_args, check_pretrained,  # noqa: E402
                           exits_on_out_of_memory, holds_checkpoints, refuse_unused_camera_flags, require,
-                          require_writable, set_precision, task_names)
+                          require_net_sizes, require_writable, set_precision, task_names, write_json)
 
 
 DEMO_HINT = "the output folder of scripts/extract_demo.py, holding cloud.npy and screw_action.json"
@@ -48,10 +48,13 @@ def _demo_cloud(path: str) -> np.ndarray:
         raise ValueError(f"{path}: holds {c.dtype} values; {want}")
     if c.ndim != 2 or c.shape[0] < 1 or c.shape[1] != 3:
         raise ValueError(f"{path}: has shape {c.shape}; {want}")
+    with np.errstate(over="ignore"):  # values past float32's range become inf, refused below
+        c = c.astype(np.float32)
     bad = int(np.sum(~np.all(np.isfinite(c), axis=1)))
     if bad:
-        raise ValueError(f"{path}: {bad} of {len(c)} points hold NaN/inf; {want} (drop invalid depth pixels)")
-    return c.astype(np.float32)
+        raise ValueError(f"{path}: {bad} of {len(c)} points hold NaN/inf (or values past float32's 3.4e38); "
+                         f"{want} (drop invalid depth pixels)")
+    return c
 
 
 def _demo_action(path: str) -> tuple[str, np.ndarray, np.ndarray, np.ndarray | None, np.ndarray | None]:
@@ -74,7 +77,8 @@ def _demo_action(path: str) -> tuple[str, np.ndarray, np.ndarray, np.ndarray | N
         if v is None and optional:
             return None
         ok = (isinstance(v, list) and len(v) == 3
-              and all(isinstance(x, (int, float)) and not isinstance(x, bool) and math.isfinite(x) for x in v))
+              and all(isinstance(x, (int, float)) and not isinstance(x, bool) and math.isfinite(x)
+                      and abs(x) < 3.4e38 for x in v))  # finite in float32 too, as the nets read it
         if not ok:
             raise ValueError(f"{path}: {key} must be a list of 3 finite numbers (metres, robot base frame)"
                              f"{' or null' if optional else ''}, got {v!r}")
@@ -390,6 +394,8 @@ def main(argv=None) -> int:
     require(p, args, steps=">= 1", batch=">= 1", points=">= 1", steps_per_call=">= 1", save_every=">= 1",
             lr="> 0", lr_halve_every=">= 1", width_scale="> 0", grasp_radius="> 0", pretrain_views=">= 1",
             depth_noise=">= 0", mask_bleed=">= 0", seed=SEED_RANGE)
+    require_net_sizes(p, args)
+    require(p, args, pretrain_views="1..10000")  # each a rendered view of every object
     require_writable(p, args, out="dir")
     nets = check_args(p, args)
     check_pretrained(p, args, args.width_scale)
@@ -499,8 +505,7 @@ def main(argv=None) -> int:
             info["training_view_error"] = dict(angle_deg=float(err["angle_deg"][0]), dist_cm=float(err["dist_cm"][0]))
         curves[name] = tr.history
         summary["nets"][name] = info
-    with open(os.path.join(args.out, "summary.json"), "w") as f:
-        json.dump(summary, f, indent=2)
+    write_json(os.path.join(args.out, "summary.json"), summary)
     _plot(os.path.join(args.out, "loss.png"), curves)
     print(json.dumps({k: {kk: v[kk] for kk in ("steps", "wall_s", "final_loss_mean_last_50")}
                       for k, v in summary["nets"].items()}))

@@ -44,7 +44,7 @@ def test_solver_what_if_is_recorded_in_the_row(tmp_path):
     (["--c-populations", "0"], "--c-populations: expected a comma-separated list of integers >= 1"),
     (["--epochs", "0"], "--epochs must be >= 1"),
     (["--c-repeats", "0"], "--c-repeats must be >= 1"),
-    (["--solver", "4,x"], "--solver: must be two integers >= 1"),
+    (["--solver", "4,x"], "--solver: must be two integers in 1..1000"),
     (["--matmul-precision", "tf32"], "--matmul-precision: invalid choice: 'tf32'"),
 ])
 def test_bad_arguments_name_the_flag(args, msg, capsys):

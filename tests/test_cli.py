@@ -145,6 +145,24 @@ def test_task_names_accepts_lists_and_refuses_unknown_or_none(capsys):
      "--pretrained starts a regression net's encoder"),
     ("evaluate", "main", ["--checkpoint", "{tmp}", "--synthetic", "bottle", "--depth-noise", "0.005",
                           "--out", "{tmp}/e.json"], "--depth-noise applies to --task only"),
+    # Sizes past what fits an integer or memory: were NumPy and MLIR tracebacks, or runs that never ended.
+    ("train", "main", ["--synthetic", "bottle", "--points", str(2 ** 70), "--out", "{tmp}"],
+     "--points must be an integer in [1, 1000000]"),
+    ("train", "main", ["--synthetic", "bottle", "--batch", str(2 ** 70), "--out", "{tmp}"],
+     "--batch must be an integer in [1, 65536]"),
+    ("train", "main", ["--synthetic", "bottle", "--width-scale", "1e30", "--out", "{tmp}"],
+     "--width-scale must be a finite number in [0, 16]"),
+    ("train", "main", ["--synthetic", "bottle", "--lr", "1e30", "--out", "{tmp}"],
+     "--lr must be a finite number in [0, 10]"),
+    ("train", "main", ["--pretrain", "--pretrain-data", "tasks", "--pretrain-views", str(2 ** 70), "--out", "{tmp}"],
+     "--pretrain-views must be an integer in [1, 10000]"),
+    ("evaluate", "main", ["--checkpoint", "{tmp}", "--synthetic", "bottle", "--poses", str(2 ** 70),
+                          "--out", "{tmp}/e.json"], "--poses must be an integer in [1, 100000]"),
+    ("evaluate", "main", ["--checkpoint", "{tmp}", "--synthetic", "bottle", "--tta", str(2 ** 70),
+                          "--out", "{tmp}/e.json"], "--tta: must be an integer in 1..1024"),
+    ("self_improve", "parse", ["--points", str(2 ** 70)], "--points must be an integer in [1, 1000000]"),
+    ("self_improve", "parse", ["--lr", "1e30"], "--lr must be a finite number in [0, 10]"),
+    ("rollout", "main", ["--pose", "0.5,0,3.4e38"], "--pose: the yaw 3.4e+38 rad is more than a turn"),
 ])
 def test_scripts_refuse_bad_numbers(script, call, argv, flag, tmp_path, capsys):
     mod = load_script(script)
@@ -244,6 +262,12 @@ def test_path_flags_refuse_an_empty_path(folder, script, argv, capsys):
     assert "empty path; give a file or folder name" in err
 
 
+@pytest.mark.parametrize("argv, msg", [(["--demos", "1"], "--demos must be an integer in [2, 10000], got 1"),
+                                       (["--demos", str(2 ** 70)], "--demos must be an integer in [2, 10000]")])
+def test_uncertainty_calibration_bounds_its_demos(argv, msg, capsys):
+    assert msg in refused(load_script("uncertainty_calibration", "benchmarks").main, argv, capsys, code=2)
+
+
 def test_device_info_names_the_xla_flags_that_ran(monkeypatch):
     from screwjax.cli import device_info
     monkeypatch.delenv("XLA_FLAGS", raising=False)
@@ -272,6 +296,16 @@ def test_out_of_memory_exits_with_the_device_size_and_hint():
     import jax
     if jax.default_backend() == "cpu":
         assert msg == "out of memory on the cpu: one allocation of 262,144.0 GiB failed; lower --population"
+
+
+def test_numpy_out_of_memory_exits_with_the_host_hint():
+    """NumPy's MemoryError (a 2**70-point cloud in train.py) was a traceback."""
+    import numpy as np
+    from screwjax.cli import exits_on_out_of_memory
+    with pytest.raises(SystemExit) as e:
+        exits_on_out_of_memory("lower --points", host_hint="lower --batch")(lambda: np.empty(2**46, np.float32))()
+    assert e.value.code.startswith("out of memory on the host: Unable to allocate 256. TiB")
+    assert e.value.code.endswith("; lower --batch")
 
 
 def test_other_errors_pass_through_the_out_of_memory_guard():

@@ -80,6 +80,8 @@ def _write_bad_cloud(d, how):
     (np.array([["a", "b", "c"]] * 100), "holds <U1 values"),
     (np.ones((100, 3), bool), "holds bool values"),
     (np.where(np.arange(600).reshape(200, 3) == 7, np.nan, _cloud()), "1 of 200 points hold NaN/inf"),
+    # Finite in float64, inf in the float32 the nets read (was a traceback from make_pool).
+    (np.where(np.arange(600).reshape(200, 3) == 7, 1e39, _cloud().astype(np.float64)), "1 of 200 points hold NaN/inf (or values past"),
     ("pickle", "cannot read it as a .npy array"),
     ("object", "cannot read it as a .npy array"),
     ("empty file", "cannot read it as a .npy array"),
@@ -114,6 +116,7 @@ def _with(**kw):
     (_with(s_hat=[True, False, False]), "s_hat must be a list of 3 finite numbers"),
     (_with(q=[0.5, 0.0, float("nan")]), "q must be a list of 3 finite numbers"),  # json writes NaN
     (_with(q=[0.5, float("inf"), 0.0]), "q must be a list of 3 finite numbers"),
+    (_with(q=[1e300, 0.0, 0.0]), "q must be a list of 3 finite numbers"),  # inf in float32
     (_with(q=None), "q must be a list of 3 finite numbers (metres, robot base frame), got None"),
     (_with(s_hat=[0.0, 0.0, 0.0]), "s_hat [0.0, 0.0, 0.0] has zero length"),
 ])
@@ -205,12 +208,12 @@ def test_diverging_loss_exits_with_the_message(tmp_path, monkeypatch, capsys):
     monkeypatch.setattr(learn, "Trainer", _DivergingTrainer)
     monkeypatch.setattr(learn, "make_pool", lambda *a, **k: None)
     with pytest.raises(SystemExit) as e:
-        train.main(["--synthetic", "bottle", "--nets", "regression", "--lr", "1e30"] + TINY
+        train.main(["--synthetic", "bottle", "--nets", "regression", "--lr", "5"] + TINY
                    + ["--out", str(tmp_path / "t")])
     assert e.value.code == ("regression: training loss became NaN/inf at step 1; lower the learning rate or "
-                            "check the input clouds (--lr 1e+30)")
-    a = si.parse(["--lr", "1e30", "--out", str(tmp_path / "si")])
-    with pytest.raises(SystemExit, match=r"training M1: training loss became NaN/inf .* \(--lr 1e\+30\)"):
+                            "check the input clouds (--lr 5)")
+    a = si.parse(["--lr", "5", "--out", str(tmp_path / "si")])
+    with pytest.raises(SystemExit, match=r"training M1: training loss became NaN/inf .* \(--lr 5\)"):
         si.train_model([None], a, str(tmp_path / "si" / "M1"), train.camera_config(a), 0)
 
 

@@ -232,6 +232,33 @@ def test_checkpoint_roundtrip_and_exact_resume(pool, tmp_path):
         other.restore(str(tmp_path / "missing"))
 
 
+def test_a_diverged_last_update_is_not_saved_nor_a_nan_checkpoint_restored(pool, tmp_path, monkeypatch):
+    """A loss is that of the weights before its step's update, so the last update of a run is
+    checked on its own (a run with a huge learning rate saved a NaN net, and evaluate.py printed
+    its NaN errors), and so is a checkpoint that an older run left."""
+    tr = learn.Trainer(TINY, TCFG, pool)
+    good = tr.train(tr.init_state(), SPC, SPC)
+    chunk, nan = tr._chunk_fn(SPC), lambda st: jax.tree.map(lambda x: x * jnp.nan, st)
+
+    def poisoned(k):
+        def run(state, data):
+            st, losses = chunk(state, data)  # finite losses: the weights before the last update
+            return st._replace(params=nan(st.params)), losses
+        return run
+
+    monkeypatch.setattr(tr, "_chunk_fn", poisoned)
+    with pytest.raises(FloatingPointError, match=f"training weights became NaN/inf by step {SPC}"):
+        tr.train(tr.init_state(), SPC, SPC, checkpoint_dir=str(tmp_path / "bad"))
+    assert not any(d.name.isdigit() for d in (tmp_path / "bad").iterdir())  # nothing saved
+    learn.Trainer(TINY, TCFG, pool).save(str(tmp_path / "nan"), good._replace(params=nan(good.params)))
+    with pytest.raises(ValueError, match=r"step 2\) holds NaN/inf weights: the run that wrote it diverged"):
+        learn.load_trained(str(tmp_path / "nan"))
+    # An empty step folder (a run killed while saving) was orbax's KeyError.
+    (tmp_path / "empty" / "7").mkdir(parents=True)
+    with pytest.raises(ValueError, match=r"empty/7: no readable checkpoint metadata \(KeyError"):
+        learn.read_meta(str(tmp_path / "empty"))
+
+
 # ------------------------------------------------------------------ bad input
 
 def test_bad_inputs(bottle):

@@ -85,7 +85,7 @@ def test_bound_refuses_a_seed_past_the_range_at_parse_time(capsys):
 
 def test_bound_refuses_malformed_solver_caps(capsys):
     bound = load_script("ranking_bound", "benchmarks")
-    assert "--solver: must be two integers >= 1" in refused(bound.main, ["--solver", "4,8,2"], capsys)
+    assert "--solver: must be two integers in 1..1000" in refused(bound.main, ["--solver", "4,8,2"], capsys)
 
 
 def test_the_truth_oracle_ranks_by_the_axis_error_alone():

@@ -32,7 +32,7 @@ def test_counts_stay_within_the_caps_and_follow_them(tmp_path):
 @pytest.mark.parametrize("args, msg", [
     (["--tasks", "open_jar"], "unknown task 'open_jar'"),
     (["--tilt-deg", "-1"], "--tilt-deg must be"),
-    (["--solver", "4,0"], "--solver: must be two integers >= 1"),
+    (["--solver", "4,0"], "--solver: must be two integers in 1..1000"),
 ])
 def test_bad_arguments_name_the_flag(args, msg, capsys):
     assert msg in refused(si.main, args, capsys)

@@ -104,6 +104,22 @@ def test_evaluate_reports_truth_and_label(trained, tmp_path, capsys):
         load_script("tta_table", "benchmarks").main([str(tmp_path / "plain")])
 
 
+def test_evaluate_refuses_a_net_that_predicts_nan(trained, tmp_path, monkeypatch):
+    """Finite weights can still overflow: evaluate.py printed 'nan deg' and wrote 24 NaNs, exit 0."""
+    from screwjax import learn
+
+    def nan_axes(self, clouds, tta=1):
+        s = np.full((len(clouds), 3), np.nan, np.float32)
+        return (s, s), (s, s)
+
+    monkeypatch.setattr(learn.Predictor, "axes_and_unturned", nan_axes)
+    out = tmp_path / "eval.json"
+    with pytest.raises(SystemExit, match="the net predicts NaN/inf axes for the training object's clouds"):
+        evaluate.main(["--checkpoint", str(trained), "--task", "open_bottle", "--poses", "2",
+                       "--camera-size", "48x48", "--tta", "1", "--out", str(out)])
+    assert not out.exists()
+
+
 def test_resume_continues_to_the_new_step_count(trained, tmp_path):
     out = tmp_path / "resumed"
     shutil.copytree(trained, out)
