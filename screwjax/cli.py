@@ -497,10 +497,10 @@ def out_of_memory_message(err: BaseException, hint: str, host_hint: Optional[str
     import jax
     from screwjax.memory import TooLargeForDevice, device_name
     advice = host_hint if host_hint and backend == "c" else hint
-    if isinstance(err, MemoryError):  # NumPy's, on the host, whichever engine runs
-        return f"out of memory on the host: {err}; {host_hint or hint}"
     if isinstance(err, TooLargeForDevice):
         return f"out of memory on the {err.where}: {err}; {advice}"
+    if isinstance(err, MemoryError):  # NumPy's, on the host, whichever engine runs
+        return f"out of memory on the host: {err}; {host_hint or hint}"
     m = re.search(r"allocat\w* (\d+) bytes", str(err))
     size = f"one allocation of {int(m.group(1)) / 2**30:,.1f} GiB failed; " if m else ""
     msg = f"out of memory on the {device_name()}: {size}{advice}"

@@ -58,7 +58,7 @@ def test_demo_spreads_widen_only_with_fit(runs):
     (["--task", "stir,juggle"], "--task: unknown task 'juggle'"),
     (["--demo-sigma-scale", "0"], "--demo-sigma-scale"),
     (["--init", "model"], "--checkpoint"),
-    (["--tta", "0"], "argument --tta: must be an integer >= 1"),
+    (["--tta", "0"], "argument --tta: must be an integer in 1..1024"),
 ])
 def test_bad_arguments_fail_before_compiling(script, argv, msg, capsys):
     assert msg in refused(script.parse, argv, capsys)

@@ -81,7 +81,7 @@ def test_pretrained_encoder_is_checked_before_any_run(tmp_path, capsys, pretrain
 
 @pytest.mark.parametrize("args, msg", [
     (["--new-instance", "0"], "--new-instance must be >= 1"),
-    (["--tta", "0"], "argument --tta: must be an integer >= 1"),
+    (["--tta", "0"], "argument --tta: must be an integer in 1..1024"),
     (["--task", "stir"], "invalid choice: 'stir'"),
 ])
 def test_bad_arguments(args, msg, tmp_path, capsys):

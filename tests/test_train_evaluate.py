@@ -133,7 +133,7 @@ def test_resume_continues_to_the_new_step_count(trained, tmp_path):
 @pytest.mark.parametrize("args, msg", [
     (["--checkpoint", "/nonexistent/ckpt", "--task", "open_bottle"], "--checkpoint /nonexistent/ckpt: no checkpoint"),
     (["--checkpoint", "x", "--task", "open_bottle", "--poses", "0"], "--poses must be an integer >= 1"),
-    (["--checkpoint", "x", "--task", "open_bottle", "--tta", "0"], "argument --tta: must be an integer >= 1"),
+    (["--checkpoint", "x", "--task", "open_bottle", "--tta", "0"], "argument --tta: must be an integer in 1..1024"),
     (["--checkpoint", "x", "--task", "open_bottle", "--matmul-precision", "tf32"],
      "--matmul-precision: invalid choice: 'tf32'"),
 ])
