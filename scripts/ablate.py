@@ -81,7 +81,8 @@ def parse(argv=None):
     # A task no chosen table reads would be recorded in ablate.json's config but never run.
     unused = [t for t in a.tasks if not any(t in TABLE_TASKS[tb] for tb in a.tables)]
     if unused:
-        p.error(f"--tasks: {','.join(unused)} is used by no table of --tables {','.join(a.tables)} "
+        p.error(f"--tasks: {','.join(unused)} {'is' if len(unused) == 1 else 'are'} used by no table of --tables "
+                f"{','.join(a.tables)} "
                 f"(III: {', '.join(TABLE_TASKS['III'])}; IV: {', '.join(TABLE_TASKS['IV'])})")
     require(p, a, seeds=">= 1", seed0=SEED_RANGE, axis_noise_deg="0..180", axis_noise_cm="0..100")
     if a.seed0 + a.seeds - 1 > SEED_MAX:  # seed 2**32 would reuse seed 0's CEM key

@@ -210,6 +210,7 @@ def test_finetune_checks_the_batch_before_the_archive_and_the_draws(one_gib, tmp
     CPU before the message came)."""
     from scripts_util import load_script, refused
     monkeypatch.setattr(cem, "init_state", lambda *a, **k: pytest.fail("the archive came before the batch check"))
+    # --init gt, as above: the demo's fit and bootstrap compiled for 46 s here in session 41's cold suite
     msg = refused(load_script("finetune").main, ["--backend", "c", "--population", "30000000", "--epochs", "1",
-                                                 "--out", str(tmp_path / "ft"), "--no-plot"], capsys)
+                                                 "--init", "gt", "--out", str(tmp_path / "ft"), "--no-plot"], capsys)
     assert msg.startswith("out of memory on the cpu: 30,000,000 rollouts at once"), msg
