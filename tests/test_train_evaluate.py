@@ -105,7 +105,9 @@ def test_evaluate_reports_truth_and_label(trained, tmp_path, capsys):
 
 
 def test_evaluate_refuses_a_net_that_predicts_nan(trained, tmp_path, monkeypatch):
-    """Finite weights can still overflow: evaluate.py printed 'nan deg' and wrote 24 NaNs, exit 0."""
+    """A net can predict NaN from finite weights (they overflow). A net with NaN weights made
+    evaluate.py print 'nan deg' and write 24 NaNs with exit 0; such a checkpoint is now refused on
+    restore (test_pointnet.py), and this is the check behind that."""
     from screwjax import learn
 
     def nan_axes(self, clouds, tta=1):
