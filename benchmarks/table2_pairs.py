@@ -12,21 +12,15 @@ successes and mean predicted angle error.
 from __future__ import annotations
 
 import argparse
-import math
 import sys
 
-from screwjax.cli import read_json_object
+from screwjax.cli import finite_number, read_json_object
 
 CELLS = ("same object M1", "same object M2", "new object M2", "new object M3")
 
 
 def _exit(msg: str):
     raise SystemExit(msg)
-
-
-def _number(v) -> bool:
-    """A finite number (a NaN in the file would print as the table's 'nan')."""
-    return isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v)
 
 
 def _check(r) -> str:
@@ -40,9 +34,9 @@ def _check(r) -> str:
     if not isinstance(c, dict) or [k for k in ("task", "seed", "epochs", "population") if k not in c]:
         return "config lacks " + (", ".join(k for k in ("task", "seed", "epochs", "population") if k not in c)
                                   if isinstance(c, dict) else "everything (not an object)")
-    if not all(_number(c[k]) for k in ("seed", "epochs", "population")):
+    if not all(finite_number(c[k]) for k in ("seed", "epochs", "population")):
         return "config's seed, epochs and population must be finite numbers"
-    if not isinstance(d, dict) or not _number(d.get("demo_axis_error_deg")):
+    if not isinstance(d, dict) or not finite_number(d.get("demo_axis_error_deg")):
         return "demo lacks the finite number demo_axis_error_deg"
     if not isinstance(t, dict) or [k for k in CELLS if not isinstance(t.get(k), str)]:
         return f"table must map {', '.join(CELLS)} to text"
@@ -50,7 +44,7 @@ def _check(r) -> str:
         return f"stages must be a list of {len(CELLS)} stages"
     for i, x in enumerate(st):
         if not isinstance(x, dict) or not isinstance(x.get("success"), bool) or not all(
-                _number(x.get(k)) for k in ("episodes", "init_axis_error_deg")):
+                finite_number(x.get(k)) for k in ("episodes", "init_axis_error_deg")):
             return f"stage {i} lacks success (true/false), episodes or init_axis_error_deg (finite numbers)"
     return ""
 

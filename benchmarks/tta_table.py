@@ -27,7 +27,7 @@ from typing import Optional, Sequence
 
 import numpy as np
 
-from screwjax.cli import read_json_object
+from screwjax.cli import finite_number, read_json_object
 
 
 def _exit(msg: str):
@@ -39,11 +39,6 @@ EVAL = "an eval.json written by scripts/evaluate.py"
 
 def _number(v) -> bool:
     return v is None or (isinstance(v, (int, float)) and not isinstance(v, bool))
-
-
-def _error(v) -> bool:
-    """An axis error the tables can print: a finite number (evaluate.py writes no NaN or null)."""
-    return isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v)
 
 
 def read_eval(path: str, plain: bool, fail=_exit) -> dict:
@@ -64,7 +59,7 @@ def read_eval(path: str, plain: bool, fail=_exit) -> dict:
         fail(f"{path}: lacks per_instance (errors per evaluated object); not {EVAL} --tta K > 1")
     for name, v in pi.items():
         for x, where in ((v, ""), *(((v.get("no_tta") if isinstance(v, dict) else None, ".no_tta"),) if plain else ())):
-            if not isinstance(x, dict) or not all(k in x and _error(x[k]) for k in ("axis_error_deg", "axis_error_cm")):
+            if not isinstance(x, dict) or not all(k in x and finite_number(x[k]) for k in ("axis_error_deg", "axis_error_cm")):
                 fail(f"{path}: per_instance[{name!r}]{where} lacks the finite numbers axis_error_deg and axis_error_cm; "
                      f"expected {EVAL} --tta K > 1")
     if not _number(r.get("checkpoint_step")) or not isinstance(r.get("label_vs_truth") or {}, dict):

@@ -3,6 +3,7 @@ from __future__ import annotations
 
 import functools
 import json
+import math
 import os
 import pathlib
 import re
@@ -409,6 +410,12 @@ def write_json(path, obj) -> pathlib.Path:
     p.write_text(json.dumps(_finite(json.loads(json.dumps(obj, default=_default))), indent=2,
                             allow_nan=False))
     return p
+
+
+def finite_number(v) -> bool:
+    """Whether ``v``, a value read from a JSON file, is a finite int or float (not a bool,
+    ``None`` or NaN): the numbers a table reader may format."""
+    return isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v)
 
 
 def read_json_object(path, what: str) -> dict:

@@ -618,8 +618,9 @@ class Trainer:
                 if saving or step == n_steps:
                     # A loss is that of the weights before its step's update: the last update of
                     # a run is checked only here, before it is saved or returned.
-                    _check_finite_weights(state, f"training weights became NaN/inf by step {step}; lower the "
-                                                 "learning rate or check the input clouds", FloatingPointError)
+                    _check_finite_weights((state.params, state.rest),
+                                          f"training weights became NaN/inf by step {step}; lower the learning "
+                                          "rate or check the input clouds", FloatingPointError)
                 if saving:
                     self._save(mngr, state, extra_meta)
                     last_saved = step
@@ -727,10 +728,10 @@ def read_meta(directory: str, step: Optional[int] = None) -> dict:
     return meta
 
 
-def _check_finite_weights(state: TrainState, message: str, error: type = ValueError) -> None:
-    """Raise ``error(message)`` unless every weight and BatchNorm statistic of ``state`` is finite
-    (checked on the host: no compile)."""
-    leaves = jax.tree.leaves((state.params, state.rest))
+def _check_finite_weights(weights, message: str, error: type = ValueError) -> None:
+    """Raise ``error(message)`` unless every floating leaf of ``weights`` (a state's params and
+    BatchNorm statistics) is finite; checked on the host, so nothing compiles."""
+    leaves = jax.tree.leaves(weights)
     if not all(np.all(np.isfinite(np.asarray(x))) for x in leaves if np.issubdtype(x.dtype, np.inexact)):
         raise error(message)
 
@@ -750,10 +751,10 @@ def _restore_state(directory: str, step: int, like: TrainState) -> TrainState:
     # compiles the two placements apart: a resumed run, or a net fine-tuned from a pretrained
     # encoder, would compile its training chunk again (10-20 s on a CPU) and never reuse a
     # fresh run's persistent cache entry. Host copies are uncommitted, as a fresh state is.
-    state = TrainState(**jax.tree.map(lambda a: jnp.asarray(np.asarray(a)), got))
-    _check_finite_weights(state, f"checkpoint in {directory} (step {step}) holds NaN/inf weights: the run that "
-                                 "wrote it diverged; train it again with a lower learning rate")
-    return state
+    host = jax.tree.map(np.asarray, got)
+    _check_finite_weights((host["params"], host["rest"]), f"checkpoint in {directory} (step {step}) holds NaN/inf "
+                          "weights: the run that wrote it diverged; train it again with a lower learning rate")
+    return TrainState(**jax.tree.map(jnp.asarray, host))
 
 
 def load_trained(directory: str) -> tuple["Trainer", TrainState]:

@@ -163,6 +163,7 @@ def main(argv=None) -> int:
     try:
         tr, st = learn.load_trained(reg_dir)
         source = learn.read_meta(reg_dir).get("source") or {}
+        seg = learn.Predictor(*learn.load_trained(seg_dir)) if has_seg else None
     except (ValueError, FileNotFoundError) as e:
         p.error(f"--checkpoint {args.checkpoint}: {e}")
     points = args.points or tr.cfg.points
@@ -176,13 +177,6 @@ def main(argv=None) -> int:
     # The net's own label at the novel poses of its training object (train.py --task only).
     label = source.get("label_object_frame") if (source.get("source") == "task" and source.get("task") == args.task
                                                   and source.get("instance", 0) == 0) else None
-    seg = None
-    if has_seg:
-        try:
-            str_, sst = learn.load_trained(seg_dir)
-        except (ValueError, FileNotFoundError) as e:
-            p.error(f"--checkpoint {args.checkpoint}: {e}")
-        seg = learn.Predictor(str_, sst)
 
     key = jax.random.PRNGKey(args.seed)
     # The step says whether a run cut short by a time limit is being judged (latest checkpoint).

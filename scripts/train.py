@@ -60,8 +60,7 @@ def _demo_cloud(path: str) -> np.ndarray:
 def _demo_action(path: str) -> tuple[str, np.ndarray, np.ndarray, np.ndarray | None, np.ndarray | None]:
     """``screw_action.json`` of a demo folder: ``(kind, s_hat (unit), q, g_l, g_r)`` (grasp
     points ``None`` where absent or null), or ``ValueError`` saying what is wrong."""
-    import math
-    from screwjax.cli import read_json_object
+    from screwjax.cli import finite_number, read_json_object
     from screwjax.screw import KINDS
     what = f"a JSON object with keys {DEMO_ACTION_KEYS}"
     want = f"expected {what}"
@@ -77,8 +76,8 @@ def _demo_action(path: str) -> tuple[str, np.ndarray, np.ndarray, np.ndarray | N
         if v is None and optional:
             return None
         ok = (isinstance(v, list) and len(v) == 3
-              and all(isinstance(x, (int, float)) and not isinstance(x, bool) and math.isfinite(x)
-                      and abs(x) < 3.4e38 for x in v))  # finite in float32 too, as the nets read it
+              # finite in float32 too, as the nets read it
+              and all(finite_number(x) and abs(x) <= float(np.finfo(np.float32).max) for x in v))
         if not ok:
             raise ValueError(f"{path}: {key} must be a list of 3 finite numbers (metres, robot base frame)"
                              f"{' or null' if optional else ''}, got {v!r}")
