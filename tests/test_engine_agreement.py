@@ -1,9 +1,7 @@
-"""``benchmarks/engine_agreement.py``: the candidate-by-candidate comparison, a tiny CPU run
-(MJX against C, three candidates: the batch of ``test_engines.py``, so the compile is shared),
-and its argument errors."""
+"""``benchmarks/engine_agreement.py``: the candidate-by-candidate comparison and its argument
+errors. Its tiny CPU run (MJX against C) is in ``test_engines.py``, where it reuses close_laptop's
+compiled episode."""
 from __future__ import annotations
-
-import json
 
 import numpy as np
 import pytest
@@ -32,19 +30,6 @@ def test_agreement_counts_each_kind_of_difference():
     assert ag["wrench_compared"] == 3 and ag["wrench_within_tol"] == 2  # the NaN is not compared
     assert ag["wrench_abs_diff_max_n"] == pytest.approx(2.5)
     assert ag["wrench_abs_diff_median_n"] == pytest.approx(0.1)
-
-
-def test_mjx_agrees_with_c_on_a_tiny_grid(tmp_path):
-    out = tmp_path / "agree.json"
-    ea.main(["--tasks", "open_bottle", "--angles-deg", "0,5,25", "--offsets-cm", "0", "--directions", "1",
-             "--precisions", "default", "--out", str(out)])
-    row = json.loads(out.read_text())["tasks"]["open_bottle"]
-    assert row["candidates"] == 3 and [c[0] for c in row["cells"]] == [0.0, 5.0, 25.0]
-    # The true axis succeeds and a 25 deg tilt fails (docs/tasks.md), in C:
-    assert row["c"]["success"][0] and not row["c"]["success"][2]
-    ag = row["mjx"]["default"]
-    assert ag["same_success"] == 3 and ag["same_failure"] == 3 and ag["differ"] == []
-    assert ag["waypoints_within_3"] == 3 and ag["mjx_s"] > 0
 
 
 @pytest.mark.parametrize("args, msg", [

@@ -58,8 +58,9 @@ def test_chunked_mjx_matches_c():
     needs on a CPU for large batches, ``engines.cpu_chunk``) has MuJoCo C's outcomes. Chunks
     of 1: a chunk size that does not divide the batch would only add ``lax.map``'s own
     remainder vmap, a second compile of the episode (about 45 s on the 2-core CPU). This is
-    CI's open_bottle comparison of the signals; its unchunked episode is compared with C in
-    ``test_engine_agreement.py`` (outcomes and waypoints) and in the ``slow`` run below."""
+    CI's open_bottle comparison of the signals (the same episode function, mapped over chunks
+    instead of vmapped once: a third compile of close_laptop's size would add about 65 s); its
+    unchunked episode is compared with C in the ``slow`` run below."""
     from screwjax.engines import MJXEngine
     from tasks import gripper
     task = get_task("open_bottle")
@@ -91,6 +92,26 @@ def test_cpu_chunk_only_for_old_jaxlib_on_a_cpu(monkeypatch):
 @pytest.mark.parametrize("name", [t for t in CI_TASKS if t != "open_bottle"])  # open_bottle: chunked, above
 def test_mjx_matches_c(name):
     check_engines_agree(name)
+
+
+def test_engine_agreement_benchmark_on_a_tiny_grid(tmp_path):
+    """``benchmarks/engine_agreement.py`` end to end: three candidates of close_laptop, a batch
+    of three as above, so in this file (one process under ``--dist loadfile``) MJX's episode
+    is the one ``test_mjx_matches_c[close_laptop]`` compiled (about 65 s on the 2-core CPU)."""
+    import json
+
+    from scripts_util import load_script
+    out = tmp_path / "agree.json"
+    load_script("engine_agreement", "benchmarks").main(
+        ["--tasks", "close_laptop", "--angles-deg", "0,5,25", "--offsets-cm", "0", "--directions", "1",
+         "--precisions", "default", "--out", str(out)])
+    row = json.loads(out.read_text())["tasks"]["close_laptop"]
+    assert row["candidates"] == 3 and [c[0] for c in row["cells"]] == [0.0, 5.0, 25.0]
+    # The true axis succeeds and a 25 deg tilt fails (docs/tasks.md), in C:
+    assert row["c"]["success"][0] and not row["c"]["success"][2]
+    ag = row["mjx"]["default"]
+    assert ag["same_success"] == 3 and ag["same_failure"] == 3 and ag["differ"] == []
+    assert ag["waypoints_within_3"] == 3 and ag["mjx_s"] > 0
 
 
 @pytest.mark.slow
