@@ -21,7 +21,7 @@ import subprocess
 import time
 
 from screwjax.cli import (add_precision_arg, add_solver_arg, device_info, exits_on_out_of_memory, number_list,
-                          require_writable, set_precision, setup_jax, task_names)
+                          require_writable, set_precision, setup_jax, task_names, write_json)
 
 
 def gpu_name() -> str:
@@ -124,8 +124,7 @@ def main(argv=None):
                 if a.compile_only:
                     res["rows"].append(row)
                     print(json.dumps(row), flush=True)
-                    a.out.parent.mkdir(parents=True, exist_ok=True)
-                    a.out.write_text(json.dumps(res, indent=2))
+                    write_json(a.out, res)
                     continue
                 t0 = time.perf_counter()
                 for _ in range(a.epochs):
@@ -157,8 +156,7 @@ def main(argv=None):
             res["rows"].append(row)
             print(json.dumps(row), flush=True)
             # Written after every row so that a run stopped at a time limit keeps what it measured.
-            a.out.parent.mkdir(parents=True, exist_ok=True)
-            a.out.write_text(json.dumps(res, indent=2))
+            write_json(a.out, res)
     print(f"wrote {a.out}")
 
 

@@ -191,7 +191,8 @@ def main(argv=None) -> int:
     p.add_argument("--points", type=int, default=None,
                    help="points per cloud (>= 1; default 2048, the paper's; --quick 128)")
     p.add_argument("--width-scale", type=float, default=None,
-                   help="multiply all layer widths, min 4 (> 0; default 1.0: the paper's net; --quick 1/16)")
+                   help="multiply all layer widths, each at least 4 channels (> 0; default 1.0: the paper's net; "
+                        "--quick 1/16)")
     p.add_argument("--steps-per-call", type=int, default=None,
                    help="JAX training steps per jit call (lax.scan), at most --steps (>= 1; default 500, --quick 5)")
     p.add_argument("--no-tnets", action="store_true", help="drop both T-Nets (a lighter network, for comparison)")

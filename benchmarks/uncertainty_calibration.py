@@ -11,7 +11,6 @@ bootstrap rms). Prints one row per task and writes JSON. Runs on a CPU in a few 
 from __future__ import annotations
 
 import argparse
-import json
 import pathlib
 
 import numpy as np
@@ -29,7 +28,7 @@ def main(argv=None):
                         "(default runs/uncertainty_calibration.json)")
     a = p.parse_args(argv)
     names = task_names(p, a.tasks)
-    from screwjax.cli import require, require_writable
+    from screwjax.cli import require, require_writable, write_json
     require(p, a, demos="2..10000")
     require_writable(p, a, out="file")
     import jax.numpy as jnp
@@ -62,8 +61,7 @@ def main(argv=None):
         rows.append(row)
         print(f"{n:14s} {row['real_rms_deg']:13.1f} {row['bootstrap_deg']:14.1f} {row['ratio']:6.2f} "
               f"{row['real_rms_cm']:12.2f} {row['bootstrap_cm']:13.2f}", flush=True)
-    a.out.parent.mkdir(parents=True, exist_ok=True)
-    a.out.write_text(json.dumps({"rows": rows}, indent=2))
+    write_json(a.out, {"rows": rows})
     print(f"wrote {a.out}")
 
 

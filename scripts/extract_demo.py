@@ -18,7 +18,6 @@ Needs the video extra:  pip install -e ".[video]"
 from __future__ import annotations
 
 import argparse
-import json
 import sys
 from pathlib import Path
 
@@ -130,7 +129,7 @@ def main(argv=None) -> int:
                          "parallel to itself onto the object's surface; screwjax.video.pipeline.axis_onto_object)")
     ap.add_argument("--png", default="demo.png", help="name of the picture written in --out (default demo.png)")
     args = ap.parse_args(argv)
-    from screwjax.cli import SEED_RANGE, require, require_writable
+    from screwjax.cli import SEED_RANGE, require, require_writable, write_json
     require(ap, args, seed=SEED_RANGE)
     require_writable(ap, args, out="dir")
     args.out = Path(args.out)
@@ -151,7 +150,7 @@ def main(argv=None) -> int:
         print(f"extract_demo: {e}", file=sys.stderr)
         return 2
     args.out.mkdir(parents=True, exist_ok=True)
-    (args.out / "screw_action.json").write_text(json.dumps(res.report, indent=1))
+    write_json(args.out / "screw_action.json", res.report)
     np.save(args.out / "cloud.npy", res.cloud.astype(np.float32))
     (args.out / args.png).parent.mkdir(parents=True, exist_ok=True)
     plot_result(res, args.out / args.png, title=args.folder.name)

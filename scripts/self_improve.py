@@ -53,7 +53,8 @@ def parse(argv=None):
     p.add_argument("--steps", type=int, default=300,
                    help="training steps per model (each model is trained anew on all the data so far; default 300)")
     p.add_argument("--width-scale", type=float, default=0.25,
-                   help="multiply all PointNet layer widths (default 0.25: per-point 16-32-256, FC 128-64)")
+                   help="multiply all PointNet layer widths, each at least 4 channels (default 0.25: per-point "
+                        "16-32-256, FC 128-64)")
     p.add_argument("--points", type=int, default=512,
                    help="points per training cloud (default 512); camera clouds hold max(this, 2048)")
     p.add_argument("--batch", type=int, default=16, help="clouds per training batch (default 16)")

@@ -17,7 +17,6 @@ Writes DIR/sweep_noise.json and DIR/sweep_noise.png and prints a table.
 from __future__ import annotations
 
 import argparse
-import json
 import math
 import os
 import platform
@@ -299,12 +298,12 @@ def main(argv: list[str] | None = None) -> dict:
         ap.error(f"--trajectories must be an integer in 1..{MAX_TRAJECTORIES:,}, got {args.trajectories}")
     if not 3 <= args.frames <= 10_000:
         ap.error(f"--frames must be an integer in 3..10000, got {args.frames}")
-    from screwjax.cli import SEED_RANGE, require, require_writable
+    from screwjax.cli import SEED_RANGE, require, require_writable, write_json
     require(ap, args, seed=SEED_RANGE)
     require_writable(ap, args, out="dir")
     args.out.mkdir(parents=True, exist_ok=True)
     out = run_sweep(args.trajectories, args.seed, args.frames, progress=not args.no_progress)
-    (args.out / "sweep_noise.json").write_text(json.dumps(out, indent=1))
+    write_json(args.out / "sweep_noise.json", out)
     plot(out, args.out / "sweep_noise.png")
     print(format_table(out))
     print(f"wrote {args.out / 'sweep_noise.json'} and {args.out / 'sweep_noise.png'}")

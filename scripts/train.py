@@ -381,7 +381,8 @@ def main(argv=None) -> int:
     p.add_argument("--lr", type=float, default=1e-3, help="Adam learning rate (default 1e-3)")
     p.add_argument("--lr-halve-every", type=int, default=500, help="halve the learning rate every N steps (default 500)")
     p.add_argument("--width-scale", type=float, default=1.0,
-                   help="scale all layer widths, e.g. 0.25 for CPU runs (default 1: the paper's)")
+                   help="scale all layer widths, e.g. 0.25 for CPU runs; each layer keeps at least 4 channels "
+                        "(default 1: the paper's)")
     p.add_argument("--demo-noise-level", type=int, default=None, choices=[0, 1, 2, 3, 4, 5],
                    help="--task only: noise level of the simulated human demo (paper levels 1-5; 0: none; "
                         "default 3)")
