@@ -58,9 +58,9 @@ def test_chunked_mjx_matches_c():
     needs on a CPU for large batches, ``engines.cpu_chunk``) has MuJoCo C's outcomes. Chunks
     of 1: a chunk size that does not divide the batch would only add ``lax.map``'s own
     remainder vmap, a second compile of the episode (about 45 s on the 2-core CPU). This is
-    CI's open_bottle comparison of the signals (the same episode function, mapped over chunks
-    instead of vmapped once: a third compile of close_laptop's size would add about 65 s); its
-    unchunked episode is compared with C in the ``slow`` run below."""
+    CI's open_bottle comparison of the signals: the same episode function as the unchunked
+    one, mapped over chunks instead of vmapped once. The unchunked open_bottle episode would be a
+    third MJX compile (about 65 s), so it is compared with C only in the ``slow`` run below."""
     from screwjax.engines import MJXEngine
     from tasks import gripper
     task = get_task("open_bottle")
