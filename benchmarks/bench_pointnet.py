@@ -203,7 +203,7 @@ def main(argv=None) -> int:
                    help="output JSON file: args, devices, JAX and PyTorch timings (default bench_pointnet.json)")
     args = p.parse_args(argv)
     from screwjax.cli import require, require_net_sizes, require_writable
-    require(p, args, steps=">= 1", batch=">= 1", points=">= 1", width_scale="> 0", steps_per_call=">= 1")
+    require(p, args, steps=">= 1", steps_per_call=">= 1")
     require_net_sizes(p, args)
     require_writable(p, args, out="file")
     sizes = dict(steps=10, batch=4, points=128, width_scale=1 / 16, steps_per_call=5) if args.quick else \

@@ -134,8 +134,7 @@ def main(argv=None):
     p.add_argument("--out", type=path_arg, default=pathlib.Path("runs/ranking_bound"),
                    help="output folder: ranking_bound.json (default runs/ranking_bound)")
     a = p.parse_args(argv)
-    require(p, a, trials=">= 1", high_force_scale="> 0")
-    require(p, a, high_force_scale="0..1000")  # a float32 threshold: past ~1e38 it is inf
+    require(p, a, trials=">= 1", high_force_scale="0<..1000")  # a float32 threshold: past ~1e38 it is inf
     a.tasks = task_names(p, a.tasks)
     a.seeds = number_list(p, "--seeds", a.seeds, int, maximum=SEED_MAX)
     a.rankings = [r.strip() for r in a.rankings.split(",") if r.strip()]

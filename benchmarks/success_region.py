@@ -46,8 +46,7 @@ def main(argv=None):
     names = task_names(p, a.tasks)
     angles, offsets = grid_args(p, a)
     from screwjax.cli import device_info, require, require_writable, setup_jax, write_json
-    require(p, a, high_force_scale="> 0")
-    require(p, a, high_force_scale="0..1000")  # a float32 threshold: past ~1e38 it is inf
+    require(p, a, high_force_scale="0<..1000")  # a float32 threshold: past ~1e38 it is inf
     require_writable(p, a, out="dir")
     setup_jax()
     import jax

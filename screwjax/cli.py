@@ -40,8 +40,9 @@ _BOUNDS = {">= 0": (0.0, False), "> 0": (0.0, True), ">= 1": (1.0, False)}
 def require(parser, args, **rules: str) -> None:
     """Refuse out-of-range numeric flags with ``parser.error`` (exit 2, before any compile).
 
-    ``rules``: attribute name -> ``">= 0"``, ``"> 0"``, ``">= 1"`` or an inclusive range
-    ``"LOW..HIGH"`` (e.g. ``"0..180"``); the flag is ``--name-with-dashes``. Unset (``None``)
+    ``rules``: attribute name -> ``">= 0"``, ``"> 0"``, ``">= 1"``, an inclusive range
+    ``"LOW..HIGH"`` (e.g. ``"0..180"``) or one that leaves its low end out, ``"LOW<..HIGH"``
+    (``"0<..16"``: above 0, at most 16); the flag is ``--name-with-dashes``. Unset (``None``)
     flags are skipped; NaN and inf are refused (``float("nan") < 0`` is False, so a plain
     comparison would let NaN through).
     """
@@ -51,8 +52,12 @@ def require(parser, args, **rules: str) -> None:
         if v is None:
             continue
         if ".." in rule:
-            low, high = (float(x) for x in rule.split(".."))
-            ok, text = math.isfinite(v) and low <= v <= high, f"in [{rule.replace('..', ', ')}]"
+            low_text, high_text = rule.split("..")
+            open_low = low_text.endswith("<")
+            low_text = low_text.rstrip("<")
+            low, high = float(low_text), float(high_text)
+            ok = math.isfinite(v) and (low < v if open_low else low <= v) and v <= high
+            text = f"in {'(' if open_low else '['}{low_text}, {high_text}]"
         else:
             low, strict = _BOUNDS[rule]
             ok, text = math.isfinite(v) and (v > low if strict else v >= low), rule
@@ -64,7 +69,7 @@ def require(parser, args, **rules: str) -> None:
 # Upper bounds of the PointNet scripts' size flags, far past any real run (the paper: 2048
 # points, batch 16, lr 1e-3) and low enough that a typo is an argument error rather than NumPy's
 # or MLIR's traceback on a size that does not fit an integer, or an allocation that never ends.
-NET_SIZE_LIMITS = {"points": "1..1000000", "batch": "1..65536", "width_scale": "0..16", "lr": "0..10"}
+NET_SIZE_LIMITS = {"points": "1..1000000", "batch": "1..65536", "width_scale": "0<..16", "lr": "0<..10"}
 
 
 def require_net_sizes(parser, args) -> None:

@@ -137,10 +137,9 @@ def main(argv=None) -> int:
     p.add_argument("--out", required=True, help="JSON file for the results")
     add_precision_arg(p)
     args = p.parse_args(argv)
-    require(p, args, poses=">= 1", points=">= 1", grasp_radius="> 0", depth_noise=">= 0", mask_bleed=">= 0",
+    require(p, args, poses="1..100000", grasp_radius="> 0", depth_noise=">= 0", mask_bleed=">= 0",
             seed=SEED_RANGE)
     require_net_sizes(p, args)
-    require(p, args, poses="1..100000")
     require_writable(p, args, out="file")
     # The data source before the checkpoint: a forgotten --task costs no checkpoint load.
     from train import check_data_source

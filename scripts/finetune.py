@@ -74,9 +74,9 @@ def parse(argv=None):
     a.tasks = task_names(p, a.task, "--task")
     _check_init_flags(p, a)
     require(p, a, trials=">= 1", devices=">= 1", sigma_s=">= 0",
-            sigma_q=">= 0", init_noise_deg="0..180", init_noise_cm="0..100", demo_sigma_scale="> 0",
+            sigma_q=">= 0", init_noise_deg="0..180", init_noise_cm="0..100",
+            demo_sigma_scale="0<..100",  # a scale past 100 only means a typo
             instance=">= 0", seed=SEED_RANGE)
-    require(p, a, demo_sigma_scale="0..100")  # > 0 above; a scale past 100 only means a typo
     require_writable(p, a, out="dir")
     if a.init == "model":
         if a.checkpoint is None:

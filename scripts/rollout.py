@@ -148,9 +148,8 @@ def _check_args(a, p):
                              (a.video, "--video", (".mp4", ".gif"))):
         if suffix is not None and suffix.suffix.lower() not in ok:
             p.error(f"{flag}: expected a file ending in {' or '.join(ok)}, got {str(suffix)!r}")
-    require(p, a, perturb_deg=">= 0", perturb_cm=">= 0", seed=SEED_RANGE)
     # A tilt past 180 deg would wrap round to a smaller one; a shift past 1 m leaves any scene.
-    require(p, a, perturb_deg="0..180", perturb_cm="0..100")
+    require(p, a, perturb_deg="0..180", perturb_cm="0..100", seed=SEED_RANGE)
     require_writable(p, a, out="file", plot="file", video="file")
 
 

@@ -80,7 +80,7 @@ def parse(argv=None):
     p.add_argument("--grasp-radius", type=float, default=0.03,
                    help="m, contact labels from g_l/g_r (default 0.03; the regression nets ignore them)")
     a = p.parse_args(argv)
-    require(p, a, steps=">= 1", width_scale="> 0", points=">= 1", batch=">= 1", lr="> 0", lr_halve_every=">= 1",
+    require(p, a, steps=">= 1", lr_halve_every=">= 1",
             steps_per_call=">= 1", population=">= 1", epochs=">= 1", elites=">= 1", grasp_radius="> 0",
             depth_noise=">= 0", mask_bleed=">= 0", seed=SEED_RANGE)
     require_net_sizes(p, a)

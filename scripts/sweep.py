@@ -95,9 +95,8 @@ def parse(argv: Optional[list[str]] = None) -> tuple[argparse.ArgumentParser, ar
     a.noise_levels = number_list(p, "--noise-levels", a.noise_levels, int, maximum=5)
     a.seeds = number_list(p, "--seeds", a.seeds, int, maximum=SEED_MAX)
     a.populations = number_list(p, "--populations", a.populations, int, minimum=1)
-    require(p, a, epochs=">= 1", devices=">= 1", demo_sigma_scale="> 0", sigma_s=">= 0", sigma_q=">= 0",
-            instance=">= 0")
-    require(p, a, demo_sigma_scale="0..100")  # > 0 above; a scale past 100 only means a typo
+    require(p, a, epochs=">= 1", devices=">= 1", sigma_s=">= 0", sigma_q=">= 0", instance=">= 0",
+            demo_sigma_scale="0<..100")  # a scale past 100 only means a typo
     if a.demo_sigma_scale is not None and a.demo_sigma == "fixed":
         p.error("--demo-sigma-scale applies to --demo-sigma fit only; --demo-sigma fixed always uses "
                 "--sigma-s/--sigma-q")

@@ -391,11 +391,10 @@ def main(argv=None) -> int:
     p.add_argument("--no-progress", action="store_true", help="no progress bar (logs, batch jobs)")
     add_precision_arg(p)
     args = p.parse_args(argv)
-    require(p, args, steps=">= 1", batch=">= 1", points=">= 1", steps_per_call=">= 1", save_every=">= 1",
-            lr="> 0", lr_halve_every=">= 1", width_scale="> 0", grasp_radius="> 0", pretrain_views=">= 1",
+    require(p, args, steps=">= 1", steps_per_call=">= 1", save_every=">= 1", lr_halve_every=">= 1",
+            grasp_radius="> 0", pretrain_views="1..10000",  # each a rendered view of every object
             depth_noise=">= 0", mask_bleed=">= 0", seed=SEED_RANGE)
     require_net_sizes(p, args)
-    require(p, args, pretrain_views="1..10000")  # each a rendered view of every object
     require_writable(p, args, out="dir")
     nets = check_args(p, args)
     check_pretrained(p, args, args.width_scale)

@@ -48,6 +48,19 @@ def test_require_range(capsys):
         assert e.value.code == 2 and "--noise-deg must be a finite number in [0, 180]" in capsys.readouterr().err
 
 
+def test_require_range_without_its_low_end(capsys):
+    """``"0<..10"``: above 0 and at most 10, one check and one message (was ``"> 0"`` and then
+    ``"0..10"``, whose message offered 0)."""
+    p = _parser()
+    for v in ("1e-9", "10"):
+        assert require(p, p.parse_args(["--lr", v]), lr="0<..10") is None
+    assert require(p, p.parse_args(["--lr", "0"]), lr="0..10") is None  # the closed range keeps 0
+    for v in ("0", "-1", "10.5", "nan", "inf"):
+        with pytest.raises(SystemExit) as e:
+            require(p, p.parse_args(["--lr", v]), lr="0<..10")
+        assert e.value.code == 2 and f"--lr must be a finite number in (0, 10], got {float(v)}" in capsys.readouterr().err
+
+
 def test_require_accepts_bounds_and_skips_unset(capsys):
     p = _parser()
     a = p.parse_args(["--steps", "1", "--noise-deg", "0", "--lr", "1e-9"])  # --devices unset: None
@@ -119,7 +132,7 @@ def test_task_names_accepts_lists_and_refuses_unknown_or_none(capsys):
                                                       "0..4294967295"),
     # CEMConfig's own bounds, before any cell runs (were one .error.json a cell).
     ("sweep", "parse", ["--sigma-s", "100"], "--sigma-s must be a number in [0, 2], got 100.0"),
-    ("sweep", "parse", ["--demo-sigma-scale", "1e6"], "--demo-sigma-scale must be a finite number in [0, 100]"),
+    ("sweep", "parse", ["--demo-sigma-scale", "1e6"], "--demo-sigma-scale must be a finite number in (0, 100]"),
     ("sweep", "parse", ["--demo-sigma", "fixed", "--demo-sigma-scale", "3"], "--demo-sigma-scale applies to"),
     ("ablate", "parse", ["--axis-noise-cm", "1e6"], "--axis-noise-cm must be a finite number in [0, 100]"),
     ("train", "main", ["--pretrain", "--loss", "geometric", "--out", "{tmp}"],
@@ -151,9 +164,9 @@ def test_task_names_accepts_lists_and_refuses_unknown_or_none(capsys):
     ("train", "main", ["--synthetic", "bottle", "--batch", str(2 ** 70), "--out", "{tmp}"],
      "--batch must be an integer in [1, 65536]"),
     ("train", "main", ["--synthetic", "bottle", "--width-scale", "1e30", "--out", "{tmp}"],
-     "--width-scale must be a finite number in [0, 16]"),
+     "--width-scale must be a finite number in (0, 16]"),
     ("train", "main", ["--synthetic", "bottle", "--lr", "1e30", "--out", "{tmp}"],
-     "--lr must be a finite number in [0, 10]"),
+     "--lr must be a finite number in (0, 10]"),
     ("train", "main", ["--pretrain", "--pretrain-data", "tasks", "--pretrain-views", str(2 ** 70), "--out", "{tmp}"],
      "--pretrain-views must be an integer in [1, 10000]"),
     ("evaluate", "main", ["--checkpoint", "{tmp}", "--synthetic", "bottle", "--poses", str(2 ** 70),
@@ -161,7 +174,7 @@ def test_task_names_accepts_lists_and_refuses_unknown_or_none(capsys):
     ("evaluate", "main", ["--checkpoint", "{tmp}", "--synthetic", "bottle", "--tta", str(2 ** 70),
                           "--out", "{tmp}/e.json"], "--tta: must be an integer in 1..1024"),
     ("self_improve", "parse", ["--points", str(2 ** 70)], "--points must be an integer in [1, 1000000]"),
-    ("self_improve", "parse", ["--lr", "1e30"], "--lr must be a finite number in [0, 10]"),
+    ("self_improve", "parse", ["--lr", "1e30"], "--lr must be a finite number in (0, 10]"),
     ("rollout", "main", ["--pose", "0.5,0,3.4e38"], "--pose: the yaw 3.4e+38 rad is more than a turn"),
 ])
 def test_scripts_refuse_bad_numbers(script, call, argv, flag, tmp_path, capsys):

@@ -70,7 +70,7 @@ def ckpts(tmp_path_factory):
     (["--demo-sigma", "fixed", "--demo-sigma-scale", "3"], ["--demo-sigma-scale applies to --demo-sigma fit only"]),
     (["--init", "gt", "--init-noise-deg", "1e9"], ["--init-noise-deg must be a finite number in [0, 180]"]),
     (["--init", "gt", "--init-noise-cm", "1000"], ["--init-noise-cm must be a finite number in [0, 100]"]),
-    (["--demo-sigma-scale", "1e39"], ["--demo-sigma-scale must be a finite number in [0, 100]"]),
+    (["--demo-sigma-scale", "1e39"], ["--demo-sigma-scale must be a finite number in (0, 100]"]),
     (["--sigma-s", "1e39"], ["--sigma-s must be"]),  # CEMConfig.validate()'s bound, as a parser error
     (["--sigma-s", "1e30"], ["--sigma-s must be"]),
 ])

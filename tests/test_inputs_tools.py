@@ -172,13 +172,13 @@ def test_extract_demo_checks_its_outputs(tmp_path, capsys):
     (["--steps", "0"], "--steps must be an integer >= 1, got 0"),
     (["--steps", "-5"], "--steps must be an integer >= 1, got -5"),
     (["--steps-per-call", "0"], "--steps-per-call must be an integer >= 1, got 0"),
-    (["--points", "0"], "--points must be an integer >= 1, got 0"),
-    (["--batch", "0"], "--batch must be an integer >= 1, got 0"),
-    (["--width-scale", "nan"], "--width-scale must be a finite number > 0, got nan"),
-    (["--width-scale", "-1"], "--width-scale must be a finite number > 0, got -1.0"),
-    (["--quick", "--batch", "0"], "--batch must be an integer >= 1, got 0"),
+    (["--points", "0"], "--points must be an integer in [1, 1000000], got 0"),
+    (["--batch", "0"], "--batch must be an integer in [1, 65536], got 0"),
+    (["--width-scale", "nan"], "--width-scale must be a finite number in (0, 16], got nan"),
+    (["--width-scale", "-1"], "--width-scale must be a finite number in (0, 16], got -1.0"),
+    (["--quick", "--batch", "0"], "--batch must be an integer in [1, 65536], got 0"),
     (["--batch", str(2 ** 70)], "--batch must be an integer in [1, 65536]"),  # was MLIR's TypeError
-    (["--width-scale", "1e30"], "--width-scale must be a finite number in [0, 16]"),
+    (["--width-scale", "1e30"], "--width-scale must be a finite number in (0, 16]"),
 ])
 def test_bench_pointnet_bad_numbers(argv, msg, tmp_path, capsys):
     bp = load_script("bench_pointnet", "benchmarks")

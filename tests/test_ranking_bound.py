@@ -72,9 +72,9 @@ def test_bound_refuses_unknown_ranking(capsys):
 
 def test_bound_refuses_non_positive_high_force_scale(capsys):
     bound = load_script("ranking_bound", "benchmarks")
-    assert "--high-force-scale must be a finite number > 0" in refused(bound.main, ["--high-force-scale", "0"], capsys)
+    assert "--high-force-scale must be a finite number in (0, 1000], got 0" in refused(bound.main, ["--high-force-scale", "0"], capsys)
     # inf as a float32 threshold (the run went on with no high-force stop at all)
-    assert "--high-force-scale must be a finite number in [0, 1000]" in refused(
+    assert "--high-force-scale must be a finite number in (0, 1000]" in refused(
         bound.main, ["--high-force-scale", "1e300"], capsys)
 
 

@@ -59,8 +59,8 @@ def test_perturbed_axis_is_perturbed_by_the_requested_amount(script):
 @pytest.mark.parametrize("args, msg", [
     (["--task", "no_such_task"], "unknown task"),
     (["--task", "stir,cut"], "--task: give one task"),
-    (["--perturb-deg", "nan"], "--perturb-deg must be a finite number >= 0"),
-    (["--perturb-cm", "-1"], "--perturb-cm must be a finite number >= 0"),
+    (["--perturb-deg", "nan"], "--perturb-deg must be a finite number in [0, 180]"),
+    (["--perturb-cm", "-1"], "--perturb-cm must be a finite number in [0, 100]"),
     (["--axis", "nan,0,1,0,0,0.1"], "finite"),
     (["--axis", "0,0,0,0,0,0.1"], "zero length"),
     (["--axis", "0,0,1"], "6 comma-separated"),

@@ -28,8 +28,8 @@ def test_true_axis_succeeds_and_a_12_degree_tilt_fails(tmp_path):
     (["--angles-deg", "0,200"], "--angles-deg: expected a comma-separated list of numbers in 0..180"),
     (["--offsets-cm", "-1"], "--offsets-cm: expected a comma-separated list of numbers in 0..100"),
     (["--directions", "0"], "--directions must be an integer >= 1"),
-    (["--high-force-scale", "0"], "--high-force-scale must be a finite number > 0"),
-    (["--high-force-scale", "1e300"], "--high-force-scale must be a finite number in [0, 1000]"),  # inf in float32
+    (["--high-force-scale", "0"], "--high-force-scale must be a finite number in (0, 1000], got 0"),
+    (["--high-force-scale", "1e300"], "--high-force-scale must be a finite number in (0, 1000]"),  # inf in float32
     (["--solver", "4," + str(2 ** 70)], "--solver: must be two integers in 1..1000"),  # MuJoCo's XML refused it
     (["--solver", "0,4"], "--solver: must be two integers in 1..1000, ITERATIONS,LS_ITERATIONS"),
     (["--solver", "4"], "--solver: must be two integers in 1..1000, ITERATIONS,LS_ITERATIONS"),

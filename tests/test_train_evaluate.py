@@ -134,7 +134,7 @@ def test_resume_continues_to_the_new_step_count(trained, tmp_path):
 
 @pytest.mark.parametrize("args, msg", [
     (["--checkpoint", "/nonexistent/ckpt", "--task", "open_bottle"], "--checkpoint /nonexistent/ckpt: no checkpoint"),
-    (["--checkpoint", "x", "--task", "open_bottle", "--poses", "0"], "--poses must be an integer >= 1"),
+    (["--checkpoint", "x", "--task", "open_bottle", "--poses", "0"], "--poses must be an integer in [1, 100000]"),
     (["--checkpoint", "x", "--task", "open_bottle", "--tta", "0"], "argument --tta: must be an integer in 1..1024"),
     (["--checkpoint", "x", "--task", "open_bottle", "--matmul-precision", "tf32"],
      "--matmul-precision: invalid choice: 'tf32'"),
@@ -190,7 +190,7 @@ def test_pretrained_flags_are_checked_before_training(tmp_path, capsys):
 
 @pytest.mark.parametrize("args, msg", [
     (["--pretrain-holdout", "open_jar"], "--pretrain-holdout 'open_jar': not a task"),
-    (["--pretrain-views", "0"], "--pretrain-views must be an integer >= 1"),
+    (["--pretrain-views", "0"], "--pretrain-views must be an integer in [1, 10000]"),
 ])
 def test_pretrain_bad_arguments(args, msg, tmp_path, capsys):
     assert msg in refused(train.main, ["--pretrain", "--pretrain-data", "tasks", "--out", str(tmp_path / "p")] + args, capsys)
