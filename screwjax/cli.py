@@ -66,7 +66,7 @@ def require(parser, args, **rules: str) -> None:
             parser.error(f"--{name.replace('_', '-')} must be {what} {text}, got {v}")
 
 
-# Upper bounds of the PointNet scripts' size flags, far past any real run (the paper: 2048
+# Ranges of the PointNet scripts' size flags. The upper bounds are far past any real run (the paper: 2048
 # points, batch 16, lr 1e-3) and low enough that a typo is an argument error rather than NumPy's
 # or MLIR's traceback on a size that does not fit an integer, or an allocation that never ends.
 NET_SIZE_LIMITS = {"points": "1..1000000", "batch": "1..65536", "width_scale": "0<..16", "lr": "0<..10"}
@@ -74,7 +74,7 @@ NET_SIZE_LIMITS = {"points": "1..1000000", "batch": "1..65536", "width_scale": "
 
 def require_net_sizes(parser, args) -> None:
     """:func:`require` with :data:`NET_SIZE_LIMITS` on those of ``--points``, ``--batch``,
-    ``--width-scale`` and ``--lr`` the script has (the lower bounds are the script's own)."""
+    ``--width-scale`` and ``--lr`` the script has."""
     require(parser, args, **{k: v for k, v in NET_SIZE_LIMITS.items() if hasattr(args, k)})
 
 
