@@ -112,6 +112,10 @@ def test_engine_agreement_benchmark_on_a_tiny_grid(tmp_path):
     ag = row["mjx"]["default"]
     assert ag["same_success"] == 3 and ag["same_failure"] == 3 and ag["differ"] == []
     assert ag["waypoints_within_3"] == 3 and ag["mjx_s"] > 0
+    # One compiled episode for this run and test_mjx_matches_c[close_laptop] (a batch of another
+    # shape would compile a second one, about 65 s of a cold suite).
+    from screwjax.execute import _task_engine
+    assert _task_engine(get_task("close_laptop"), 0, "mjx")._run._cache_size() == 1
 
 
 @pytest.mark.slow
