@@ -202,7 +202,7 @@ def main(argv=None) -> int:
     p.add_argument("--out", default="bench_pointnet.json",
                    help="output JSON file: args, devices, JAX and PyTorch timings (default bench_pointnet.json)")
     args = p.parse_args(argv)
-    from screwjax.cli import require, require_net_sizes, require_writable
+    from screwjax.cli import require, require_net_sizes, require_writable, write_json
     require(p, args, steps=">= 1", steps_per_call=">= 1")
     require_net_sizes(p, args)
     require_writable(p, args, out="file")
@@ -219,9 +219,7 @@ def main(argv=None) -> int:
     print("jax:", json.dumps(res["jax_flax"]))
     res["torch"] = {"skipped": "--no-torch"} if args.no_torch else bench_torch(args)
     print("torch:", json.dumps(res["torch"]))
-    os.makedirs(os.path.dirname(os.path.abspath(args.out)) or ".", exist_ok=True)
-    with open(args.out, "w") as f:
-        json.dump(res, f, indent=2)
+    write_json(args.out, res)
     return 0
 
 
