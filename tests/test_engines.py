@@ -169,3 +169,58 @@ def test_c_divergence_is_cut_and_its_warning_counted():
     x = np.zeros((2, 5, 2))
     x[1, 2, 0] = np.nan
     np.testing.assert_array_equal(engines.valid_until_diverged(t, x), [[1, 1, 1, 1, 1], [1, 1, 0, 0, 0]])
+
+
+SENSED_XML = """
+<mujoco>
+  <option timestep="0.004" integrator="implicitfast" solver="Newton" cone="pyramidal"/>
+  <worldbody>
+    <geom type="plane" size="1 1 0.1"/>
+    <body name="arm" pos="0 0 0.3">
+      <joint name="hinge" type="hinge" axis="0 1 0" damping="0.05"/>
+      <geom type="capsule" fromto="0 0 0 0.25 0 0" size="0.02" mass="0.3"/>
+      <body name="tip" pos="0.25 0 0">
+        <joint name="slide" type="slide" axis="1 0 0" range="-0.05 0.05" stiffness="50"/>
+        <geom type="sphere" size="0.04" mass="0.5"/>
+        <site name="ft" pos="0 0 0"/>
+        <site name="pad" type="box" size="0.045 0.045 0.045"/>
+      </body>
+    </body>
+  </worldbody>
+  <actuator><motor joint="hinge" gear="1"/></actuator>
+  <sensor>
+    <force site="ft"/><torque site="ft"/><touch site="pad"/>
+    <jointpos joint="hinge"/><jointvel joint="slide"/><framepos objtype="site" objname="ft"/>
+  </sensor>
+</mujoco>
+"""
+
+
+def test_sensed_step_records_what_mjx_step_does():
+    """``engines.sensed_step`` computes the sensors only on the steps a record reads, and there
+    they are ``mjx.step``'s (the arm swings down onto the floor, so the force, torque and touch
+    sensors read contact and constraint forces); the physics of every step is ``mjx.step``'s.
+    The sensed steps are chosen by the step index, as in an episode. One jit of both rollouts,
+    unbatched (under ``vmap`` the values are the same; a compile of each, batched, took 46 s on
+    the 2-core CPU, this one 30 s)."""
+    import mujoco
+    from mujoco import mjx
+    from screwjax.engines import sensed_step, unsensed_model
+    mx = mjx.put_model(mujoco.MjModel.from_xml_string(SENSED_XML))
+    mxu, every, n = unsensed_model(mx), 5, 60
+
+    def run(lazy):
+        def step(d, t):
+            d = d.replace(ctrl=jnp.array([0.4]))
+            d = sensed_step(mx, mxu, d, t % every == every - 1) if lazy else mjx.step(mx, d)
+            return d, (d.qpos, d.sensordata)
+        return jax.lax.scan(step, mjx.make_data(mx), jnp.arange(n))[1]
+
+    (qpos, sd), (lqpos, lsd) = jax.jit(lambda: (run(False), run(True)))()
+    rec = np.arange(every - 1, n, every)
+    np.testing.assert_allclose(lqpos, qpos, rtol=1e-5, atol=1e-6)
+    np.testing.assert_allclose(lsd[rec], sd[rec], rtol=1e-4, atol=1e-4)
+    assert np.asarray(sd[rec, 6]).max() > 1.0 and np.abs(np.asarray(sd[rec, :6])).max() > 1.0  # contact forces
+    # between records the sensors keep the last record's values, not this step's
+    np.testing.assert_array_equal(lsd[rec[:-1] + 1], lsd[rec[:-1]])
+    assert not np.allclose(sd[rec[:-1] + 1], sd[rec[:-1]])
