@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
 # The GPU benchmarks, as run through the device tool (see ../shared/docs/DEVICE.md).
 # Usage on the device machine, from the repository root, with .whl carried:
-#   bash benchmarks/device_session.sh PHASE      (PHASE: cem_bottle | tasks | final | sweep | s3a | s3b | s3c | s3d | s4a | s5 | s6b | s6c | s7 | s7m | s7n | s7b | s9a | s9b | s9c | s9d | s10 | s12a | s12n | s12b | s14 | s16 | s17 | s18 | s18r | s19 | s20 | s21 | s21s | s21t | s21b | s23 | s23t | s24m | s32a | s32b | s36a | s36b | s36c | s37a | s37b | s37c | s37d | s38a | s38b | s38c | s39a)
+#   bash benchmarks/device_session.sh PHASE      (PHASE: cem_bottle | tasks | final | sweep | s3a | s3b | s3c | s3d | s4a | s5 | s6b | s6c | s7 | s7m | s7n | s7b | s9a | s9b | s9c | s9d | s10 | s12a | s12n | s12b | s14 | s16 | s17 | s18 | s18r | s19 | s20 | s21 | s21s | s21t | s21b | s23 | s23t | s24m | s32a | s32b | s36a | s36b | s36c | s37a | s37b | s37c | s37d | s38a | s38b | s38c | s39a | s43a)
 # Results go to $OUT (or runs/device when OUT is unset). Each step has its own time limit
 # so that a slow compile costs one step, not the whole call; bench_cem writes its JSON after
 # every row.
@@ -666,6 +666,24 @@ case "${1:-cem_bottle}" in
     log "compiles"; compile_row open_bottle 32768 140 & compile_row close_laptop 32768 140 & wait
     grep -hs mjx_compile_s $R/compile_*_32768.log | cut -c1-160
     for t in open_bottle close_laptop; do log "$t 32768 against C on the candidates"; timed_c5 $t 32768 200; done
+    grep -h '"c_rollouts_per_s"\|"mjx_rollouts_per_s"' $R/bench_cem_*.json | tr -s ' '
+    ;;
+  s43a)
+    # Session 43 (<= 9.5 min): MJX now computes the sensors only on the steps a record reads
+    # (engines.sensed_step). close_laptop at 32768 on the code before (the second argument: a
+    # checkout of bbe62ea) and on this one, open_bottle at 32768 on this one, compiled side by
+    # side; then the old close_laptop row timed alone (MJX only), then this code's close_laptop
+    # and open_bottle each against five C batches of 16384 on all cores.
+    gpu_phase; R=$PWD/$R; OLD=${2:?a checkout of the code before session 43}; NEW=$PWD
+    log "compiles"
+    (cd $OLD && PYTHONPATH=$NEW/.site:$OLD timeout 200 python3 benchmarks/bench_cem.py --tasks close_laptop \
+      --populations 32768 --compile-only --out $R/c_close_laptop_32768_old.json > $R/compile_old.log 2>&1) &
+    compile_row close_laptop 32768 200 & compile_row open_bottle 32768 200 & wait
+    grep -hs mjx_compile_s $R/compile_*.log | cut -c1-160
+    log "old close_laptop 32768, MJX only"
+    (cd $OLD && PYTHONPATH=$NEW/.site:$OLD timeout 100 python3 benchmarks/bench_cem.py --tasks close_laptop \
+      --populations 32768 --c-populations none --out $R/bench_cem_close_laptop_32768_old.json); pack
+    for t in close_laptop open_bottle; do log "$t 32768 against C"; timed_c5 $t 32768 170; done
     grep -h '"c_rollouts_per_s"\|"mjx_rollouts_per_s"' $R/bench_cem_*.json | tr -s ' '
     ;;
   s32b)
