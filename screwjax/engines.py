@@ -114,9 +114,9 @@ def sensed_step(mx, mx_unsensed, d, sense: jax.Array):
     ``sensordata`` is the input's, unchanged. The sensors are computed after the constraint solve
     and before the integration, from the same state as ``mjx.step`` computes them (a sensor never
     feeds back into the dynamics here), so the recorded values agree with it to float32 rounding.
-    An episode reads its sensors every ``Timing.record_every`` steps, and on this project's scenes
-    the touch and force-torque sensors were close to half of a CPU step (session 43), so the other
-    steps skip them. ``sense`` must not depend on the vmapped batch (a step index does not), or the
+    An episode reads its sensors every ``Timing.record_every`` steps, so the other steps skip the
+    touch sensors' pass over the contacts and the force-torque sensors' post-constraint RNE (what
+    that saves: ``docs/benchmarks.md``, session 43). ``sense`` must not depend on the vmapped batch (a step index does not), or the
     condition becomes a select and both branches run. RK4, whose stages run ``forward`` inside, falls
     back to ``mjx.step``.
     """
