@@ -100,39 +100,6 @@ def state_is_sane(qpos: jax.Array, qvel: jax.Array, qacc: jax.Array) -> jax.Arra
     return ok(qpos) & ok(qvel) & ok(qacc)
 
 
-def unsensed_model(mx):
-    """``mx`` (an ``mjx.Model``) with its sensors disabled: :func:`sensed_step`'s physics."""
-    from mujoco import mjx
-    flags = int(mx.opt.disableflags) | int(mjx.DisableBit.SENSOR)
-    return mx.replace(opt=mx.opt.replace(disableflags=flags))
-
-
-def sensed_step(mx, mx_unsensed, d, sense: jax.Array):
-    """``mjx.step(mx, d)``, computing ``d.sensordata`` only where ``sense`` (a scalar bool) holds.
-
-    ``mx_unsensed`` is :func:`unsensed_model` of ``mx``. Where ``sense`` is false the returned
-    ``sensordata`` is the input's, unchanged. The sensors are computed after the constraint solve
-    and before the integration, from the same state as ``mjx.step`` computes them (a sensor never
-    feeds back into the dynamics here), so the recorded values agree with it to float32 rounding.
-    An episode reads its sensors every ``Timing.record_every`` steps, so the other steps skip the
-    touch sensors' pass over the contacts and the force-torque sensors' post-constraint RNE (what
-    that saves: ``docs/benchmarks.md``, session 43). ``sense`` must not depend on the vmapped batch (a step index does not), or the
-    condition becomes a select and both branches run. RK4, whose stages run ``forward`` inside, falls
-    back to ``mjx.step``.
-    """
-    from mujoco import mjx
-    integrator = mx.opt.integrator
-    if integrator not in (mjx.IntegratorType.EULER, mjx.IntegratorType.IMPLICITFAST):
-        return mjx.step(mx, d)
-
-    def sensors(d):
-        return mjx.sensor_acc(mx, mjx.sensor_vel(mx, mjx.sensor_pos(mx, d))).sensordata
-
-    d = mjx.forward(mx_unsensed, d)
-    d = d.replace(sensordata=jax.lax.cond(sense, sensors, lambda d: d.sensordata, d))
-    return mjx.euler(mx, d) if integrator == mjx.IntegratorType.EULER else mjx.implicit(mx, d)
-
-
 class MJXEngine:
     """Batched rollouts in MJX; one jit-compiled function per (model, timing, batch shape).
 
@@ -147,7 +114,6 @@ class MJXEngine:
         from mujoco import mjx
         self.m = m
         self.mx = mjx.put_model(m)
-        self.mx_unsensed = unsensed_model(self.mx)
         self.timing = timing
         self.finger_open = finger_open
         self.chunk = cpu_chunk(m.nv) if chunk == "auto" else chunk
@@ -174,8 +140,7 @@ class MJXEngine:
         def step(d, t):
             c = controls_at(plan, t, tm, self.finger_open)
             d = d.replace(ctrl=c.ctrl, mocap_pos=c.mocap_pos, mocap_quat=c.mocap_quat)
-            # the records read the sensors of each block's last step only
-            return sensed_step(mx, self.mx_unsensed, d, t % tm.record_every == tm.record_every - 1), None
+            return mjx.step(mx, d), None
 
         def record(d, r):
             ts = r * tm.record_every + jnp.arange(tm.record_every)
