@@ -669,8 +669,9 @@ case "${1:-cem_bottle}" in
     grep -h '"c_rollouts_per_s"\|"mjx_rollouts_per_s"' $R/bench_cem_*.json | tr -s ' '
     ;;
   s43a)
-    # Session 43 (<= 9.5 min): MJX now computes the sensors only on the steps a record reads
-    # (engines.sensed_step). close_laptop at 32768 on the code before (the second argument: a
+    # Session 43 (<= 9.5 min): MJX computing the sensors only on the steps a record reads
+    # (engines.sensed_step of 65a4b53, run from a checkout of it; reverted after this measurement,
+    # docs/benchmarks.md). close_laptop at 32768 on the code before (the second argument: a
     # checkout of bbe62ea) and on this one, open_bottle at 32768 on this one, compiled side by
     # side; then the old close_laptop row timed alone (MJX only), then this code's close_laptop
     # and open_bottle each against five C batches of 16384 on all cores.
