@@ -95,6 +95,11 @@ m1_report() { kill $packer; grep -h -E "^==|step (500|2000)/" $R/*.log; pack; }
 # 16384: TASK POPULATION LIMIT_S [bench_cem.py flags]
 timed_c5() { local t=$1 n=$2 lim=$3; shift 3
   timed $lim --tasks $t --populations $n --c-populations 16384 --c-repeats 5 "$@" --out $R/bench_cem_${t}_${n}_c5.json; }
+# bench_cem.py run from another checkout (the code before a change, with this tree's wheels):
+# DIR LIMIT_S LOG (- for this output) bench_cem.py flags
+tree_bench() { local dir=$1 lim=$2 logf=$3 site=$PWD/.site; shift 3
+  if [ "$logf" = - ]; then (cd $dir && PYTHONPATH=$site:$dir timeout $lim python3 benchmarks/bench_cem.py "$@")
+  else (cd $dir && PYTHONPATH=$site:$dir timeout $lim python3 benchmarks/bench_cem.py "$@" > $logf 2>&1); fi; }
 # One row timed alone, MJX only (no C batches): TASK POPULATION LIMIT_S [TAG bench_cem.py flags]
 timed_mjx() { local t=$1 n=$2 lim=$3 tag=${4:+_$4}; shift $(( $# > 3 ? 4 : 3 ))
   timed $lim --tasks $t --populations $n --c-populations none "$@" --out $R/bench_cem_${t}_${n}${tag}.json; }
@@ -627,9 +632,8 @@ case "${1:-cem_bottle}" in
     gpu_phase; R=$PWD/$R; OLD=${2:?a checkout of the code before session 38}; NEW=$PWD
     # TREE DIR TASK N LIMIT_S TAG [bench_cem.py flags]
     row() { local tree=$1 dir=$2 t=$3 n=$4 lim=$5 tag=$6; shift 6
-      (cd $dir && PYTHONPATH=$NEW/.site:$dir timeout $lim python3 benchmarks/bench_cem.py --tasks $t \
-        --populations $n --c-populations none "$@" --out $R/bench_cem_${t}_${n}_${tree}_$tag.json \
-        > $R/${tree}_${t}_${n}_$tag.log 2>&1); }
+      tree_bench $dir $lim $R/${tree}_${t}_${n}_$tag.log --tasks $t --populations $n --c-populations none "$@" \
+        --out $R/bench_cem_${t}_${n}_${tree}_$tag.json; }
     log "compiles"
     for x in "old $OLD" "new $NEW"; do set -- $x
       row $1 $2 open_bottle 32768 200 compile --compile-only & row $1 $2 close_laptop 512 200 compile --compile-only &
@@ -675,15 +679,15 @@ case "${1:-cem_bottle}" in
     # checkout of bbe62ea) and on this one, open_bottle at 32768 on this one, compiled side by
     # side; then the old close_laptop row timed alone (MJX only), then this code's close_laptop
     # and open_bottle each against five C batches of 16384 on all cores.
-    gpu_phase; R=$PWD/$R; OLD=${2:?a checkout of the code before session 43}; NEW=$PWD
+    gpu_phase; R=$PWD/$R; OLD=${2:?a checkout of the code before session 43}
     log "compiles"
-    (cd $OLD && PYTHONPATH=$NEW/.site:$OLD timeout 200 python3 benchmarks/bench_cem.py --tasks close_laptop \
-      --populations 32768 --compile-only --out $R/c_close_laptop_32768_old.json > $R/compile_old.log 2>&1) &
+    tree_bench $OLD 200 $R/compile_old.log --tasks close_laptop --populations 32768 --compile-only \
+      --out $R/c_close_laptop_32768_old.json &
     compile_row close_laptop 32768 200 & compile_row open_bottle 32768 200 & wait
     grep -hs mjx_compile_s $R/compile_*.log | cut -c1-160
     log "old close_laptop 32768, MJX only"
-    (cd $OLD && PYTHONPATH=$NEW/.site:$OLD timeout 100 python3 benchmarks/bench_cem.py --tasks close_laptop \
-      --populations 32768 --c-populations none --out $R/bench_cem_close_laptop_32768_old.json); pack
+    tree_bench $OLD 100 - --tasks close_laptop --populations 32768 --c-populations none \
+      --out $R/bench_cem_close_laptop_32768_old.json; pack
     for t in close_laptop open_bottle; do log "$t 32768 against C"; timed_c5 $t 32768 170; done
     grep -h '"c_rollouts_per_s"\|"mjx_rollouts_per_s"' $R/bench_cem_*.json | tr -s ' '
     ;;
