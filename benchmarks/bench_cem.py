@@ -111,6 +111,8 @@ def main(argv=None):
             cfg = cem.CEMConfig(population=P, elites=max(1, P // 10), epochs=a.epochs)
             row = {"task": name, "population": P, "nstep": nstep}
             row["solver_iterations"], row["ls_iterations"] = task.solver_caps
+            if task.grasp_solver_caps != task.solver_caps:  # close_laptop: other caps until the manipulation
+                row["grasp_solver_iterations"], row["grasp_ls_iterations"] = task.grasp_solver_caps
             st0 = cem.init_state(cfg, jax.random.PRNGKey(0))  # where MJX's timed epochs start; C's candidates too
             if a.matmul_precision != "default":
                 row["matmul_precision"] = a.matmul_precision
@@ -141,7 +143,7 @@ def main(argv=None):
                 else:
                     eps_c = jnp.zeros((P, cfg.dim))
                 plans = candidate_plans(cfg, task.kind, float(task.theta_total), task.timing, ini, eps_c, consts)
-                eng = CEngine(task.model(0), task.timing, gripper.FINGER_OPEN)
+                eng = CEngine(task.model(0), task.timing, gripper.FINGER_OPEN, m_grasp=task.grasp_model(0))
                 eng.rollout(plans)  # warm-up: jit of the control sequence for this batch shape
                 each = []
                 for _ in range(a.c_repeats):

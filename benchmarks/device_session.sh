@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
 # The GPU benchmarks, as run through the device tool (see ../shared/docs/DEVICE.md).
 # Usage on the device machine, from the repository root, with .whl carried:
-#   bash benchmarks/device_session.sh PHASE      (PHASE: cem_bottle | tasks | final | sweep | s3a | s3b | s3c | s3d | s4a | s5 | s6b | s6c | s7 | s7m | s7n | s7b | s9a | s9b | s9c | s9d | s10 | s12a | s12n | s12b | s14 | s16 | s17 | s18 | s18r | s19 | s20 | s21 | s21s | s21t | s21b | s23 | s23t | s24m | s32a | s32b | s36a | s36b | s36c | s37a | s37b | s37c | s37d | s38a | s38b | s38c | s39a | s43a)
+#   bash benchmarks/device_session.sh PHASE      (PHASE: cem_bottle | tasks | final | sweep | s3a | s3b | s3c | s3d | s4a | s5 | s6b | s6c | s7 | s7m | s7n | s7b | s9a | s9b | s9c | s9d | s10 | s12a | s12n | s12b | s14 | s16 | s17 | s18 | s18r | s19 | s20 | s21 | s21s | s21t | s21b | s23 | s23t | s24m | s32a | s32b | s36a | s36b | s36c | s37a | s37b | s37c | s37d | s38a | s38b | s38c | s39a | s43a | s44a)
 # Results go to $OUT (or runs/device when OUT is unset). Each step has its own time limit
 # so that a slow compile costs one step, not the whole call; bench_cem writes its JSON after
 # every row.
@@ -690,6 +690,27 @@ case "${1:-cem_bottle}" in
       --out $R/bench_cem_close_laptop_32768_old.json; pack
     for t in close_laptop open_bottle; do log "$t 32768 against C"; timed_c5 $t 32768 170; done
     grep -h '"c_rollouts_per_s"\|"mjx_rollouts_per_s"' $R/bench_cem_*.json | tr -s ' '
+    ;;
+  s44a)
+    # Session 44 (<= 6 min): close_laptop with its grasp caps 6,12 only until the manipulation
+    # starts (4,8 after it) against the code before (the second argument: a checkout of
+    # e2b569f, 6,12 at every step). Both at 32768, compiled side by side (each compile's time in
+    # its JSON), then the old row timed alone (MJX only), then this code's row (MJX, then five C
+    # batches of 16384 on all cores).
+    gpu_phase; R=$PWD/$R; OLD=${2:?a checkout of the code before}; NEW=$PWD
+    row() { local tree=$1 dir=$2 lim=$3 tag=$4; shift 4
+      (cd $dir && PYTHONPATH=$NEW/.site:$dir timeout $lim python3 benchmarks/bench_cem.py --tasks close_laptop \
+        --populations 32768 --c-populations none "$@" --out $R/bench_cem_close_laptop_32768_${tree}_$tag.json \
+        > $R/${tree}_$tag.log 2>&1); }
+    log "compiles"
+    row old $OLD 240 compile --compile-only & row new $NEW 240 compile --compile-only & wait
+    grep -hs mjx_compile_s $R/*_compile.log | cut -c1-160
+    log "old close_laptop 32768"; row old $OLD 100 r1
+    grep -h "rollouts_per_s" $R/old_r1.log | cut -c1-300
+    pack
+    log "new close_laptop 32768 against C"; timed_c5 close_laptop 32768 200
+    grep -h '"c_rollouts_per_s"\|"mjx_rollouts_per_s"' $R/bench_cem_close_laptop_32768_c5.json | tr -s ' ' | cut -c1-400
+    pack
     ;;
   s32b)
     # Session 32 (<= 9 min): does TF32 change the paper-size M1? Scratch regression nets, seeds

@@ -14,7 +14,9 @@ its own, so each step has one count per island (``mjData.nisland``; island ``k``
 are ``solver_niter[k]``, its line-search records ``solver[k * mjNSOLVER + i]``). Reported per
 step: the largest island's count (``newton_mean`` / ``newton_max``; at the cap when any island
 is) and the sum over islands (``newton_sum_mean``, C's total iterations); batched MJX solves the
-whole scene as one system and pays the caps every step.
+whole scene as one system and pays the caps every step. The steps before the manipulation
+run with the task's grasp caps where it has its own (close_laptop: 6, 12), as in the engines;
+``grasp_caps`` in the JSON.
 
 Together with ``success_region.py --solver ITERS,LS`` (which caps lower still keep every
 task's true action succeeding) it says what an MJX epoch could save. Prints one line per
@@ -58,7 +60,7 @@ def main(argv=None):
     res = {"config": {**vars(a), "out": str(a.out)}, "device": device_info(), "tasks": {}}
     for name in names:
         task = get_task(name).with_solver(a.solver)
-        m = task.model(0)
+        m, m_grasp = task.model(0), task.grasp_model(0)
         pose = task.sample_pose(rng)
         true = task.true_action(pose)
         labels, axes = ["true"], [(np.asarray(true.s_hat, np.float64), np.asarray(true.q, np.float64))]
@@ -67,27 +69,31 @@ def main(argv=None):
             axes.append(perturb_axis(true.s_hat, true.q, a.tilt_deg, 0.0, rng))
         act = ScrewAction(kind=task.kind, s_hat=jnp.asarray(np.stack([x[0] for x in axes]), jnp.float32),
                           q=jnp.asarray(np.stack([x[1] for x in axes]), jnp.float32), g_l=true.g_l, g_r=true.g_r)
-        eng = CEngine(m, task.timing, gripper.FINGER_OPEN, nthread=1)
+        eng = CEngine(m, task.timing, gripper.FINGER_OPEN, nthread=1, m_grasp=m_grasp)
         qpos, ctrl = eng.controls(make_plans(task, act, [pose] * len(labels)))
         res["tasks"][name] = {"caps": [int(m.opt.iterations), int(m.opt.ls_iterations)], "actions": {}}
+        if eng.grasp_steps:  # the caps of the steps before the manipulation, where they differ
+            res["tasks"][name]["grasp_caps"] = [int(m_grasp.opt.iterations), int(m_grasp.opt.ls_iterations)]
         d = mujoco.MjData(m)
         for b, label in enumerate(labels):
             mujoco.mj_resetData(m, d)
             d.qpos[:] = qpos[b]
-            niter, nsum, nisl, neval = [], [], [], []
-            for u in ctrl[b]:
-                mujoco.mj_setState(m, d, u, eng.spec)
-                mujoco.mj_step(m, d)
+            niter, nsum, nisl, neval, cap = [], [], [], [], []
+            for t, u in enumerate(ctrl[b]):
+                mt = m_grasp if t < eng.grasp_steps else m  # as the engines step it
+                mujoco.mj_setState(mt, d, u, eng.spec)
+                mujoco.mj_step(mt, d)
                 n_isl = max(int(d.nisland), 1)
                 ks = [int(k) for k in d.solver_niter[:n_isl]]
                 niter.append(max(ks))
                 nsum.append(sum(ks))
                 nisl.append(int(d.nisland))
+                cap.append(mt.opt.iterations)
                 for isl, k in enumerate(ks):
-                    neval.extend(int(d.solver[isl * mujoco.mjNSOLVER + i].neval) for i in range(min(k, m.opt.iterations)))
+                    neval.extend(int(d.solver[isl * mujoco.mjNSOLVER + i].neval) for i in range(min(k, mt.opt.iterations)))
             niter, nsum, neval = np.array(niter), np.array(nsum), np.array(neval)
             row = {"steps": len(niter), "newton_mean": float(niter.mean()), "newton_max": int(niter.max()),
-                   "newton_frac_at_cap": float((niter >= m.opt.iterations).mean()),
+                   "newton_frac_at_cap": float((niter >= np.array(cap)).mean()),
                    "newton_sum_mean": float(nsum.mean()), "islands_mean": float(np.mean(nisl)),
                    "ls_evals_mean": float(neval.mean()) if neval.size else 0.0,
                    "ls_evals_max": int(neval.max()) if neval.size else 0}

@@ -100,23 +100,34 @@ def state_is_sane(qpos: jax.Array, qvel: jax.Array, qacc: jax.Array) -> jax.Arra
     return ok(qpos) & ok(qvel) & ok(qacc)
 
 
+def grasp_records(timing: Timing, m, m_grasp) -> int:
+    """How many of an episode's records are stepped with ``m_grasp``: those before the
+    manipulation starts, or none when ``m_grasp`` is ``None`` or ``m`` itself."""
+    return 0 if m_grasp is None or m_grasp is m else timing.manip_start // timing.record_every
+
+
 class MJXEngine:
     """Batched rollouts in MJX; one jit-compiled function per (model, timing, batch shape).
 
     ``chunk``: rollouts per vmapped chunk (the batch then runs as a sequential ``lax.map`` of
     chunks inside the same jit), ``None`` for one vmap of the whole batch; ``"auto"``:
-    :func:`cpu_chunk` of the model.
+    :func:`cpu_chunk` of the model. ``m_grasp``: the model of the steps before the manipulation
+    (``Task.grasp_model``: the same scene with other solver caps), ``None`` for ``m`` throughout;
+    a second model is a second step function in the episode's compile.
     """
 
     name = "mjx"
 
-    def __init__(self, m, timing: Timing, finger_open: float, chunk: Optional[int] | str = "auto"):
+    def __init__(self, m, timing: Timing, finger_open: float, chunk: Optional[int] | str = "auto",
+                 m_grasp=None):
         from mujoco import mjx
         self.m = m
         self.mx = mjx.put_model(m)
         self.timing = timing
         self.finger_open = finger_open
         self.chunk = cpu_chunk(m.nv) if chunk == "auto" else chunk
+        self.grasp_records = grasp_records(timing, m, m_grasp)
+        self.mx_grasp = mjx.put_model(m_grasp) if self.grasp_records else self.mx
         self._run = jax.jit(self._batched)
 
     def _batched(self, plans: Plan) -> tuple[jax.Array, jax.Array]:
@@ -130,26 +141,34 @@ class MJXEngine:
 
     def _one(self, plan: Plan) -> tuple[jax.Array, jax.Array]:
         from mujoco import mjx
-        tm, mx = self.timing, self.mx
+        tm, mx, n0 = self.timing, self.mx, self.grasp_records
         d = mjx.make_data(mx)
         d = d.replace(qpos=_initial_qpos(self.m, plan, self.finger_open).astype(d.qpos.dtype))
         c0 = controls_at(plan, 0, tm, self.finger_open)
         d = d.replace(mocap_pos=c0.mocap_pos, mocap_quat=c0.mocap_quat, ctrl=c0.ctrl)
-        d = mjx.forward(mx, d)
+        d = mjx.forward(self.mx_grasp, d)
 
-        def step(d, t):
-            c = controls_at(plan, t, tm, self.finger_open)
-            d = d.replace(ctrl=c.ctrl, mocap_pos=c.mocap_pos, mocap_quat=c.mocap_quat)
-            return mjx.step(mx, d), None
+        def records(model, d, rs):
+            def step(d, t):
+                c = controls_at(plan, t, tm, self.finger_open)
+                d = d.replace(ctrl=c.ctrl, mocap_pos=c.mocap_pos, mocap_quat=c.mocap_quat)
+                return mjx.step(model, d), None
 
-        def record(d, r):
-            ts = r * tm.record_every + jnp.arange(tm.record_every)
-            d, _ = jax.lax.scan(step, d, ts)
-            ok = state_is_sane(d.qpos, d.qvel, d.qacc)
-            return d, (d.sensordata, ok)
+            def record(d, r):
+                ts = r * tm.record_every + jnp.arange(tm.record_every)
+                d, _ = jax.lax.scan(step, d, ts)
+                ok = state_is_sane(d.qpos, d.qvel, d.qacc)
+                return d, (d.sensordata, ok)
 
-        _, (sd, ok) = jax.lax.scan(record, d, jnp.arange(tm.nrecord))
-        return sd, ok
+            return jax.lax.scan(record, d, rs)
+
+        if not n0:
+            return records(mx, d, jnp.arange(tm.nrecord))[1]
+        # Two scans, not a cond in one: the solver caps are static, and a cond on the step
+        # index would compile both step functions anyway.
+        d, (sd0, ok0) = records(self.mx_grasp, d, jnp.arange(n0))
+        _, (sd1, ok1) = records(mx, d, jnp.arange(n0, tm.nrecord))
+        return jnp.concatenate([sd0, sd1]), jnp.concatenate([ok0, ok1])
 
     def rollout(self, plans: Plan) -> Trace:
         """Roll out plans ``(B, ...)`` (simulation frame) in one jit call (compiled per batch size)."""
@@ -209,11 +228,15 @@ class CEngine:
     name = "c"
 
     def __init__(self, m, timing: Timing, finger_open: float, nthread: int | None = None,
-                 chunk: int = 256):
+                 chunk: int = 256, m_grasp=None):
         import mujoco
         from mujoco import rollout as mjrollout
         self.mujoco = mujoco
         self.m = m
+        # The steps before the manipulation run with m_grasp (MJXEngine's m_grasp), as a first
+        # mujoco.rollout call whose last state starts the second.
+        self.grasp_steps = grasp_records(timing, m, m_grasp) * timing.record_every
+        self.m_grasp = m_grasp if self.grasp_steps else m
         self.timing = timing
         self.finger_open = finger_open
         self.nthread = nthread or os.cpu_count() or 1
@@ -269,9 +292,17 @@ class CEngine:
         rec = np.arange(tm.nrecord) * tm.record_every + tm.record_every - 1
         sd_out = np.empty((B, tm.nrecord, m.nsensordata))
         ok_out = np.empty((B, tm.nrecord), bool)
+        n0 = self.grasp_steps
         for s in range(0, B, self.chunk):
             e = min(B, s + self.chunk)
-            state, sd = self._pool.rollout(m, self._datas, state0[s:e], ctrl[s:e], control_spec=self.spec)
+            if n0:
+                state, sd = self._pool.rollout(self.m_grasp, self._datas, state0[s:e], ctrl[s:e, :n0],
+                                               control_spec=self.spec)
+                state1, sd1 = self._pool.rollout(m, self._datas, state[:, -1], ctrl[s:e, n0:],
+                                                 control_spec=self.spec)
+                state, sd = np.concatenate([state, state1], 1), np.concatenate([sd, sd1], 1)
+            else:
+                state, sd = self._pool.rollout(m, self._datas, state0[s:e], ctrl[s:e], control_spec=self.spec)
             finite = valid_until_diverged(state[:, :, 0], state)
             sd_out[s:e] = sd[:, rec]
             ok_out[s:e] = finite[:, rec]
@@ -279,12 +310,13 @@ class CEngine:
 
 
 @functools.lru_cache(maxsize=None)
-def _cached_engine(backend: str, m_id: int, m, timing: Timing, finger_open: float):
+def _cached_engine(backend: str, m_id: int, m, timing: Timing, finger_open: float, g_id: int, m_grasp):
     cls = MJXEngine if backend == "mjx" else CEngine
-    return cls(m, timing, finger_open)
+    return cls(m, timing, finger_open, m_grasp=m_grasp)
 
 
-def make_engine(backend: str, m, timing: Timing, finger_open: float) -> MJXEngine | CEngine:
-    """Engine for a compiled ``MjModel`` (cached, so jit compilations are shared)."""
+def make_engine(backend: str, m, timing: Timing, finger_open: float, m_grasp=None) -> MJXEngine | CEngine:
+    """Engine for a compiled ``MjModel`` (cached, so jit compilations are shared); ``m_grasp``:
+    the model of the steps before the manipulation (``Task.grasp_model``), ``None`` for ``m``."""
     b = resolve_backend(backend)
-    return _cached_engine(b, id(m), m, timing, finger_open)
+    return _cached_engine(b, id(m), m, timing, finger_open, id(m_grasp), m_grasp)

@@ -105,7 +105,7 @@ def _task_engine(task: Task, instance: int, backend: str):
     # One engine per task, instance and backend: ``task.model()`` builds a fresh MjModel,
     # and an engine per call would recompile its jitted controls (MJX: the whole rollout)
     # and keep one more thread pool alive every time.
-    return make_engine(backend, task.model(instance), task.timing, gripper.FINGER_OPEN)
+    return make_engine(backend, task.model(instance), task.timing, gripper.FINGER_OPEN, task.grasp_model(instance))
 
 
 def rollout_plans(task: Task, plans: Plan, instance: int = 0, backend: str = "auto") -> Trace:

@@ -80,7 +80,7 @@ def _epoch_fns(task: Task, instance: int, cfg: cem.CEMConfig, kind: str, backend
     it by :func:`screwjax.shard.make_epoch`; ``None`` keeps the unsharded fused step.
     """
     score = _scorer(task, instance, use_grasp)
-    eng = make_engine(backend, task.model(instance), task.timing, gripper.FINGER_OPEN)
+    eng = make_engine(backend, task.model(instance), task.timing, gripper.FINGER_OPEN, task.grasp_model(instance))
 
     def plans_of(init, eps, consts):
         return candidate_plans(cfg, kind, float(task.theta_total), task.timing, init, eps, consts)

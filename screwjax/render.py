@@ -159,10 +159,10 @@ def replay(task, plan_or_action, pose=None, instance: int = 0) -> Iterator[tuple
     ``engines._initial_qpos``), so the replay's physics is the engine's."""
     from screwjax.engines import make_engine
     from tasks import gripper
-    m = task.model(instance)
+    m, m_grasp = task.model(instance), task.grasp_model(instance)
     plan = episode_plan(task, plan_or_action, pose, instance)
     tm = task.timing
-    eng = make_engine("c", m, tm, gripper.FINGER_OPEN)
+    eng = make_engine("c", m, tm, gripper.FINGER_OPEN, m_grasp)
     qpos, ctrl = (np.asarray(x, np.float64)[0] for x in eng._controls(plan))
     nu, nm = m.nu, m.nmocap
     d = mujoco.MjData(m)
@@ -176,11 +176,11 @@ def replay(task, plan_or_action, pose=None, instance: int = 0) -> Iterator[tuple
     d.qvel[:] = 0.0
     d.time = 0.0
     apply(ctrl[0])
-    mujoco.mj_forward(m, d)
+    mujoco.mj_forward(m_grasp, d)
     yield 0, d
     for t in range(tm.nstep):
         apply(ctrl[t])
-        mujoco.mj_step(m, d)
+        mujoco.mj_step(m_grasp if t < eng.grasp_steps else m, d)
         yield t + 1, d
 
 

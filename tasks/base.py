@@ -112,29 +112,49 @@ class Task:
                              f"got {instance}")
         return dict(self.instances[instance])
 
-    def xml(self, instance: int = 0) -> str:
+    def xml(self, instance: int = 0, solver: tuple[int, int] | None = None) -> str:
         """The whole scene's MJCF (table, both hands, the object base at
-        ``screwjax.episode.SIM_OBJECT_POS``, solver caps)."""
+        ``screwjax.episode.SIM_OBJECT_POS``, solver caps: ``solver``, default :attr:`solver_caps`)."""
         parts = self.object_parts(self.params(instance))
         return gripper.scene_xml(self.name, parts.body, parts.pairs, parts.equality, parts.sensors,
-                                 solver=self.solver_caps)
+                                 solver=solver or self.solver_caps)
 
     # (Newton iterations, line-search iterations) written into the scene's MJCF in place of
-    # gripper.SOLVER_ITERATIONS (4, 8); None: those. Set by a task whose scene needs more
-    # (close_laptop), or by :meth:`with_solver`, a what-if of the benchmarks.
+    # gripper.SOLVER_ITERATIONS (4, 8); None: those. Set by :meth:`with_solver`, a what-if of
+    # the benchmarks.
     solver_iterations: tuple[int, int] | None = None
+    # The caps of the steps before the manipulation starts (the approach and the fingers
+    # closing, ``Timing.manip_start`` steps), where a scene's grasp may need more than the rest
+    # of its episode (close_laptop); None: ``solver_caps`` there too.
+    grasp_solver_iterations: tuple[int, int] | None = None
 
     @property
     def solver_caps(self) -> tuple[int, int]:
-        """(Newton iterations, line-search iterations) this task's scene runs with, its own or
-        the scenes' default."""
+        """(Newton iterations, line-search iterations) this task's scene runs with from the
+        manipulation's first step on, its own or the scenes' default."""
         return self.solver_iterations or gripper.SOLVER_ITERATIONS
+
+    @property
+    def grasp_solver_caps(self) -> tuple[int, int]:
+        """(Newton iterations, line-search iterations) of the steps before the manipulation."""
+        return self.grasp_solver_iterations or self.solver_caps
 
     @functools.lru_cache(maxsize=None)
     def model(self, instance: int = 0) -> "mujoco.MjModel":
-        """The compiled scene of ``instance`` (cached: the engines' compilations key on it)."""
+        """The compiled scene of ``instance`` with :attr:`solver_caps` (cached: the engines'
+        compilations key on it)."""
         import mujoco
         return mujoco.MjModel.from_xml_string(self.xml(instance))
+
+    @functools.lru_cache(maxsize=None)
+    def grasp_model(self, instance: int = 0) -> "mujoco.MjModel":
+        """The scene the engines step before the manipulation starts: :meth:`model` itself
+        unless :attr:`grasp_solver_caps` differ, else the same scene compiled with those caps
+        (the two differ in ``opt.iterations`` and ``opt.ls_iterations`` only)."""
+        if self.grasp_solver_caps == self.solver_caps:
+            return self.model(instance)
+        import mujoco
+        return mujoco.MjModel.from_xml_string(self.xml(instance, self.grasp_solver_caps))
 
     @functools.lru_cache(maxsize=None)
     def layout(self, instance: int = 0) -> SensorLayout:
@@ -167,10 +187,12 @@ class Task:
         Rz = pose.matrix()[:3, :3]
         return Rz @ R_l, Rz @ R_r
 
-    def _what_if(self, thresholds: Thresholds, solver_iterations: tuple[int, int] | None) -> "Task":
+    def _what_if(self, thresholds: Thresholds, solver_iterations: tuple[int, int] | None,
+                 grasp_solver_iterations: tuple[int, int] | None) -> "Task":
         """A fresh instance (own model, engine and scorer caches) with these settings."""
         t = type(self)()
         t.thresholds, t.solver_iterations = thresholds, solver_iterations
+        t.grasp_solver_iterations = grasp_solver_iterations
         return t
 
     def with_high_force_scale(self, scale: float) -> "Task":
@@ -182,16 +204,17 @@ class Task:
         if scale == 1.0:
             return self
         return self._what_if(dataclasses.replace(self.thresholds, high_force=self.thresholds.high_force * scale),
-                             self.solver_iterations)
+                             self.solver_iterations, self.grasp_solver_iterations)
 
     def with_solver(self, caps: tuple[int, int] | None) -> "Task":
         """A fresh instance of this task whose model caps the Newton solver at ``caps[0]``
-        iterations and its line search at ``caps[1]`` (the scenes' own: 4 and 8; close_laptop's 6 and 12), in both engines.
+        iterations and its line search at ``caps[1]`` at every step, grasp included, in both
+        engines (the scenes' own: 4 and 8; close_laptop's 6 and 12 until the manipulation starts).
 
         A what-if for the benchmarks: batched MJX pays the cap at every step (a vmapped
-        while-loop runs until every rollout has converged), MuJoCo C only what each step needs.
-        ``None`` (a ``--solver`` flag left unset), or the caps this task already has, return
-        ``self``."""
+        while-loop runs until every rollout has converged, and the line search's steps are a
+        scan), MuJoCo C only what each step needs. ``None`` (a ``--solver`` flag left unset),
+        or the caps this task already has at every step, return ``self``."""
         if caps is None:
             return self
         if len(caps) != 2:
@@ -200,9 +223,9 @@ class Task:
             if isinstance(v, bool) or not isinstance(v, (int, np.integer)) or v < 1:
                 raise ValueError(f"solver {flag} must be an integer >= 1, got {v!r}")
         caps = (int(caps[0]), int(caps[1]))
-        if caps == self.solver_caps:
+        if caps == self.solver_caps == self.grasp_solver_caps:
             return self
-        return self._what_if(self.thresholds, None if caps == gripper.SOLVER_ITERATIONS else caps)
+        return self._what_if(self.thresholds, None if caps == gripper.SOLVER_ITERATIONS else caps, None)
 
     def describe(self) -> dict[str, Any]:
         """The task's settings for a result's JSON (name, kind, travel, thresholds, instances, caps)."""
@@ -211,6 +234,8 @@ class Task:
              "instances": list(self.instances)}
         if self.solver_iterations is not None:
             d["solver_iterations"] = list(self.solver_iterations)
+        if self.grasp_solver_iterations is not None:
+            d["grasp_solver_iterations"] = list(self.grasp_solver_iterations)
         return d
 
 

@@ -85,12 +85,14 @@ class CloseLaptop(Task):
     theta_total = 1.7  # rad, close ~97 deg (the lid lags the hand by ~4 deg at the end)
     thresholds = Thresholds(low_force=0.8, high_force=14.0, min_gap_l=0.012, min_gap_r=0.005)
     obj_sensors = ("lid_hinge",)
-    # Newton caps 6 and 12, not the scenes' 4 and 8: while the fingers close on the lid, four
-    # iterations do not converge in MJX (its wrench then rings through the F/T tare), and C needs
-    # both six iterations and twelve line-search steps; with these both engines give the converged
-    # solver's wrench (as with 50, 50) and agree on the candidates around the true action
-    # (docs/benchmarks.md).
-    solver_iterations = (6, 12)
+    # Newton caps 6 and 12 until the manipulation starts, not the scenes' 4 and 8: while the
+    # fingers close on the lid, four iterations do not converge in MJX (its wrench then rings
+    # through the F/T tare), and C needs both six iterations and twelve line-search steps; with
+    # these both engines give the converged solver's wrench (as with 50, 50) and agree on the
+    # candidates around the true action. From the first waypoint on, 4 and 8 give the same
+    # outcomes and wrenches as 6 and 12 (docs/benchmarks.md), and batched MJX pays its caps at
+    # every step.
+    grasp_solver_iterations = (6, 12)
     instances = (
         # depth/width/lid_len: half-depth of the base (x), half-width (y), lid length (m)
         dict(depth=0.11, width=0.16, thick=0.02, lid_len=0.21, lid_thick=0.016, open_deg=100.0,

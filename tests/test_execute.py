@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 from screwjax import cem
-from screwjax.execute import execute, validate_action
+from screwjax.execute import execute, make_plans, rollout_plans, validate_action
 from screwjax.finetune import run_trial
 from screwjax.screw import ScrewAction, perturb_axis
 from tasks import get_task
@@ -169,23 +169,67 @@ def test_high_force_scale_copy_scores_with_its_own_threshold():
             task.with_high_force_scale(bad)
 
 
-def test_close_laptop_has_its_own_solver_caps_in_both_engines():
+def caps(m) -> tuple[int, int]:
+    return int(m.opt.iterations), int(m.opt.ls_iterations)
+
+
+def test_close_laptop_has_its_own_grasp_caps_in_both_engines():
     # Its scene needs 6 Newton iterations and 12 line-search steps to converge while the fingers
-    # close on the lid (docs/benchmarks.md); every other scene keeps 4 and 8.
+    # close on the lid (docs/benchmarks.md), and the scenes' 4 and 8 after that; every other
+    # scene keeps 4 and 8 throughout.
     from mujoco import mjx
+    from screwjax.execute import _task_engine
     laptop = get_task("close_laptop")
-    assert laptop.solver_iterations == (6, 12) and laptop.describe()["solver_iterations"] == [6, 12]
-    assert (laptop.model(0).opt.iterations, laptop.model(0).opt.ls_iterations) == (6, 12)
-    assert 'iterations="6" ls_iterations="12"' in laptop.xml(0)  # the MJCF says so too
-    m = mjx.put_model(laptop.model(0))
-    assert (int(m.opt.iterations), int(m.opt.ls_iterations)) == (6, 12)
-    assert laptop.with_solver((6, 12)) is laptop and laptop.with_solver(None) is laptop
-    old = laptop.with_solver((4, 8))  # the what-if of the scenes' caps
-    assert old.solver_iterations is None and (old.model(0).opt.iterations, old.model(0).opt.ls_iterations) == (4, 8)
-    assert laptop.with_high_force_scale(2.0).solver_iterations == (6, 12)
+    assert laptop.solver_caps == (4, 8) and laptop.grasp_solver_caps == (6, 12)
+    assert laptop.describe()["grasp_solver_iterations"] == [6, 12] and "solver_iterations" not in laptop.describe()
+    assert caps(laptop.model(0)) == (4, 8) and caps(laptop.grasp_model(0)) == (6, 12)
+    assert 'iterations="6" ls_iterations="12"' in laptop.xml(0, laptop.grasp_solver_caps)  # the MJCF says so too
+    assert caps(mjx.put_model(laptop.grasp_model(0))) == (6, 12)
+    grasp_steps = laptop.timing.manip_start
+    for be in ("c", "mjx"):
+        eng = _task_engine(laptop, 0, be)  # not compiled until it rolls out
+        assert eng.m is laptop.model(0)
+        if be == "c":
+            assert eng.m_grasp is laptop.grasp_model(0) and eng.grasp_steps == grasp_steps
+        else:
+            assert caps(eng.mx_grasp) == (6, 12) and caps(eng.mx) == (4, 8)
+            assert eng.grasp_records * laptop.timing.record_every == grasp_steps
+    assert laptop.with_solver(None) is laptop
+    for c in ((6, 12), (4, 8)):  # --solver: the same caps at every step, the grasp's included
+        u = laptop.with_solver(c)
+        assert u.grasp_solver_iterations is None and u.solver_caps == u.grasp_solver_caps == c
+        assert u.grasp_model(0) is u.model(0) and caps(u.model(0)) == c
+    assert laptop.with_high_force_scale(2.0).grasp_solver_caps == (6, 12)
     for name in ("open_bottle", "insert_roll", "close_zipper", "stir", "cut"):
         t = get_task(name)
-        assert t.solver_iterations is None and (t.model(0).opt.iterations, t.model(0).opt.ls_iterations) == (4, 8)
+        assert t.solver_iterations is None and t.grasp_solver_iterations is None
+        assert t.grasp_model(0) is t.model(0) and caps(t.model(0)) == (4, 8)
+        assert _task_engine(t, 0, "c").grasp_steps == 0
+
+
+def test_c_engine_steps_the_grasp_caps_until_the_manipulation():
+    """The C engine's two ``mujoco.rollout`` calls (grasp caps, then the others) give the trace
+    of stepping one episode with the grasp's model until ``Timing.manip_start`` and the other
+    model after it. A what-if whose manipulation cap is one Newton iteration and one line-search
+    step makes the switch show: the records before it are those of the grasp's caps at every
+    step, the ones after it are not."""
+    import mujoco
+    from screwjax import render
+    laptop = get_task("close_laptop")
+    pose = laptop.sample_pose(np.random.default_rng(7))
+    a = laptop.true_action(pose)
+    tr = np.asarray(rollout_plans(laptop, make_plans(laptop, a, [pose]), backend="c").sensordata[0])
+    np.testing.assert_array_equal(tr, render.replay_trace(laptop, a, pose).astype(np.float32))
+    lean = laptop._what_if(laptop.thresholds, (1, 1), (6, 12))
+    assert caps(lean.model(0)) == (1, 1) and caps(lean.grasp_model(0)) == (6, 12)
+    uniform = laptop.with_solver((6, 12))
+    rec = lambda t: np.asarray(rollout_plans(t, make_plans(t, a, [pose]), backend="c").sensordata[0])
+    lt, ut = rec(lean), rec(uniform)
+    n0 = laptop.timing.manip_start // laptop.timing.record_every
+    np.testing.assert_array_equal(lt[:n0], ut[:n0])
+    assert np.abs(lt[n0:] - ut[n0:]).max() > 1e-3
+    d = mujoco.MjData(lean.model(0))
+    assert d.qpos.shape == (lean.grasp_model(0).nq,)  # one scene: the same sizes in both models
 
 
 def test_solver_copy_caps_both_engines_model_and_the_caps_matter():

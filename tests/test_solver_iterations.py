@@ -27,6 +27,18 @@ def test_counts_stay_within_the_caps_and_follow_them(tmp_path):
     low = json.loads(out.read_text())["tasks"]["open_bottle"]
     assert low["caps"] == [2, 8]
     assert low["actions"]["true"]["newton_max"] <= 2 and low["actions"]["true"]["newton_frac_at_cap"] > 0
+    assert "grasp_caps" not in res and "grasp_caps" not in low
+
+
+def test_close_laptop_steps_its_grasp_caps_first(tmp_path):
+    out = tmp_path / "s.json"
+    si.main(["--tasks", "close_laptop", "--tilt-deg", "0", "--out", str(out)])
+    res = json.loads(out.read_text())["tasks"]["close_laptop"]
+    assert res["caps"] == [4, 8] and res["grasp_caps"] == [6, 12]
+    # The fingers closing on the lid take a fifth Newton iteration at some step, which the
+    # manipulation's cap of four would not allow.
+    row = res["actions"]["true"]
+    assert 4 < row["newton_max"] <= 6 and row["ls_evals_max"] <= 12
 
 
 @pytest.mark.parametrize("args, msg", [
