@@ -692,25 +692,27 @@ case "${1:-cem_bottle}" in
     grep -h '"c_rollouts_per_s"\|"mjx_rollouts_per_s"' $R/bench_cem_*.json | tr -s ' '
     ;;
   s44a)
-    # Session 44 (<= 6 min): close_laptop with its grasp caps 6,12 only until the manipulation
+    # Session 44 (<= 5 min): close_laptop with its grasp caps 6,12 only until the manipulation
     # starts (4,8 after it) against the code before (the second argument: a checkout of
     # e2b569f, 6,12 at every step). Both at 32768, compiled side by side (each compile's time in
-    # its JSON), then the old row timed alone (MJX only), then this code's row (MJX, then five C
-    # batches of 16384 on all cores).
+    # its JSON), then each timed alone (MJX only, the old first), then three C batches of 16384
+    # on CEM's candidates on all cores (last, so that a call stopped at its limit keeps the MJX
+    # rows; the session had little device time left).
     gpu_phase; R=$PWD/$R; OLD=${2:?a checkout of the code before}; NEW=$PWD
     row() { local tree=$1 dir=$2 lim=$3 tag=$4; shift 4
       (cd $dir && PYTHONPATH=$NEW/.site:$dir timeout $lim python3 benchmarks/bench_cem.py --tasks close_laptop \
         --populations 32768 --c-populations none "$@" --out $R/bench_cem_close_laptop_32768_${tree}_$tag.json \
         > $R/${tree}_$tag.log 2>&1); }
     log "compiles"
-    row old $OLD 240 compile --compile-only & row new $NEW 240 compile --compile-only & wait
+    row old $OLD 170 compile --compile-only & row new $NEW 170 compile --compile-only & wait
     grep -hs mjx_compile_s $R/*_compile.log | cut -c1-160
-    log "old close_laptop 32768"; row old $OLD 100 r1
-    grep -h "rollouts_per_s" $R/old_r1.log | cut -c1-300
-    pack
-    log "new close_laptop 32768 against C"; timed_c5 close_laptop 32768 200
-    grep -h '"c_rollouts_per_s"\|"mjx_rollouts_per_s"' $R/bench_cem_close_laptop_32768_c5.json | tr -s ' ' | cut -c1-400
-    pack
+    for x in "old $OLD" "new $NEW"; do set -- $x; log "$1 close_laptop 32768"; row $1 $2 75 r1; pack; done
+    grep -h "rollouts_per_s" $R/*_r1.log | cut -c1-300
+    [ -n "${NO_C:-}" ] && exit 0  # NO_C=1: the MJX rows only
+    log "C, close_laptop 16384 x 3"
+    timed 120 --tasks close_laptop --populations 16384 --c-repeats 3 --skip-mjx \
+      --out $R/bench_cem_close_laptop_c3.json
+    grep -h '"c_rollouts_per_s"' $R/bench_cem_close_laptop_c3.json | tr -s ' '
     ;;
   s32b)
     # Session 32 (<= 9 min): does TF32 change the paper-size M1? Scratch regression nets, seeds
