@@ -700,9 +700,8 @@ case "${1:-cem_bottle}" in
     # rows; the session had little device time left).
     gpu_phase; R=$PWD/$R; OLD=${2:?a checkout of the code before}; NEW=$PWD
     row() { local tree=$1 dir=$2 lim=$3 tag=$4; shift 4
-      (cd $dir && PYTHONPATH=$NEW/.site:$dir timeout $lim python3 benchmarks/bench_cem.py --tasks close_laptop \
-        --populations 32768 --c-populations none "$@" --out $R/bench_cem_close_laptop_32768_${tree}_$tag.json \
-        > $R/${tree}_$tag.log 2>&1); }
+      tree_bench $dir $lim $R/${tree}_$tag.log --tasks close_laptop --populations 32768 --c-populations none "$@" \
+        --out $R/bench_cem_close_laptop_32768_${tree}_$tag.json; }
     log "compiles"
     row old $OLD 170 compile --compile-only & row new $NEW 170 compile --compile-only & wait
     grep -hs mjx_compile_s $R/*_compile.log | cut -c1-160
