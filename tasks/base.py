@@ -140,21 +140,20 @@ class Task:
         return self.grasp_solver_iterations or self.solver_caps
 
     @functools.lru_cache(maxsize=None)
+    def _scene(self, instance: int, caps: tuple[int, int]) -> "mujoco.MjModel":
+        import mujoco
+        return mujoco.MjModel.from_xml_string(self.xml(instance, caps))
+
     def model(self, instance: int = 0) -> "mujoco.MjModel":
         """The compiled scene of ``instance`` with :attr:`solver_caps` (cached: the engines'
         compilations key on it)."""
-        import mujoco
-        return mujoco.MjModel.from_xml_string(self.xml(instance))
+        return self._scene(instance, self.solver_caps)
 
-    @functools.lru_cache(maxsize=None)
     def grasp_model(self, instance: int = 0) -> "mujoco.MjModel":
         """The scene the engines step before the manipulation starts: :meth:`model` itself
         unless :attr:`grasp_solver_caps` differ, else the same scene compiled with those caps
         (the two differ in ``opt.iterations`` and ``opt.ls_iterations`` only)."""
-        if self.grasp_solver_caps == self.solver_caps:
-            return self.model(instance)
-        import mujoco
-        return mujoco.MjModel.from_xml_string(self.xml(instance, self.grasp_solver_caps))
+        return self._scene(instance, self.grasp_solver_caps)
 
     @functools.lru_cache(maxsize=None)
     def layout(self, instance: int = 0) -> SensorLayout:
