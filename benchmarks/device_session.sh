@@ -98,8 +98,8 @@ timed_c5() { local t=$1 n=$2 lim=$3; shift 3
 # bench_cem.py run from another checkout (the code before a change, with this tree's wheels):
 # DIR LIMIT_S LOG (- for this output) bench_cem.py flags
 tree_bench() { local dir=$1 lim=$2 logf=$3 site=$PWD/.site; shift 3
-  if [ "$logf" = - ]; then (cd $dir && PYTHONPATH=$site:$dir timeout $lim python3 benchmarks/bench_cem.py "$@")
-  else (cd $dir && PYTHONPATH=$site:$dir timeout $lim python3 benchmarks/bench_cem.py "$@" > $logf 2>&1); fi; }
+  [ "$logf" = - ] && logf=/dev/stdout
+  (cd $dir && PYTHONPATH=$site:$dir timeout $lim python3 benchmarks/bench_cem.py "$@" > $logf 2>&1); }
 # One row timed alone, MJX only (no C batches): TASK POPULATION LIMIT_S [TAG bench_cem.py flags]
 timed_mjx() { local t=$1 n=$2 lim=$3 tag=${4:+_$4}; shift $(( $# > 3 ? 4 : 3 ))
   timed $lim --tasks $t --populations $n --c-populations none "$@" --out $R/bench_cem_${t}_${n}${tag}.json; }

@@ -293,16 +293,14 @@ class CEngine:
         sd_out = np.empty((B, tm.nrecord, m.nsensordata))
         ok_out = np.empty((B, tm.nrecord), bool)
         n0 = self.grasp_steps
+        segments = [(self.m_grasp, 0, n0), (m, n0, tm.nstep)] if n0 else [(m, 0, tm.nstep)]
         for s in range(0, B, self.chunk):
             e = min(B, s + self.chunk)
-            if n0:
-                state, sd = self._pool.rollout(self.m_grasp, self._datas, state0[s:e], ctrl[s:e, :n0],
-                                               control_spec=self.spec)
-                state1, sd1 = self._pool.rollout(m, self._datas, state[:, -1], ctrl[s:e, n0:],
-                                                 control_spec=self.spec)
-                state, sd = np.concatenate([state, state1], 1), np.concatenate([sd, sd1], 1)
-            else:
-                state, sd = self._pool.rollout(m, self._datas, state0[s:e], ctrl[s:e], control_spec=self.spec)
+            start, parts = state0[s:e], []
+            for model, a, b in segments:  # each segment starts from the last state of the one before
+                parts.append(self._pool.rollout(model, self._datas, start, ctrl[s:e, a:b], control_spec=self.spec))
+                start = parts[-1][0][:, -1]
+            state, sd = (np.concatenate(z, 1) for z in zip(*parts)) if n0 else parts[0]
             finite = valid_until_diverged(state[:, :, 0], state)
             sd_out[s:e] = sd[:, rec]
             ok_out[s:e] = finite[:, rec]
