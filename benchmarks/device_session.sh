@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
 # The GPU benchmarks, as run through the device tool (see ../shared/docs/DEVICE.md).
 # Usage on the device machine, from the repository root, with .whl carried:
-#   bash benchmarks/device_session.sh PHASE      (PHASE: cem_bottle | tasks | final | sweep | s3a | s3b | s3c | s3d | s4a | s5 | s6b | s6c | s7 | s7m | s7n | s7b | s9a | s9b | s9c | s9d | s10 | s12a | s12n | s12b | s14 | s16 | s17 | s18 | s18r | s19 | s20 | s21 | s21s | s21t | s21b | s23 | s23t | s24m | s32a | s32b | s36a | s36b | s36c | s37a | s37b | s37c | s37d | s38a | s38b | s38c | s39a | s43a | s44a)
+#   bash benchmarks/device_session.sh PHASE      (PHASE: cem_bottle | tasks | final | sweep | s3a | s3b | s3c | s3d | s4a | s5 | s6b | s6c | s7 | s7m | s7n | s7b | s9a | s9b | s9c | s9d | s10 | s12a | s12n | s12b | s14 | s16 | s17 | s18 | s18r | s19 | s20 | s21 | s21s | s21t | s21b | s23 | s23t | s24m | s32a | s32b | s36a | s36b | s36c | s37a | s37b | s37c | s37d | s38a | s38b | s38c | s39a | s43a | s44a | s46a)
 # Results go to $OUT (or runs/device when OUT is unset). Each step has its own time limit
 # so that a slow compile costs one step, not the whole call; bench_cem writes its JSON after
 # every row.
@@ -712,6 +712,24 @@ case "${1:-cem_bottle}" in
     timed 120 --tasks close_laptop --populations 16384 --c-repeats 3 --skip-mjx \
       --out $R/bench_cem_close_laptop_c3.json
     grep -h '"c_rollouts_per_s"' $R/bench_cem_close_laptop_c3.json | tr -s ' '
+    ;;
+  s46a)
+    # Session 46 (<= 8 min): close_laptop's grasp caps (6,12 until the manipulation, 4,8 after),
+    # MJX against C on one machine: the new code at 32768 against the median of five C batches of
+    # 16384 on CEM's candidates, then the C engines alternating, three batches each: the code
+    # before (the second argument: a checkout of 930ffda, 6,12 at every step), then the new again.
+    gpu_phase; R=$PWD/$R; OLD=${2:?a checkout of the code before}
+    log "close_laptop 32768 compile"; compile_row close_laptop 32768 170
+    grep -hs mjx_compile_s $R/compile_*.log | cut -c1-160
+    log "close_laptop 32768, C 16384 x 5"; timed_c5 close_laptop 32768 240
+    grep -h '"mjx_rollouts_per_s"\|"c_rollouts_per_s"\|"mjx_over_c"' $R/bench_cem_close_laptop_32768_c5.json | tr -s ' '
+    log "old C, 16384 x 3"
+    tree_bench $OLD 120 $R/old_c3.log --tasks close_laptop --populations 16384 --c-repeats 3 --skip-mjx \
+      --out $R/bench_cem_close_laptop_c3_old.json; pack
+    log "new C, 16384 x 3"
+    timed 120 --tasks close_laptop --populations 16384 --c-repeats 3 --skip-mjx \
+      --out $R/bench_cem_close_laptop_c3_new.json
+    grep -h '"c_rollouts_per_s"' $R/bench_cem_close_laptop_c3_*.json | tr -s ' '
     ;;
   s32b)
     # Session 32 (<= 9 min): does TF32 change the paper-size M1? Scratch regression nets, seeds
