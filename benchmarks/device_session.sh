@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
 # The GPU benchmarks, as run through the device tool (see ../shared/docs/DEVICE.md).
 # Usage on the device machine, from the repository root, with .whl carried:
-#   bash benchmarks/device_session.sh PHASE      (PHASE: cem_bottle | tasks | final | sweep | s3a | s3b | s3c | s3d | s4a | s5 | s6b | s6c | s7 | s7m | s7n | s7b | s9a | s9b | s9c | s9d | s10 | s12a | s12n | s12b | s14 | s16 | s17 | s18 | s18r | s19 | s20 | s21 | s21s | s21t | s21b | s23 | s23t | s24m | s32a | s32b | s36a | s36b | s36c | s37a | s37b | s37c | s37d | s38a | s38b | s38c | s39a | s43a | s44a | s46a)
+#   bash benchmarks/device_session.sh PHASE      (PHASE: cem_bottle | tasks | final | sweep | s3a | s3b | s3c | s3d | s4a | s5 | s6b | s6c | s7 | s7m | s7n | s7b | s9a | s9b | s9c | s9d | s10 | s12a | s12n | s12b | s14 | s16 | s17 | s18 | s18r | s19 | s20 | s21 | s21s | s21t | s21b | s23 | s23t | s24m | s32a | s32b | s36a | s36b | s36c | s37a | s37b | s37c | s37d | s38a | s38b | s38c | s39a | s43a | s44a | s46a | s46b)
 # Results go to $OUT (or runs/device when OUT is unset). Each step has its own time limit
 # so that a slow compile costs one step, not the whole call; bench_cem writes its JSON after
 # every row.
@@ -730,6 +730,18 @@ case "${1:-cem_bottle}" in
     timed 120 --tasks close_laptop --populations 16384 --c-repeats 3 --skip-mjx \
       --out $R/bench_cem_close_laptop_c3_new.json
     grep -h '"c_rollouts_per_s"' $R/bench_cem_close_laptop_c3_*.json | tr -s ' '
+    ;;
+  s46b)
+    # Session 46 (<= 6 min a call): the tasks named after the phase at 32768 candidates (MJX's
+    # best population on open_bottle and close_laptop, not timed on the others), compiled side by
+    # side, then each timed alone against the median of three C batches of 8192 (C's rate is flat
+    # from ~512 on) on all cores, a tarball after each row.
+    gpu_phase; shift; local_tasks="$*"
+    log "compiles: $local_tasks"; for t in $local_tasks; do compile_row $t 32768 200 & done; wait
+    grep -hs mjx_compile_s $R/compile_*_32768.log | cut -c1-160
+    for t in $local_tasks; do log "$t 32768, C 8192 x 3"
+      timed 200 --tasks $t --populations 32768 --c-populations 8192 --c-repeats 3 --out $R/bench_cem_${t}_32768.json
+      grep -h '"mjx_rollouts_per_s"\|"c_rollouts_per_s"\|"mjx_over_c"' $R/bench_cem_${t}_32768.json | tr -s ' '; done
     ;;
   s32b)
     # Session 32 (<= 9 min): does TF32 change the paper-size M1? Scratch regression nets, seeds
