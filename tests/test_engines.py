@@ -136,6 +136,28 @@ def test_mjx_calls_a_state_diverged_where_mujoco_c_does():
         assert not bool(state_is_sane(z, z, x))
 
 
+def test_c_engine_chunks_and_reused_outputs_change_nothing():
+    """The C engine reuses its ``mujoco.rollout`` outputs from chunk to chunk and from call to call,
+    and steps close_laptop in two segments (its grasp caps): chunks of 2 over a batch of three (one
+    partial chunk), then a batch of one in the larger buffers, then the three again, give what a
+    fresh engine gives in one chunk, bit for bit (a fresh engine for the batch of one: the jitted
+    controls of another batch shape may differ in the last float32 bit)."""
+    from screwjax.engines import CEngine
+    from tasks import gripper
+    task = get_task("close_laptop")
+    plans = batch(task)
+    one = jax.tree.map(lambda x: x[2:], plans)
+    make = lambda **kw: CEngine(task.model(0), task.timing, gripper.FINGER_OPEN, m_grasp=task.grasp_model(0), **kw)
+    assert make().grasp_steps > 0  # the two-segment path is the one under test
+    eng = make(chunk=2)
+    got = [eng.rollout(plans), eng.rollout(one), eng.rollout(plans)]
+    want = [make().rollout(plans), make().rollout(one), make().rollout(plans)]
+    for g, w in zip(got, want):
+        for a, b in zip(g, w):
+            np.testing.assert_array_equal(np.asarray(a), np.asarray(b))
+    assert np.asarray(got[0][1]).any() and np.isfinite(np.asarray(got[0][0])).all()
+
+
 def test_c_divergence_is_cut_and_its_warning_counted():
     """MuJoCo C resets a diverging simulation (time back to 0) and warns: the engine's mask
     ends the rollout there, and the warning is counted, not printed."""
