@@ -204,12 +204,9 @@ def valid_until_diverged(time: np.ndarray, state: np.ndarray) -> np.ndarray:
     diverged simulation to ``qpos0`` (its time jumps back to 0) instead of producing NaN,
     so a non-increasing time marks the divergence; everything after it is invalid too.
     """
-    return _valid_prefix(time, np.all(np.isfinite(state), -1))
-
-
-def _valid_prefix(time: np.ndarray, finite: np.ndarray) -> np.ndarray:
     advancing = np.concatenate([np.ones((time.shape[0], 1), bool), np.diff(time, axis=1) > 0], 1)
-    return np.minimum.accumulate(advancing & finite, axis=1)
+    ok = advancing & np.all(np.isfinite(state), -1)
+    return np.minimum.accumulate(ok, axis=1)
 
 
 def physics_warnings() -> tuple[int, Optional[str]]:
@@ -250,7 +247,6 @@ class CEngine:
         self.spec = int(mujoco.mjtState.mjSTATE_CTRL | mujoco.mjtState.mjSTATE_MOCAP_POS
                         | mujoco.mjtState.mjSTATE_MOCAP_QUAT)
         self._controls = jax.jit(jax.vmap(self._controls_one))
-        self._out = None  # per segment, mujoco.rollout's (chunk, steps, n) outputs, reused across chunks
 
     def _controls_one(self, plan: Plan):
         c = control_sequence(plan, self.timing, self.finger_open)
@@ -298,29 +294,16 @@ class CEngine:
         ok_out = np.empty((B, tm.nrecord), bool)
         n0 = self.grasp_steps
         segments = [(self.m_grasp, 0, n0), (m, n0, tm.nstep)] if n0 else [(m, 0, tm.nstep)]
-        c = min(self.chunk, B)
-        if self._out is None or self._out[0][0].shape[0] < c:
-            # Fresh outputs for every chunk would cost page faults, and joining the segments' states
-            # a copy, each single-threaded while the pool waits; so the outputs are reused and each
-            # segment is reduced where it lies.
-            self._out = [(np.empty((c, b - a, nstate)), np.empty((c, b - a, m.nsensordata)))
-                         for _, a, b in segments]
-        time = np.empty((c, tm.nstep))
-        finite = np.empty((c, tm.nstep), bool)
         for s in range(0, B, self.chunk):
             e = min(B, s + self.chunk)
-            start = state0[s:e]
-            for (model, a, b), (st, sd) in zip(segments, self._out):
-                st, sd = st[:e - s], sd[:e - s]
-                # each segment starts from the last state of the one before
-                self._pool.rollout(model, self._datas, start, ctrl[s:e, a:b], control_spec=self.spec,
-                                   state=st, sensordata=sd)
-                start = st[:, -1]
-                time[:e - s, a:b] = st[:, :, 0]
-                finite[:e - s, a:b] = np.all(np.isfinite(st), -1)
-                here = (rec >= a) & (rec < b)
-                sd_out[s:e, here] = sd[:, rec[here] - a]
-            ok_out[s:e] = _valid_prefix(time[:e - s], finite[:e - s])[:, rec]
+            start, parts = state0[s:e], []
+            for model, a, b in segments:  # each segment starts from the last state of the one before
+                parts.append(self._pool.rollout(model, self._datas, start, ctrl[s:e, a:b], control_spec=self.spec))
+                start = parts[-1][0][:, -1]
+            state, sd = (np.concatenate(z, 1) for z in zip(*parts)) if n0 else parts[0]
+            finite = valid_until_diverged(state[:, :, 0], state)
+            sd_out[s:e] = sd[:, rec]
+            ok_out[s:e] = finite[:, rec]
         return Trace(jnp.asarray(sd_out, jnp.float32), jnp.asarray(ok_out))
 
 

@@ -136,12 +136,12 @@ def test_mjx_calls_a_state_diverged_where_mujoco_c_does():
         assert not bool(state_is_sane(z, z, x))
 
 
-def test_c_engine_chunks_and_reused_outputs_change_nothing():
-    """The C engine reuses its ``mujoco.rollout`` outputs from chunk to chunk and from call to call,
-    and steps close_laptop in two segments (its grasp caps): chunks of 2 over a batch of three (one
-    partial chunk), then a batch of one in the larger buffers, then the three again, give what a
-    fresh engine gives in one chunk, bit for bit (a fresh engine for the batch of one: the jitted
-    controls of another batch shape may differ in the last float32 bit)."""
+def test_c_engine_chunks_change_nothing():
+    """The C engine steps close_laptop in two ``mujoco.rollout`` segments (its grasp caps), chunk by
+    chunk: chunks of 2 over a batch of three (one partial chunk), then a batch of one, then the
+    three again on the same engine, give what a fresh engine gives in one chunk, bit for bit (a
+    fresh engine for the batch of one: the jitted controls of another batch shape may differ in
+    the last float32 bit)."""
     from screwjax.engines import CEngine
     from tasks import gripper
     task = get_task("close_laptop")

@@ -2,7 +2,9 @@
 split's segments joined by np.concatenate; OLD: a git revision, or the path of that engines.py) against the current
 one (outputs reused across chunks, each segment reduced where it lies), on the same perturbed true
 actions, alternating; the two Traces must be equal bit for bit. Run from the repository root:
-``PYTHONPATH=. python benchmarks/results/cpu_2026-12-24/c_buffers/c_buffers_bench.py TASK B REPEATS OLD``."""
+``PYTHONPATH=. python benchmarks/results/cpu_2026-12-24/c_buffers/c_buffers_bench.py TASK B REPEATS OLD`` (run at
+164be92 with OLD = 3e912cc; the "current" engine it imports was 164be92's trial engine, reverted after
+these runs: README.md)."""
 import importlib.util, json, os, subprocess, sys, time
 import numpy as np
 import jax.numpy as jnp
