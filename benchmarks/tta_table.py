@@ -37,10 +37,6 @@ def _exit(msg: str):
 EVAL = "an eval.json written by scripts/evaluate.py"
 
 
-def _number(v) -> bool:
-    return v is None or (isinstance(v, (int, float)) and not isinstance(v, bool))
-
-
 def read_eval(path: str, plain: bool, fail=_exit) -> dict:
     """``path`` parsed, or ``fail`` (default: exit with the message) naming the file when it is
     a folder, unreadable, not JSON, or lacks the ``per_instance`` errors (and, with ``plain``,
@@ -62,7 +58,7 @@ def read_eval(path: str, plain: bool, fail=_exit) -> dict:
             if not isinstance(x, dict) or not all(k in x and finite_number(x[k]) for k in ("axis_error_deg", "axis_error_cm")):
                 fail(f"{path}: per_instance[{name!r}]{where} lacks the finite numbers axis_error_deg and axis_error_cm; "
                      f"expected {EVAL} --tta K > 1")
-    if not _number(r.get("checkpoint_step")) or not isinstance(r.get("label_vs_truth") or {}, dict):
+    if not (r.get("checkpoint_step") is None or finite_number(r["checkpoint_step"])) or not isinstance(r.get("label_vs_truth") or {}, dict):
         fail(f"{path}: checkpoint_step or label_vs_truth of the wrong type; expected {EVAL}")
     return r
 

@@ -234,6 +234,7 @@ def test_table2_pairs_bad_files(name, body, msg, tmp_path, capsys):
     # A null or NaN error was a TypeError in the table's format, or printed as 'nan deg' (exit 0).
     ("null", "per_instance['training object'] lacks the finite numbers axis_error_deg and axis_error_cm"),
     ("nan", "per_instance['training object'] lacks the finite numbers axis_error_deg and axis_error_cm"),
+    ("nanstep", "eval.json: checkpoint_step or label_vs_truth of the wrong type"),  # was printed as 'nan'
 ])
 def test_tta_table_bad_files(setup, msg, tmp_path, capsys):
     tt = load_script("tta_table", "benchmarks")
@@ -250,6 +251,9 @@ def test_tta_table_bad_files(setup, msg, tmp_path, capsys):
     elif setup == "noplain":
         f.write_text(json.dumps({"tta": 8, "per_instance": {"training object": {"axis_error_deg": 1.0,
                                                                               "axis_error_cm": 0.1}}}))
+    elif setup == "nanstep":
+        f.write_text(json.dumps({"tta": 8, "checkpoint_step": float("nan"), "per_instance": {"training object": {
+            "axis_error_deg": 1.0, "axis_error_cm": 0.1, "no_tta": {"axis_error_deg": 1.0, "axis_error_cm": 0.1}}}}))
     elif setup in ("null", "nan"):
         bad = None if setup == "null" else float("nan")
         f.write_text(json.dumps({"tta": 8, "per_instance": {"training object": {
