@@ -736,10 +736,10 @@ case "${1:-cem_bottle}" in
     # best population on open_bottle and close_laptop, not timed on the others), compiled side by
     # side, then each timed alone against the median of three C batches of 8192 (C's rate is flat
     # from ~512 on) on all cores, a tarball after each row.
-    gpu_phase; shift; local_tasks="$*"
-    log "compiles: $local_tasks"; for t in $local_tasks; do compile_row $t 32768 200 & done; wait
+    gpu_phase; shift; named="$*"
+    log "compiles: $named"; for t in $named; do compile_row $t 32768 200 & done; wait
     grep -hs mjx_compile_s $R/compile_*_32768.log | cut -c1-160
-    for t in $local_tasks; do log "$t 32768, C 8192 x 3"
+    for t in $named; do log "$t 32768, C 8192 x 3"
       timed 200 --tasks $t --populations 32768 --c-populations 8192 --c-repeats 3 --out $R/bench_cem_${t}_32768.json
       grep -h '"mjx_rollouts_per_s"\|"c_rollouts_per_s"\|"mjx_over_c"' $R/bench_cem_${t}_32768.json | tr -s ' '; done
     ;;

@@ -139,23 +139,23 @@ def test_mjx_calls_a_state_diverged_where_mujoco_c_does():
 def test_c_engine_chunks_change_nothing():
     """The C engine steps close_laptop in two ``mujoco.rollout`` segments (its grasp caps), chunk by
     chunk: chunks of 2 over a batch of three (one partial chunk), then a batch of one, then the
-    three again on the same engine, give what a fresh engine gives in one chunk, bit for bit (a
-    fresh engine for the batch of one: the jitted controls of another batch shape may differ in
-    the last float32 bit)."""
+    three again on the same engine, give what one chunk gives, bit for bit. (The batch of one is
+    compared with a batch of one: the jitted controls of another batch shape may differ in the
+    last float32 bit.)"""
     from screwjax.engines import CEngine
     from tasks import gripper
     task = get_task("close_laptop")
     plans = batch(task)
     one = jax.tree.map(lambda x: x[2:], plans)
     make = lambda **kw: CEngine(task.model(0), task.timing, gripper.FINGER_OPEN, m_grasp=task.grasp_model(0), **kw)
-    assert make().grasp_steps > 0  # the two-segment path is the one under test
-    eng = make(chunk=2)
+    eng, ref = make(chunk=2), make()
+    assert eng.grasp_steps > 0  # the two-segment path is the one under test
     got = [eng.rollout(plans), eng.rollout(one), eng.rollout(plans)]
-    want = [make().rollout(plans), make().rollout(one), make().rollout(plans)]
-    for g, w in zip(got, want):
-        for a, b in zip(g, w):
-            np.testing.assert_array_equal(np.asarray(a), np.asarray(b))
-    assert np.asarray(got[0][1]).any() and np.isfinite(np.asarray(got[0][0])).all()
+    want = [ref.rollout(plans), ref.rollout(one)]
+    for g, w in zip(got, want + want[:1]):
+        np.testing.assert_array_equal(np.asarray(g.sensordata), np.asarray(w.sensordata))
+        np.testing.assert_array_equal(np.asarray(g.finite), np.asarray(w.finite))
+    assert np.asarray(got[0].finite).any() and np.isfinite(np.asarray(got[0].sensordata)).all()
 
 
 def test_c_divergence_is_cut_and_its_warning_counted():
