@@ -4,22 +4,15 @@ of 8 (32x the calls), alternating, on the same perturbed true actions. Run from 
 root: ``PYTHONPATH=. python benchmarks/results/cpu_2026-12-24/c_split_work/c_split_calls.py B REPEATS``."""
 import json, os, sys, time
 import numpy as np
-import jax.numpy as jnp
 from tasks import get_task, gripper
-from screwjax.execute import make_plans
 from screwjax.engines import CEngine
-from screwjax.screw import ScrewAction
+
+sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), ".."))
+from perturbed_batch import perturbed_true_plans  # noqa: E402
 
 B, reps = int(sys.argv[1]), int(sys.argv[2])
 t = get_task("close_laptop")
-rng = np.random.default_rng(0)
-poses = [t.sample_pose(rng) for _ in range(B)]
-acts = [t.true_action(p) for p in poses]
-s = jnp.stack([a.s_hat for a in acts]) + 0.05 * rng.normal(size=(B, 3))
-A = ScrewAction(g_l=jnp.stack([a.g_l for a in acts]), g_r=jnp.stack([a.g_r for a in acts]),
-                s_hat=s / jnp.linalg.norm(s, axis=1, keepdims=True),
-                q=jnp.stack([a.q for a in acts]) + 0.01 * rng.normal(size=(B, 3)), kind=acts[0].kind)
-plans = make_plans(t, A, poses)
+plans = perturbed_true_plans(t, B)
 m, mg = t.model(0), t.grasp_model(0)
 engines = {f"{arm}, chunk {c}": CEngine(m if arm == "split" else mg, t.timing, gripper.FINGER_OPEN, chunk=c,
                                         m_grasp=mg if arm == "split" else None)
