@@ -80,7 +80,7 @@ def main(argv=None):
             d.qpos[:] = qpos[b]
             niter, nsum, nisl, neval, cap = [], [], [], [], []
             for t, u in enumerate(ctrl[b]):
-                mt = m_grasp if t < eng.grasp_steps else m  # as the engines step it
+                mt = eng.model_at(t)  # as the engines step it
                 mujoco.mj_setState(mt, d, u, eng.spec)
                 mujoco.mj_step(mt, d)
                 n_isl = max(int(d.nisland), 1)

@@ -248,6 +248,11 @@ class CEngine:
                         | mujoco.mjtState.mjSTATE_MOCAP_QUAT)
         self._controls = jax.jit(jax.vmap(self._controls_one))
 
+    def model_at(self, step: int):
+        """The model that steps physics step ``step`` (0-based): ``m_grasp`` before the
+        manipulation, ``m`` after (``m`` throughout without a grasp model)."""
+        return self.m_grasp if step < self.grasp_steps else self.m
+
     def _controls_one(self, plan: Plan):
         c = control_sequence(plan, self.timing, self.finger_open)
         T = self.timing.nstep

@@ -17,13 +17,12 @@ import numpy as np
 from jax.sharding import Mesh
 
 from screwjax import cem, shard
-from screwjax.engines import make_engine, resolve_backend
+from screwjax.engines import resolve_backend
 from screwjax.episode import FAILURES, Plan, Timing
-from screwjax.execute import _plans, _scorer, check_batch_memory, validate_action
+from screwjax.execute import _plans, _scorer, _task_engine, check_batch_memory, validate_action
 from screwjax.metrics import axis_angle_error_deg, line_distance
 from screwjax.reward import rank_key
 from screwjax.screw import ScrewAction
-from tasks import gripper
 from tasks.base import Pose, Task, world_to_sim
 
 
@@ -80,7 +79,7 @@ def _epoch_fns(task: Task, instance: int, cfg: cem.CEMConfig, kind: str, backend
     it by :func:`screwjax.shard.make_epoch`; ``None`` keeps the unsharded fused step.
     """
     score = _scorer(task, instance, use_grasp)
-    eng = make_engine(backend, task.model(instance), task.timing, gripper.FINGER_OPEN, task.grasp_model(instance))
+    eng = _task_engine(task, instance, backend)
 
     def plans_of(init, eps, consts):
         return candidate_plans(cfg, kind, float(task.theta_total), task.timing, init, eps, consts)

@@ -157,30 +157,21 @@ def replay(task, plan_or_action, pose=None, instance: int = 0) -> Iterator[tuple
     The initial ``qpos`` and the per-step controls (finger targets, mocap poses) come from the
     C engine's own compiled function (``episode.control_sequence`` and
     ``engines._initial_qpos``), so the replay's physics is the engine's."""
-    from screwjax.engines import make_engine
-    from tasks import gripper
-    m, m_grasp = task.model(instance), task.grasp_model(instance)
+    from screwjax.execute import _task_engine
     plan = episode_plan(task, plan_or_action, pose, instance)
-    tm = task.timing
-    eng = make_engine("c", m, tm, gripper.FINGER_OPEN, m_grasp)
+    eng = _task_engine(task, instance, "c")
+    m = eng.m
     qpos, ctrl = (np.asarray(x, np.float64)[0] for x in eng._controls(plan))
-    nu, nm = m.nu, m.nmocap
     d = mujoco.MjData(m)
-
-    def apply(c):
-        d.ctrl[:] = c[:nu]
-        d.mocap_pos[:] = c[nu:nu + 3 * nm].reshape(nm, 3)
-        d.mocap_quat[:] = c[nu + 3 * nm:nu + 7 * nm].reshape(nm, 4)
-
     d.qpos[:] = qpos
     d.qvel[:] = 0.0
     d.time = 0.0
-    apply(ctrl[0])
-    mujoco.mj_forward(m_grasp, d)
+    mujoco.mj_setState(m, d, ctrl[0], eng.spec)
+    mujoco.mj_forward(eng.model_at(0), d)
     yield 0, d
-    for t in range(tm.nstep):
-        apply(ctrl[t])
-        mujoco.mj_step(m_grasp if t < eng.grasp_steps else m, d)
+    for t in range(task.timing.nstep):
+        mujoco.mj_setState(m, d, ctrl[t], eng.spec)
+        mujoco.mj_step(eng.model_at(t), d)
         yield t + 1, d
 
 

@@ -19,7 +19,7 @@ plans = perturbed_true_plans(t, B)
 m, mg = t.model(0), t.grasp_model(0)
 eng = CEngine(m, t.timing, gripper.FINGER_OPEN, m_grasp=mg)
 qpos, ctrl = eng.controls(plans)
-arms = {"6,12 at every step": lambda k: mg, "6,12 then 4,8 (split)": lambda k: mg if k < eng.grasp_steps else m}
+arms = {"6,12 at every step": lambda k: mg, "6,12 then 4,8 (split)": eng.model_at}
 out = {"task": "close_laptop", "rollouts": B, "nstep": t.timing.nstep, "grasp_steps": eng.grasp_steps,
        "caps": {"grasp_model": [int(mg.opt.iterations), int(mg.opt.ls_iterations)],
                 "model": [int(m.opt.iterations), int(m.opt.ls_iterations)]}, "arms": {}}

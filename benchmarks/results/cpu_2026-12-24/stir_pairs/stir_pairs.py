@@ -28,7 +28,7 @@ for b in range(B):
     d.qpos[:] = qpos[b]
     for k in range(t.timing.nstep):
         mujoco.mj_setState(m, d, ctrl[b, k], eng.spec)
-        mujoco.mj_step(mg if k < eng.grasp_steps else m, d)
+        mujoco.mj_step(eng.model_at(k), d)
         for c in d.contact[:d.ncon]:
             i = pair_of.get((int(c.geom1), int(c.geom2)), pair_of.get((int(c.geom2), int(c.geom1))))
             if i is not None and c.dist <= 0:
