@@ -20,8 +20,8 @@ import pathlib
 import subprocess
 import time
 
-from screwjax.cli import (add_precision_arg, add_solver_arg, device_info, exits_on_out_of_memory, number_list,
-                          require_writable, set_precision, setup_jax, task_names, write_json)
+from screwjax.cli import (add_precision_arg, add_solver_arg, device_info, exits_on_out_of_memory, note_backend,
+                          number_list, require_writable, set_precision, setup_jax, task_names, write_json)
 
 
 def gpu_name() -> str:
@@ -50,6 +50,9 @@ def main(argv=None):
     p.add_argument("--c-plans", choices=["candidates", "initial"], default="candidates",
                    help="what C rolls out: CEM's first-epoch candidates (default; MJX's first timed epoch "
                         "at the same population) or P copies of the initial axis (the rows before session 38)")
+    p.add_argument("--mjx-impl", choices=["jax", "warp"], default="jax",
+                   help="MJX implementation of the MJX rows: jax (backend mjx, default) or warp (backend "
+                        "mjx-warp: MuJoCo Warp through the same mjx API; needs warp-lang, see pyproject's warp extra)")
     add_solver_arg(p)
     add_precision_arg(p)
     p.add_argument("--skip-mjx", action="store_true", help="no MJX compile or timing: MuJoCo C rows only")
@@ -88,6 +91,9 @@ def main(argv=None):
                 "drop one of them")
     setup_jax()
     set_precision(a)
+    mjx_backend = "mjx" if a.mjx_impl == "jax" else "mjx-warp"
+    if not a.skip_mjx:
+        note_backend(mjx_backend)  # mjx-warp without Warp stops here, before any compile
     import jax
     import jax.numpy as jnp
     import numpy as np
@@ -97,7 +103,7 @@ def main(argv=None):
     from screwjax.finetune import _epoch_fns
     from tasks import get_task, gripper
 
-    res = {"device": device_info(), "gpu": gpu_name(), "epochs": a.epochs, "rows": []}
+    res = {"device": device_info(), "gpu": gpu_name(), "epochs": a.epochs, "mjx_impl": a.mjx_impl, "rows": []}
     print(json.dumps({k: res[k] for k in ("device", "gpu")}), flush=True)
     for name in a.tasks:
         task = get_task(name).with_solver(a.solver)
@@ -109,7 +115,7 @@ def main(argv=None):
         nstep = task.timing.nstep
         for P in sorted(set(pops) | set(cpops)):
             cfg = cem.CEMConfig(population=P, elites=max(1, P // 10), epochs=a.epochs)
-            row = {"task": name, "population": P, "nstep": nstep}
+            row = {"task": name, "population": P, "nstep": nstep, "mjx_impl": a.mjx_impl}
             row["solver_iterations"], row["ls_iterations"] = task.solver_caps
             if task.grasp_solver_caps != task.solver_caps:  # close_laptop: other caps until the manipulation
                 row["grasp_solver_iterations"], row["grasp_ls_iterations"] = task.grasp_solver_caps
@@ -117,7 +123,7 @@ def main(argv=None):
             if a.matmul_precision != "default":
                 row["matmul_precision"] = a.matmul_precision
             if P in pops and not a.skip_mjx:
-                step = _epoch_fns(task, 0, cfg, task.kind, "mjx", True)
+                step = _epoch_fns(task, 0, cfg, task.kind, mjx_backend, True)
                 st = st0
                 t0 = time.perf_counter()
                 st1, eps, sig = step(st, ini, consts)

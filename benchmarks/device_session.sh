@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
 # The GPU benchmarks, as run through the device tool (see ../shared/docs/DEVICE.md).
 # Usage on the device machine, from the repository root, with .whl carried:
-#   bash benchmarks/device_session.sh PHASE      (PHASE: cem_bottle | tasks | final | sweep | s3a | s3b | s3c | s3d | s4a | s5 | s6b | s6c | s7 | s7m | s7n | s7b | s9a | s9b | s9c | s9d | s10 | s12a | s12n | s12b | s14 | s16 | s17 | s18 | s18r | s19 | s20 | s21 | s21s | s21t | s21b | s23 | s23t | s24m | s32a | s32b | s36a | s36b | s36c | s37a | s37b | s37c | s37d | s38a | s38b | s38c | s39a | s43a | s44a | s46a | s46b)
+#   bash benchmarks/device_session.sh PHASE      (PHASE: cem_bottle | tasks | final | sweep | s3a | s3b | s3c | s3d | s4a | s5 | s6b | s6c | s7 | s7m | s7n | s7b | s9a | s9b | s9c | s9d | s10 | s12a | s12n | s12b | s14 | s16 | s17 | s18 | s18r | s19 | s20 | s21 | s21s | s21t | s21b | s23 | s23t | s24m | s32a | s32b | s36a | s36b | s36c | s37a | s37b | s37c | s37d | s38a | s38b | s38c | s39a | s43a | s44a | s46a | s46b | s47w)
 # Results go to $OUT (or runs/device when OUT is unset). Each step has its own time limit
 # so that a slow compile costs one step, not the whole call; bench_cem writes its JSON after
 # every row.
@@ -742,6 +742,17 @@ case "${1:-cem_bottle}" in
     for t in $named; do log "$t 32768, C 8192 x 3"
       timed 200 --tasks $t --populations 32768 --c-populations 8192 --c-repeats 3 --out $R/bench_cem_${t}_32768.json
       grep -h '"mjx_rollouts_per_s"\|"c_rollouts_per_s"\|"mjx_over_c"' $R/bench_cem_${t}_32768.json | tr -s ' '; done
+    ;;
+  s47w)
+    # Session 47 (<= 10 min): --backend mjx-warp (MJX's MuJoCo Warp implementation) on the tasks
+    # named after the phase at POPS (default 32768) candidates, MJX rows only, EPOCHS (default 3)
+    # timed after each compile, a tarball after each row. warp-lang 1.18.0 is unpacked at
+    # $WARP_SITE by the calls before: its wheel is more than one call's working tree may carry.
+    phase_dirs; export PYTHONPATH=${WARP_SITE:?}:$PYTHONPATH XLA_PYTHON_CLIENT_MEM_FRACTION=${MEMFRAC:-0.5}; shift
+    for t in "$@"; do for n in ${POPS:-32768}; do log "$t $n mjx-warp"
+      timed ${LIM:-150} --tasks $t --populations $n --c-populations none --epochs ${EPOCHS:-3} --mjx-impl warp \
+        --out $R/bench_warp_${t}_$n.json > $R/warp_${t}_$n.log 2>&1
+      grep -h '^{"task"' $R/warp_${t}_$n.log | cut -c1-420; grep -h -m3 "rror\|overflow" $R/warp_${t}_$n.log; done; done
     ;;
   s32b)
     # Session 32 (<= 9 min): does TF32 change the paper-size M1? Scratch regression nets, seeds

@@ -522,18 +522,25 @@ def out_of_memory_message(err: BaseException, hint: str, host_hint: Optional[str
     return msg
 
 
-# The rollout engine ("mjx" or "c") the running script's main resolved (note_backend), read by
+# ``--backend``'s choices: screwjax.engines.BACKENDS, spelled out here because importing the
+# engines (and jax) would cost every --help about 3 s (tests/test_engines.py keeps the two equal).
+BACKEND_CHOICES = ("auto", "mjx", "mjx-warp", "c")
+
+# The rollout engine ("mjx", "mjx-warp" or "c") the running script's main resolved (note_backend), read by
 # exits_on_out_of_memory: a decorator cannot see the flags that main parses.
 _backend_in_use: list[Optional[str]] = [None]
 
 
 def note_backend(name: str) -> str:
-    """Resolve ``name`` (``auto``, ``mjx`` or ``c``: :func:`screwjax.engines.resolve_backend`) and
+    """Resolve ``name`` (``auto``, ``mjx``, ``mjx-warp`` or ``c``: :func:`screwjax.engines.resolve_backend`) and
     remember it for the running script's out-of-memory message (:func:`exits_on_out_of_memory`):
-    under MuJoCo C any such error, XLA's too, gets the script's ``host_hint``. Returns ``"mjx"``
-    or ``"c"``."""
+    under MuJoCo C any such error, XLA's too, gets the script's ``host_hint``. Returns ``"mjx"``,
+    ``"mjx-warp"`` or ``"c"``; exits with the reason (``SystemExit``) for a backend that cannot run here."""
     from screwjax.engines import resolve_backend
-    _backend_in_use[0] = resolve_backend(name)
+    try:
+        _backend_in_use[0] = resolve_backend(name)
+    except ValueError as e:  # an unknown name, or mjx-warp without Warp: say so, no traceback
+        raise SystemExit(f"error: --backend {name}: {e}") from None
     return _backend_in_use[0]
 
 

@@ -1,5 +1,7 @@
 """Two rollout engines for one episode definition: MJX (``vmap`` of ``lax.scan``) and
-MuJoCo C (``mujoco.rollout`` with one thread per core).
+MuJoCo C (``mujoco.rollout`` with one thread per core). MJX runs its JAX implementation
+(backend ``mjx``) or its MuJoCo Warp implementation (``mjx-warp``: the same ``mjx.step`` API and
+episode, stepped by Warp kernels; needs ``warp-lang``, see :func:`check_warp`).
 
 Both take a batch of :class:`screwjax.episode.Plan` and return the same trace:
 ``sensordata`` every ``timing.record_every`` steps ``(B, R, nsensordata)`` and a finite
@@ -20,7 +22,10 @@ import numpy as np
 from screwjax.episode import Plan, Timing, control_sequence, controls_at, initial_hand_qpos
 from screwjax.memory import check_fits
 
-BACKENDS = ("mjx", "c", "auto")
+BACKENDS = ("mjx", "mjx-warp", "c", "auto")
+MJX_BACKENDS = ("mjx", "mjx-warp")  # the engines whose rollout is one jit call (MJXEngine)
+# MJX 3.17 carries MuJoCo Warp and needs this NVIDIA Warp release for it.
+WARP_VERSION = "1.18.0"
 
 
 class Trace(NamedTuple):
@@ -31,13 +36,31 @@ class Trace(NamedTuple):
 
 
 def resolve_backend(name: str) -> str:
-    """``mjx`` or ``c`` for a backend name; ``auto`` is MJX on a GPU or TPU, MuJoCo C on a CPU.
-    Raises ``ValueError`` listing the accepted names."""
+    """``mjx``, ``mjx-warp`` or ``c`` for a backend name; ``auto`` is MJX (its JAX
+    implementation) on a GPU or TPU, MuJoCo C on a CPU. Raises ``ValueError`` listing the
+    accepted names, or :func:`check_warp`'s for ``mjx-warp`` without Warp."""
     if name not in BACKENDS:
         raise ValueError(f"unknown backend {name!r}; accepted: {', '.join(BACKENDS)}")
     if name == "auto":
         return "mjx" if jax.default_backend() in ("gpu", "cuda", "rocm", "tpu") else "c"
+    if name == "mjx-warp":
+        check_warp()
     return name
+
+
+def check_warp() -> None:
+    """Raise ``ValueError`` saying what to install unless MJX's Warp implementation can load:
+    ``warp-lang`` importable at the version MJX 3.17 was built against."""
+    from importlib import metadata
+    try:
+        have = metadata.version("warp-lang")
+    except metadata.PackageNotFoundError:
+        have = None
+    if have != WARP_VERSION:
+        found = "is not installed" if have is None else f"is {have}"
+        raise ValueError(f"backend 'mjx-warp' (MJX's MuJoCo Warp implementation) needs "
+                         f"warp-lang=={WARP_VERSION}, which {found}: pip install 'screwjax[warp]' "
+                         f"(a CUDA GPU, or slowly a CPU); accepted backends without it: mjx, c, auto")
 
 
 def _initial_qpos(m, plan: Plan, finger_open: float):
@@ -106,28 +129,55 @@ def grasp_records(timing: Timing, m, m_grasp) -> int:
     return 0 if m_grasp is None or m_grasp is m else timing.manip_start // timing.record_every
 
 
+# MJX's Warp implementation allocates contacts and constraint rows up front (JAX's sizes them
+# from the model): per world, this many times the JAX implementation's maximum. Warp's convex
+# collisions can return more contacts a pair than JAX's, and a world past either cap is marked
+# failed (``MJXEngine._fits``) rather than stepped without the contacts it lost.
+_WARP_HEADROOM = 4
+# Warp prints a line whenever a Newton or line-search iteration cap is reached; the scenes' caps
+# are reached by design (MuJoCo C, which stops there too, says nothing), so only the overflows
+# of its preallocated buffers are reported.
+_WARP_QUIET = ("ITERATIONS", "LS_ITERATIONS")
+
+
 class MJXEngine:
     """Batched rollouts in MJX; one jit-compiled function per (model, timing, batch shape).
 
     ``chunk``: rollouts per vmapped chunk (the batch then runs as a sequential ``lax.map`` of
     chunks inside the same jit), ``None`` for one vmap of the whole batch; ``"auto"``:
-    :func:`cpu_chunk` of the model. ``m_grasp``: the model of the steps before the manipulation
-    (``Task.grasp_model``: the same scene with other solver caps), ``None`` for ``m`` throughout;
-    a second model is a second step function in the episode's compile.
+    :func:`cpu_chunk` of the model (the JAX implementation's; Warp's runs unchunked).
+    ``m_grasp``: the model of the steps before the manipulation (``Task.grasp_model``: the same
+    scene with other solver caps), ``None`` for ``m`` throughout; a second model is a second step
+    function in the episode's compile. ``impl``: ``"jax"`` or ``"warp"`` (MJX's MuJoCo Warp
+    implementation: backend ``mjx-warp``).
     """
 
     name = "mjx"
 
     def __init__(self, m, timing: Timing, finger_open: float, chunk: Optional[int] | str = "auto",
-                 m_grasp=None):
+                 m_grasp=None, impl: str = "jax"):
         from mujoco import mjx
+        if impl not in ("jax", "warp"):
+            raise ValueError(f"impl must be 'jax' or 'warp', got {impl!r}")
+        self.impl = impl
+        self.name = "mjx" if impl == "jax" else "mjx-warp"
         self.m = m
-        self.mx = mjx.put_model(m)
         self.timing = timing
         self.finger_open = finger_open
-        self.chunk = cpu_chunk(m.nv) if chunk == "auto" else chunk
         self.grasp_records = grasp_records(timing, m, m_grasp)
-        self.mx_grasp = mjx.put_model(m_grasp) if self.grasp_records else self.mx
+        self.m_grasp = m_grasp if self.grasp_records else m
+        if impl == "warp":
+            check_warp()
+            self.mx, self.mx_grasp = (_put_warp_model(x) for x in (m, self.m_grasp))
+            self.chunk = None if chunk == "auto" else chunk
+            dj = mjx.make_data(m, impl="jax")
+            self.warp_ncon = _WARP_HEADROOM * max(int(dj._impl.ncon), 1)
+            self.warp_njmax = _WARP_HEADROOM * max(int(dj._impl.nefc), 1)
+            self.warp_fatal = _warp_overflows(quiet=False)
+        else:
+            self.mx = mjx.put_model(m)
+            self.mx_grasp = mjx.put_model(m_grasp) if self.grasp_records else self.mx
+            self.chunk = cpu_chunk(m.nv) if chunk == "auto" else chunk
         self._run = jax.jit(self._batched)
 
     def _batched(self, plans: Plan) -> tuple[jax.Array, jax.Array]:
@@ -136,39 +186,55 @@ class MJXEngine:
         # so a hopeless batch stops here rather than after compiling.
         check_batch_fits(plans, self.timing.nrecord, self.m.nsensordata)
         if self.chunk is None or n <= self.chunk:
-            return jax.vmap(self._one)(plans)
-        return jax.lax.map(self._one, plans, batch_size=self.chunk)
+            return jax.vmap(functools.partial(self._one, worlds=n))(plans)
+        return jax.lax.map(functools.partial(self._one, worlds=self.chunk), plans, batch_size=self.chunk)
 
-    def _one(self, plan: Plan) -> tuple[jax.Array, jax.Array]:
+    def _data(self, worlds: int):
+        from mujoco import mjx
+        if self.impl == "jax":
+            return mjx.make_data(self.mx)
+        # Warp's contact buffer is shared by the worlds of one vmapped call.
+        return mjx.make_data(self.m, impl="warp", naconmax=worlds * self.warp_ncon, njmax=self.warp_njmax)
+
+    def _fits(self, d) -> jax.Array:
+        """Scalar bool: no overflow of Warp's preallocated buffers (contacts, constraint rows,
+        collision work) this step or before: those drop contacts or rows, unlike an iteration cap."""
+        if self.impl == "jax":
+            return jnp.bool_(True)
+        return jnp.all((d._impl.overflow & self.warp_fatal) == 0)
+
+    def _one(self, plan: Plan, worlds: int) -> tuple[jax.Array, jax.Array]:
         from mujoco import mjx
         tm, mx, n0 = self.timing, self.mx, self.grasp_records
-        d = mjx.make_data(mx)
+        d = self._data(worlds)
         d = d.replace(qpos=_initial_qpos(self.m, plan, self.finger_open).astype(d.qpos.dtype))
         c0 = controls_at(plan, 0, tm, self.finger_open)
         d = d.replace(mocap_pos=c0.mocap_pos, mocap_quat=c0.mocap_quat, ctrl=c0.ctrl)
         d = mjx.forward(self.mx_grasp, d)
 
         def records(model, d, rs):
-            def step(d, t):
+            def step(carry, t):
+                d, fits = carry
                 c = controls_at(plan, t, tm, self.finger_open)
                 d = d.replace(ctrl=c.ctrl, mocap_pos=c.mocap_pos, mocap_quat=c.mocap_quat)
-                return mjx.step(model, d), None
+                d = mjx.step(model, d)
+                return (d, fits & self._fits(d)), None
 
-            def record(d, r):
+            def record(carry, r):
                 ts = r * tm.record_every + jnp.arange(tm.record_every)
-                d, _ = jax.lax.scan(step, d, ts)
-                ok = state_is_sane(d.qpos, d.qvel, d.qacc)
-                return d, (d.sensordata, ok)
+                (d, fits), _ = jax.lax.scan(step, carry, ts)
+                ok = state_is_sane(d.qpos, d.qvel, d.qacc) & fits
+                return (d, fits), (d.sensordata, ok)
 
-            return jax.lax.scan(record, d, rs)
+            return jax.lax.scan(record, (d, jnp.bool_(True)), rs)
 
         if not n0:
             return records(mx, d, jnp.arange(tm.nrecord))[1]
         # Two scans, not a cond in one: the solver caps are static, and a cond on the step
         # index would compile both step functions anyway.
-        d, (sd0, ok0) = records(self.mx_grasp, d, jnp.arange(n0))
-        _, (sd1, ok1) = records(mx, d, jnp.arange(n0, tm.nrecord))
-        return jnp.concatenate([sd0, sd1]), jnp.concatenate([ok0, ok1])
+        carry, (sd0, ok0) = records(self.mx_grasp, d, jnp.arange(n0))
+        _, (sd1, ok1) = records(mx, carry[0], jnp.arange(n0, tm.nrecord))
+        return jnp.concatenate([sd0, sd1]), jnp.concatenate([ok0, ok1 & carry[1]])
 
     def rollout(self, plans: Plan) -> Trace:
         """Roll out plans ``(B, ...)`` (simulation frame) in one jit call (compiled per batch size)."""
@@ -314,8 +380,22 @@ class CEngine:
 
 @functools.lru_cache(maxsize=None)
 def _cached_engine(backend: str, m_id: int, m, timing: Timing, finger_open: float, g_id: int, m_grasp):
-    cls = MJXEngine if backend == "mjx" else CEngine
-    return cls(m, timing, finger_open, m_grasp=m_grasp)
+    if backend == "c":
+        return CEngine(m, timing, finger_open, m_grasp=m_grasp)
+    return MJXEngine(m, timing, finger_open, m_grasp=m_grasp, impl="warp" if backend == "mjx-warp" else "jax")
+
+
+def _warp_overflows(quiet: bool) -> int:
+    """Bitmask of MuJoCo Warp's overflow flags: those of ``_WARP_QUIET`` or (``quiet=False``) all
+    the others."""
+    from mujoco.mjx.third_party.mujoco_warp._src.types import OverflowType
+    q = functools.reduce(lambda a, b: a | b, (OverflowType[k] for k in _WARP_QUIET))
+    return int(q if quiet else OverflowType.ALL & ~q)
+
+
+def _put_warp_model(m):
+    from mujoco import mjx
+    return mjx.put_model(m, impl="warp").tree_replace({"opt._impl.warn_overflow": _warp_overflows(quiet=False)})
 
 
 def make_engine(backend: str, m, timing: Timing, finger_open: float, m_grasp=None) -> MJXEngine | CEngine:

@@ -17,7 +17,7 @@ import numpy as np
 from jax.sharding import Mesh
 
 from screwjax import cem, shard
-from screwjax.engines import resolve_backend
+from screwjax.engines import MJX_BACKENDS, resolve_backend
 from screwjax.episode import FAILURES, Plan, Timing
 from screwjax.execute import _plans, _scorer, _task_engine, check_batch_memory, validate_action
 from screwjax.metrics import axis_angle_error_deg, line_distance
@@ -92,7 +92,7 @@ def _epoch_fns(task: Task, instance: int, cfg: cem.CEMConfig, kind: str, backend
         evaluate = lambda eps, init, consts: score(*eng._run(plans_of(init, eps, consts)))
         return shard.make_epoch(cfg, evaluate, mesh, n_args=2)
 
-    if backend == "mjx":
+    if backend in MJX_BACKENDS:
         def fused(st, init, consts):
             st, eps = cem.ask(cfg, st)
             tr = eng._run(plans_of(init, eps, consts))
@@ -123,7 +123,7 @@ def run_trial(task: Task, init: ScrewAction, pose: Pose, cfg: cem.CEMConfig, key
     and a per-epoch history.
 
     ``mesh``: a :class:`jax.sharding.Mesh` (or a device count for
-    :func:`screwjax.shard.make_mesh`) to shard the population over (MJX backend only;
+    :func:`screwjax.shard.make_mesh`) to shard the population over (backend ``mjx`` only;
     ignored by the C engine). ``None`` or a single device keeps the unsharded path.
     ``sigma0``: initial spreads ``(D,)`` (default ``cfg.sigma0()``), e.g.
     :func:`sigma_from_uncertainty`; not compiled in, so trials share one compile.
@@ -141,6 +141,9 @@ def run_trial(task: Task, init: ScrewAction, pose: Pose, cfg: cem.CEMConfig, key
     backend = resolve_backend(backend)
     if isinstance(mesh, int):
         mesh = shard.make_mesh(mesh)
+    if backend == "mjx-warp" and mesh is not None and mesh.devices.size > 1:
+        raise ValueError(f"a population sharded over {mesh.devices.size} devices needs backend 'mjx' (MJX's JAX "
+                         f"implementation); 'mjx-warp' runs on one device")
     if backend != "mjx" or (mesh is not None and mesh.devices.size == 1):
         mesh = None
     if relabel is not None and backend != "c":

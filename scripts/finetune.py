@@ -21,7 +21,7 @@ import pathlib
 import sys
 import time
 
-from screwjax.cli import (SEED_RANGE, add_budget_args, add_cem_search_args, add_tta_arg, budget_args, device_info,
+from screwjax.cli import (BACKEND_CHOICES, SEED_RANGE, add_budget_args, add_cem_search_args, add_tta_arg, budget_args, device_info,
                           exits_on_out_of_memory, note_backend, path_arg, require, require_cem_config, require_gl,
                           require_writable, start_distributed, task_names, write_json)
 
@@ -59,7 +59,7 @@ def parse(argv=None):
                    help="--init model only (needed there): the predictor, a scripts/train.py --out folder "
                         "or its regression/ checkpoint folder")
     add_tta_arg(p, "--init model only: ")
-    p.add_argument("--backend", choices=["auto", "mjx", "c"], default="auto",
+    p.add_argument("--backend", choices=BACKEND_CHOICES, default="auto",
                    help="auto: MJX on a GPU/TPU, MuJoCo C on a CPU")
     p.add_argument("--devices", type=int, default=None,
                    help="devices to shard each CEM population over (MJX backend only; default: all "
@@ -179,6 +179,8 @@ def main(argv=None):
         if main_proc and lay["devices"] > 1:
             print(f"population {a.population} sharded over {lay['devices']} devices "
                   f"({lay['processes']} process(es)), padded to {lay['padded_population']}", flush=True)
+    elif backend == "mjx-warp" and a.devices not in (None, 1):
+        parser.error(f"--devices {a.devices}: sharding needs --backend mjx; mjx-warp runs on one device")
     elif a.devices not in (None, 1):
         print(f"note: --devices {a.devices} ignored: the MuJoCo C engine runs on CPU threads "
               f"(use --backend mjx to shard over devices)", flush=True)

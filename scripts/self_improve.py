@@ -36,7 +36,7 @@ sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))  # scripts/train.
 
 import numpy as np  # noqa: E402
 
-from screwjax.cli import (SEED_RANGE, add_camera_args, add_pretrained_args, add_tta_arg, check_pretrained,  # noqa: E402
+from screwjax.cli import (BACKEND_CHOICES, SEED_RANGE, add_camera_args, add_pretrained_args, add_tta_arg, check_pretrained,  # noqa: E402
                           exits_on_out_of_memory, holds_checkpoints, note_backend, require, require_elites,
                           require_net_sizes, require_writable)
 
@@ -74,7 +74,7 @@ def parse(argv=None):
     p.add_argument("--population", type=int, default=5, help="CEM episodes per epoch (default 5)")
     p.add_argument("--epochs", type=int, default=5, help="CEM epochs per fine-tuning stage (default 5)")
     p.add_argument("--elites", type=int, default=3, help="CEM elite set size (default 3)")
-    p.add_argument("--backend", choices=["auto", "mjx", "c"], default="c",
+    p.add_argument("--backend", choices=BACKEND_CHOICES, default="c",
                    help="rollout engine: c (MuJoCo C, default), mjx, auto (MJX on a GPU/TPU, C on a CPU)")
     add_camera_args(p, "training and prediction")
     p.add_argument("--grasp-radius", type=float, default=0.03,

@@ -44,7 +44,7 @@ import traceback
 from types import SimpleNamespace
 from typing import Any, Optional
 
-from screwjax.cli import (SEED_MAX, add_cem_search_args, device_info, exits_on_out_of_memory, note_backend,
+from screwjax.cli import (BACKEND_CHOICES, SEED_MAX, add_cem_search_args, device_info, exits_on_out_of_memory, note_backend,
                           number_list, read_json_object, require, require_cem_config, require_elites,
                           require_writable, start_distributed, task_names, write_json)
 
@@ -76,7 +76,7 @@ def parse(argv: Optional[list[str]] = None) -> tuple[argparse.ArgumentParser, ar
     p.add_argument("--demo-sigma-scale", type=float, default=None,
                    help="--demo-sigma fit only: spreads = this many bootstrap standard deviations, in (0, 100] "
                         "(default 2)")
-    p.add_argument("--backend", choices=["auto", "mjx", "c"], default="auto",
+    p.add_argument("--backend", choices=BACKEND_CHOICES, default="auto",
                    help="auto: MJX on a GPU/TPU, MuJoCo C on a CPU")
     p.add_argument("--devices", type=int, default=None,
                    help="devices to shard each population over (MJX only; default: all local devices)")
@@ -314,6 +314,8 @@ def main(argv: Optional[list[str]] = None) -> Optional[dict]:
             mesh = shard.make_mesh(a.devices)
         except ValueError as e:
             parser.error(f"--devices: {e}")
+    elif backend == "mjx-warp" and a.devices not in (None, 1):
+        parser.error(f"--devices {a.devices}: sharding needs --backend mjx; mjx-warp runs on one device")
     elif a.devices not in (None, 1) and main_proc:
         print(f"note: --devices {a.devices} ignored: the MuJoCo C engine runs on CPU threads "
               f"(use --backend mjx to shard over devices)", flush=True)

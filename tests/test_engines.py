@@ -191,3 +191,59 @@ def test_c_divergence_is_cut_and_its_warning_counted():
     x = np.zeros((2, 5, 2))
     x[1, 2, 0] = np.nan
     np.testing.assert_array_equal(engines.valid_until_diverged(t, x), [[1, 1, 1, 1, 1], [1, 1, 0, 0, 0]])
+
+
+def test_backend_names_agree_and_mjx_warp_without_warp_says_what_to_install(monkeypatch):
+    """``--backend``'s choices (spelled out in the jax-free cli) are the engines' names, and
+    ``mjx-warp`` without the Warp release MJX 3.17 needs stops with what to install, both from
+    the library (``ValueError``) and from a script (its exit message), before anything compiles."""
+    from importlib import metadata
+    from screwjax import cli, engines
+    assert set(cli.BACKEND_CHOICES) == set(engines.BACKENDS)
+    real = metadata.version
+
+    def version(name, have):
+        if name != "warp-lang":
+            return real(name)
+        if have is None:
+            raise metadata.PackageNotFoundError(name)
+        return have
+
+    for have, says in ((None, "is not installed"), ("1.17.0", "is 1.17.0")):
+        monkeypatch.setattr(metadata, "version", lambda n, h=have: version(n, h))
+        with pytest.raises(ValueError, match=f"warp-lang==1.18.0, which {says}"):
+            engines.resolve_backend("mjx-warp")
+        with pytest.raises(SystemExit, match=r"--backend mjx-warp: .*pip install 'screwjax\[warp\]'"):
+            cli.note_backend("mjx-warp")
+    with pytest.raises(ValueError, match="accepted: mjx, mjx-warp, c, auto"):
+        engines.resolve_backend("warp")
+
+
+def _warp_installed() -> bool:
+    from screwjax import engines
+    try:
+        engines.check_warp()
+        return True
+    except ValueError:
+        return False
+
+
+# MuJoCo Warp compiles its kernels for the CPU on first use (about 30-90 s a model on the 2-core
+# CPU, cached in ~/.cache/warp after); CI installs no Warp, so this runs where it is installed.
+@pytest.mark.skipif(not _warp_installed(), reason="warp-lang 1.18.0 not installed (pip install 'screwjax[warp]')")
+def test_mjx_warp_matches_c_and_marks_an_overflowed_world_failed():
+    """``mjx-warp`` (MJX's MuJoCo Warp implementation) has MuJoCo C's outcomes on close_laptop,
+    whose grasp model steps the first records (two Warp models in one episode); and a world
+    whose contacts overflow Warp's preallocated buffer is failed from that step on, not stepped
+    without them."""
+    from screwjax.engines import MJXEngine
+    from tasks import gripper
+    task = get_task("close_laptop")
+    plans = batch(task)
+    w = jax.tree.map(np.asarray, score(task, rollout_plans(task, plans, backend="mjx-warp")))
+    c = jax.tree.map(np.asarray, score(task, rollout_plans(task, plans, backend="c")))
+    assert_signals_agree(c, w)
+    tight = MJXEngine(task.model(0), task.timing, gripper.FINGER_OPEN, m_grasp=task.grasp_model(0), impl="warp")
+    tight.warp_ncon = 1  # read while tracing: one contact a world, fewer than the grasp needs
+    ok = np.asarray(tight.rollout(plans).finite)
+    assert ok[:, 0].all() and not ok[:, -1].any()
