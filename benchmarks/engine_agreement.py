@@ -15,7 +15,8 @@ call, after the compile). Writes JSON.
 On a CPU ``default`` and ``highest`` are the same arithmetic (no TF32), so the comparison
 says what float32 and the iterative solver alone do; the GPU is where TF32 can matter.
 ``--solver ITERS,LS`` runs both engines with other Newton-solver caps (a what-if of the tasks'
-own): whether a difference is the caps'.
+own): whether a difference is the caps'. ``--mjx-backend mjx-warp`` compares MJX's MuJoCo Warp
+implementation instead of its JAX one (the JSON's ``mjx`` rows are then Warp's).
 
   python benchmarks/engine_agreement.py --tasks open_bottle,close_laptop --precisions default,highest
 """
@@ -75,6 +76,9 @@ def main(argv=None):
     p.add_argument("--precisions", default="default,highest",
                    help=f"comma list of MJX matmul precisions to compare with C ({', '.join(PRECISIONS)}; "
                         "default default,highest)")
+    p.add_argument("--mjx-backend", choices=["mjx", "mjx-warp"], default="mjx",
+                   help="the MJX engine compared with C: mjx (its JAX implementation, default) or mjx-warp "
+                        "(its MuJoCo Warp implementation; needs warp-lang, pyproject's warp extra)")
     add_solver_arg(p)
     p.add_argument("--out", type=path_arg, default=pathlib.Path("runs/engine_agreement.json"),
                    help="output JSON, rewritten after every task (default runs/engine_agreement.json)")
@@ -85,9 +89,10 @@ def main(argv=None):
     bad = [x for x in precs if x not in PRECISIONS]
     if bad or len(set(precs)) != len(precs):
         p.error(f"--precisions: expected distinct names from {', '.join(PRECISIONS)}, got {a.precisions!r}")
-    from screwjax.cli import device_info, require_writable, setup_jax, write_json
+    from screwjax.cli import device_info, note_backend, require_writable, setup_jax, write_json
     require_writable(p, a, out="file")
     setup_jax()
+    mjx = note_backend(a.mjx_backend)  # mjx-warp without Warp stops here
     import jax
     from screwjax.engines import physics_warnings
     from screwjax.execute import execute
@@ -112,10 +117,10 @@ def main(argv=None):
         for prec in precs:
             with precision_context(prec):
                 t0 = time.perf_counter()
-                jax.block_until_ready(execute(task, act, poses, backend="mjx"))
+                jax.block_until_ready(execute(task, act, poses, backend=mjx))
                 first = time.perf_counter() - t0
                 t0 = time.perf_counter()
-                sig = jax.tree.map(np.asarray, jax.block_until_ready(execute(task, act, poses, backend="mjx")))
+                sig = jax.tree.map(np.asarray, jax.block_until_ready(execute(task, act, poses, backend=mjx)))
                 again = time.perf_counter() - t0
             ag = agreement(ref, sig)
             ag.update(first_call_s=round(first, 2), mjx_s=round(again, 3),
@@ -128,7 +133,7 @@ def main(argv=None):
             else:
                 first_sig = sig
             row["mjx"][prec] = ag
-            print(f"  MJX {prec:8s}: succeed {ag['successes']:3d} (C {ag['successes_ref']}); same success "
+            print(f"  {mjx} {prec:8s}: succeed {ag['successes']:3d} (C {ag['successes_ref']}); same success "
                   f"{ag['same_success']}/{ag['n']}, failure mode {ag['same_failure']}/{ag['n']}, waypoints "
                   f"{ag['same_waypoints']}/{ag['n']} (within 3: {ag['waypoints_within_3']}); mean wrench within "
                   f"30 % + 1 N {ag['wrench_within_tol']}/{ag['wrench_compared']} (median |diff| "

@@ -173,7 +173,7 @@ class MJXEngine:
             dj = mjx.make_data(m, impl="jax")
             self.warp_ncon = _WARP_HEADROOM * max(int(dj._impl.ncon), 1)
             self.warp_njmax = _WARP_HEADROOM * max(int(dj._impl.nefc), 1)
-            self.warp_fatal = _warp_overflows(quiet=False)
+            self.warp_fatal = _warp_overflows()
         else:
             self.mx = mjx.put_model(m)
             self.mx_grasp = mjx.put_model(m_grasp) if self.grasp_records else self.mx
@@ -385,17 +385,17 @@ def _cached_engine(backend: str, m_id: int, m, timing: Timing, finger_open: floa
     return MJXEngine(m, timing, finger_open, m_grasp=m_grasp, impl="warp" if backend == "mjx-warp" else "jax")
 
 
-def _warp_overflows(quiet: bool) -> int:
-    """Bitmask of MuJoCo Warp's overflow flags: those of ``_WARP_QUIET`` or (``quiet=False``) all
-    the others."""
+def _warp_overflows() -> int:
+    """Bitmask of MuJoCo Warp's overflow flags other than ``_WARP_QUIET``'s: its preallocated
+    buffers' (contacts, constraint rows, collision work), which Warp prints and the engine fails."""
     from mujoco.mjx.third_party.mujoco_warp._src.types import OverflowType
-    q = functools.reduce(lambda a, b: a | b, (OverflowType[k] for k in _WARP_QUIET))
-    return int(q if quiet else OverflowType.ALL & ~q)
+    quiet = functools.reduce(lambda a, b: a | b, (OverflowType[k] for k in _WARP_QUIET))
+    return int(OverflowType.ALL & ~quiet)
 
 
 def _put_warp_model(m):
     from mujoco import mjx
-    return mjx.put_model(m, impl="warp").tree_replace({"opt._impl.warn_overflow": _warp_overflows(quiet=False)})
+    return mjx.put_model(m, impl="warp").tree_replace({"opt._impl.warn_overflow": _warp_overflows()})
 
 
 def make_engine(backend: str, m, timing: Timing, finger_open: float, m_grasp=None) -> MJXEngine | CEngine:

@@ -69,3 +69,15 @@ def test_task_takes_one_a_list_or_all(script):
     assert script.parse(["--task", "cut, stir,cut"])[1].tasks == ["cut", "stir"]
     assert script.parse(["--task", "all"])[1].tasks == list(TASKS)
     assert script.parse([])[1].tasks == ["open_bottle"]
+
+
+def test_mjx_warp_is_refused_without_warp_and_on_several_devices(script, capsys, monkeypatch):
+    """``--backend mjx-warp`` says what to install when Warp is missing, and (Warp present, here
+    stood in for) refuses ``--devices`` above 1: it runs on one device. Both before any compile."""
+    from screwjax import engines
+    base = ["--task", "cut", "--trials", "1", "--population", "3", "--epochs", "1", "--elites", "2", "--no-plot"]
+    monkeypatch.setattr(engines, "check_warp", lambda: (_ for _ in ()).throw(ValueError("needs warp-lang==1.18.0")))
+    assert "--backend mjx-warp: needs warp-lang==1.18.0" in refused(script.main, base + ["--backend", "mjx-warp"], capsys)
+    monkeypatch.setattr(engines, "check_warp", lambda: None)
+    msg = refused(script.main, base + ["--backend", "mjx-warp", "--devices", "2"], capsys)
+    assert "--devices 2: sharding needs --backend mjx" in msg
