@@ -103,7 +103,7 @@ def main(argv=None):
     from screwjax.finetune import _epoch_fns
     from tasks import get_task, gripper
 
-    res = {"device": device_info(), "gpu": gpu_name(), "epochs": a.epochs, "mjx_impl": a.mjx_impl, "rows": []}
+    res = {"device": device_info(), "gpu": gpu_name(), "epochs": a.epochs, "rows": []}
     print(json.dumps({k: res[k] for k in ("device", "gpu")}), flush=True)
     for name in a.tasks:
         task = get_task(name).with_solver(a.solver)
@@ -115,7 +115,7 @@ def main(argv=None):
         nstep = task.timing.nstep
         for P in sorted(set(pops) | set(cpops)):
             cfg = cem.CEMConfig(population=P, elites=max(1, P // 10), epochs=a.epochs)
-            row = {"task": name, "population": P, "nstep": nstep, "mjx_impl": a.mjx_impl}
+            row = {"task": name, "population": P, "nstep": nstep}
             row["solver_iterations"], row["ls_iterations"] = task.solver_caps
             if task.grasp_solver_caps != task.solver_caps:  # close_laptop: other caps until the manipulation
                 row["grasp_solver_iterations"], row["grasp_ls_iterations"] = task.grasp_solver_caps
@@ -123,6 +123,7 @@ def main(argv=None):
             if a.matmul_precision != "default":
                 row["matmul_precision"] = a.matmul_precision
             if P in pops and not a.skip_mjx:
+                row["mjx_impl"] = a.mjx_impl
                 step = _epoch_fns(task, 0, cfg, task.kind, mjx_backend, True)
                 st = st0
                 t0 = time.perf_counter()

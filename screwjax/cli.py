@@ -526,6 +526,14 @@ def out_of_memory_message(err: BaseException, hint: str, host_hint: Optional[str
 # engines (and jax) would cost every --help about 3 s (tests/test_engines.py keeps the two equal).
 BACKEND_CHOICES = ("auto", "mjx", "mjx-warp", "c")
 
+
+def add_backend_arg(p: argparse.ArgumentParser, default: str, what: str) -> None:
+    """``--backend`` (:data:`BACKEND_CHOICES`): ``what`` says what the script's choices mean, then
+    the Warp implementation and the default."""
+    p.add_argument("--backend", choices=BACKEND_CHOICES, default=default,
+                   help=f"{what}; mjx-warp: MJX's MuJoCo Warp implementation, 2.5-3.4x the JAX one on a GPU "
+                        f"(needs warp-lang: pip install 'screwjax[warp]') (default {default})")
+
 # The rollout engine ("mjx", "mjx-warp" or "c") the running script's main resolved (note_backend), read by
 # exits_on_out_of_memory: a decorator cannot see the flags that main parses.
 _backend_in_use: list[Optional[str]] = [None]

@@ -28,8 +28,9 @@ import pathlib
 import sys
 import time
 
-from screwjax.cli import (BACKEND_CHOICES, SEED_MAX, SEED_RANGE, add_budget_args, budget_args, device_info, exits_on_out_of_memory,
-                          note_backend, require, require_writable, setup_jax, task_names, write_json)
+from screwjax.cli import (SEED_MAX, SEED_RANGE, add_backend_arg, add_budget_args, budget_args, device_info,
+                          exits_on_out_of_memory, note_backend, require, require_writable, setup_jax,
+                          task_names, write_json)
 
 # The paper's numbers (Tables III and IV): (success, episodes, dense metric in %; None = not reported).
 PAPER = {
@@ -61,9 +62,7 @@ def parse(argv=None):
                         "Q1: 11.2 deg)")
     p.add_argument("--axis-noise-cm", type=float, default=1.5,
                    help="cm: shift the extracted axis by this distance (default 1.5; paper Q1: 1.42 cm)")
-    p.add_argument("--backend", choices=BACKEND_CHOICES, default="c",
-                   help="rollout engine; c (MuJoCo C, threads over the batch) is the fast one on a CPU "
-                        "(default c)")
+    add_backend_arg(p, "c", "rollout engine; c (MuJoCo C, threads over the batch) is the fast one on a CPU")
     p.add_argument("--out", default="runs/ablate",
                    help="output folder: ablate.json (rewritten after every trial), ablate.png (default runs/ablate)")
     p.add_argument("--no-plot", action="store_true", help="skip ablate.png (bar charts of the tables)")

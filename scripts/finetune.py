@@ -21,9 +21,10 @@ import pathlib
 import sys
 import time
 
-from screwjax.cli import (BACKEND_CHOICES, SEED_RANGE, add_budget_args, add_cem_search_args, add_tta_arg, budget_args, device_info,
-                          exits_on_out_of_memory, note_backend, path_arg, require, require_cem_config, require_gl,
-                          require_writable, start_distributed, task_names, write_json)
+from screwjax.cli import (SEED_RANGE, add_backend_arg, add_budget_args, add_cem_search_args, add_tta_arg,
+                          budget_args, device_info, exits_on_out_of_memory, note_backend, path_arg, require,
+                          require_cem_config, require_gl, require_writable, start_distributed, task_names,
+                          write_json)
 
 
 def parse(argv=None):
@@ -59,8 +60,7 @@ def parse(argv=None):
                    help="--init model only (needed there): the predictor, a scripts/train.py --out folder "
                         "or its regression/ checkpoint folder")
     add_tta_arg(p, "--init model only: ")
-    p.add_argument("--backend", choices=BACKEND_CHOICES, default="auto",
-                   help="auto: MJX on a GPU/TPU, MuJoCo C on a CPU")
+    add_backend_arg(p, "auto", "auto: MJX on a GPU/TPU, MuJoCo C on a CPU")
     p.add_argument("--devices", type=int, default=None,
                    help="devices to shard each CEM population over (MJX backend only; default: all "
                         "local devices; 1 = unsharded). Multi-host: devices per process")

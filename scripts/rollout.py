@@ -36,7 +36,7 @@ if str(ROOT) not in sys.path:
     sys.path.insert(0, str(ROOT))
 
 import screwjax.render  # noqa: E402,F401  (chooses MUJOCO_GL before mujoco is imported)
-from screwjax.cli import (BACKEND_CHOICES, SEED_RANGE, exits_on_out_of_memory, note_backend, path_arg, require,  # noqa: E402
+from screwjax.cli import (SEED_RANGE, add_backend_arg, exits_on_out_of_memory, note_backend, path_arg, require,
                           require_gl, require_writable, setup_jax, task_names, write_json)
 
 
@@ -91,8 +91,7 @@ def parser() -> argparse.ArgumentParser:
                         "lie in the hands' workspace, tasks.base.WORKSPACE_LO/HI, or the rollout is refused)")
     p.add_argument("--seed", type=int, default=0, help="seed for poses and perturbations (default 0)")
     p.add_argument("--instance", type=int, default=0, help="object instance (0 = training object)")
-    p.add_argument("--backend", choices=BACKEND_CHOICES, default="auto",
-                   help="auto: MJX on a GPU/TPU, MuJoCo C on a CPU (default auto)")
+    add_backend_arg(p, "auto", "auto: MJX on a GPU/TPU, MuJoCo C on a CPU")
     p.add_argument("--no-grasp-check", action="store_true", help="ablate grasp-lost detection")
     p.add_argument("--out", type=path_arg, metavar="FILE.json", help="write the results as JSON")
     p.add_argument("--plot", type=path_arg, metavar="FILE.png",

@@ -36,9 +36,9 @@ sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))  # scripts/train.
 
 import numpy as np  # noqa: E402
 
-from screwjax.cli import (BACKEND_CHOICES, SEED_RANGE, add_camera_args, add_pretrained_args, add_tta_arg, check_pretrained,  # noqa: E402
-                          exits_on_out_of_memory, holds_checkpoints, note_backend, require, require_elites,
-                          require_net_sizes, require_writable)
+from screwjax.cli import (SEED_RANGE, add_backend_arg, add_camera_args, add_pretrained_args, add_tta_arg,
+                          check_pretrained, exits_on_out_of_memory, holds_checkpoints, note_backend, require,
+                          require_elites, require_net_sizes, require_writable)
 
 
 def parse(argv=None):
@@ -74,8 +74,7 @@ def parse(argv=None):
     p.add_argument("--population", type=int, default=5, help="CEM episodes per epoch (default 5)")
     p.add_argument("--epochs", type=int, default=5, help="CEM epochs per fine-tuning stage (default 5)")
     p.add_argument("--elites", type=int, default=3, help="CEM elite set size (default 3)")
-    p.add_argument("--backend", choices=BACKEND_CHOICES, default="c",
-                   help="rollout engine: c (MuJoCo C, default), mjx, auto (MJX on a GPU/TPU, C on a CPU)")
+    add_backend_arg(p, "c", "rollout engine: c (MuJoCo C), mjx, auto (MJX on a GPU/TPU, C on a CPU)")
     add_camera_args(p, "training and prediction")
     p.add_argument("--grasp-radius", type=float, default=0.03,
                    help="m, contact labels from g_l/g_r (default 0.03; the regression nets ignore them)")

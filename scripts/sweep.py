@@ -44,9 +44,9 @@ import traceback
 from types import SimpleNamespace
 from typing import Any, Optional
 
-from screwjax.cli import (BACKEND_CHOICES, SEED_MAX, add_cem_search_args, device_info, exits_on_out_of_memory, note_backend,
-                          number_list, read_json_object, require, require_cem_config, require_elites,
-                          require_writable, start_distributed, task_names, write_json)
+from screwjax.cli import (SEED_MAX, add_backend_arg, add_cem_search_args, device_info, exits_on_out_of_memory,
+                          note_backend, number_list, read_json_object, require, require_cem_config,
+                          require_elites, require_writable, start_distributed, task_names, write_json)
 
 _HERE = pathlib.Path(__file__).resolve().parent
 SUMMARY_FIELDS = ("task", "noise_level", "population", "trials", "successes", "success_rate",
@@ -76,8 +76,7 @@ def parse(argv: Optional[list[str]] = None) -> tuple[argparse.ArgumentParser, ar
     p.add_argument("--demo-sigma-scale", type=float, default=None,
                    help="--demo-sigma fit only: spreads = this many bootstrap standard deviations, in (0, 100] "
                         "(default 2)")
-    p.add_argument("--backend", choices=BACKEND_CHOICES, default="auto",
-                   help="auto: MJX on a GPU/TPU, MuJoCo C on a CPU")
+    add_backend_arg(p, "auto", "auto: MJX on a GPU/TPU, MuJoCo C on a CPU")
     p.add_argument("--devices", type=int, default=None,
                    help="devices to shard each population over (MJX only; default: all local devices)")
     p.add_argument("--instance", type=int, default=0, help="object instance (0 = training object)")
