@@ -36,7 +36,7 @@ if str(ROOT) not in sys.path:
     sys.path.insert(0, str(ROOT))
 
 import screwjax.render  # noqa: E402,F401  (chooses MUJOCO_GL before mujoco is imported)
-from screwjax.cli import (SEED_RANGE, add_backend_arg, exits_on_out_of_memory, note_backend, path_arg, require,
+from screwjax.cli import (SEED_RANGE, add_backend_arg, exits_on_out_of_memory, note_backend, path_arg, require,  # noqa: E402
                           require_gl, require_writable, setup_jax, task_names, write_json)
 
 

@@ -36,7 +36,7 @@ sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))  # scripts/train.
 
 import numpy as np  # noqa: E402
 
-from screwjax.cli import (SEED_RANGE, add_backend_arg, add_camera_args, add_pretrained_args, add_tta_arg,
+from screwjax.cli import (SEED_RANGE, add_backend_arg, add_camera_args, add_pretrained_args, add_tta_arg,  # noqa: E402
                           check_pretrained, exits_on_out_of_memory, holds_checkpoints, note_backend, require,
                           require_elites, require_net_sizes, require_writable)
 
