@@ -531,8 +531,9 @@ def add_backend_arg(p: argparse.ArgumentParser, default: str, what: str) -> None
     """``--backend`` (:data:`BACKEND_CHOICES`): ``what`` says what the script's choices mean, then
     the Warp implementation and the default."""
     p.add_argument("--backend", choices=BACKEND_CHOICES, default=default,
-                   help=f"{what}; mjx-warp: MJX's MuJoCo Warp implementation, 2.5-3.4x the JAX one on a GPU "
+                   help=f"{what}; mjx-warp: MJX's MuJoCo Warp implementation, the fastest on a GPU "
                         f"(needs warp-lang: pip install 'screwjax[warp]') (default {default})")
+
 
 # The rollout engine ("mjx", "mjx-warp" or "c") the running script's main resolved (note_backend), read by
 # exits_on_out_of_memory: a decorator cannot see the flags that main parses.
