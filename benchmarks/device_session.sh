@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
 # The GPU benchmarks, as run through the device tool (see ../shared/docs/DEVICE.md).
 # Usage on the device machine, from the repository root, with .whl carried:
-#   bash benchmarks/device_session.sh PHASE      (PHASE: cem_bottle | tasks | final | sweep | s3a | s3b | s3c | s3d | s4a | s5 | s6b | s6c | s7 | s7m | s7n | s7b | s9a | s9b | s9c | s9d | s10 | s12a | s12n | s12b | s14 | s16 | s17 | s18 | s18r | s19 | s20 | s21 | s21s | s21t | s21b | s23 | s23t | s24m | s32a | s32b | s36a | s36b | s36c | s37a | s37b | s37c | s37d | s38a | s38b | s38c | s39a | s43a | s44a | s46a | s46b | s47w)
+#   bash benchmarks/device_session.sh PHASE      (PHASE: cem_bottle | tasks | final | sweep | s3a | s3b | s3c | s3d | s4a | s5 | s6b | s6c | s7 | s7m | s7n | s7b | s9a | s9b | s9c | s9d | s10 | s12a | s12n | s12b | s14 | s16 | s17 | s18 | s18r | s19 | s20 | s21 | s21s | s21t | s21b | s23 | s23t | s24m | s32a | s32b | s36a | s36b | s36c | s37a | s37b | s37c | s37d | s38a | s38b | s38c | s39a | s43a | s44a | s46a | s46b | s47w | s47g)
 # Results go to $OUT (or runs/device when OUT is unset). Each step has its own time limit
 # so that a slow compile costs one step, not the whole call; bench_cem writes its JSON after
 # every row.
@@ -753,6 +753,18 @@ case "${1:-cem_bottle}" in
       timed ${LIM:-150} --tasks $t --populations $n --c-populations none --epochs ${EPOCHS:-3} --mjx-impl warp \
         --out $R/bench_warp_${t}_$n.json > $R/warp_${t}_$n.log 2>&1
       grep -h '^{"task"' $R/warp_${t}_$n.log | cut -c1-420; grep -h -m3 "rror\|overflow" $R/warp_${t}_$n.log; done; done
+    ;;
+  s47g)
+    # Not yet run (prepared in session 47, <= 10 min): is MuJoCo Warp's physics on the GPU C's?
+    # engine_agreement.py's grid (12 directions a cell) for the tasks named after the phase, C on
+    # the 16 cores against --mjx-backend mjx-warp, then against the JAX implementation on the same
+    # grid; Warp from $WARP_SITE (benchmarks/warp_pieces.sh).
+    phase_dirs; export PYTHONPATH=${WARP_SITE:?}:$PYTHONPATH XLA_PYTHON_CLIENT_MEM_FRACTION=${MEMFRAC:-0.5}; shift
+    tasks=$(echo "$@" | tr ' ' ,)
+    for be in mjx-warp mjx; do log "agreement $be: $tasks"
+      timeout ${LIM:-280} python3 benchmarks/engine_agreement.py --tasks $tasks --precisions default \
+        --mjx-backend $be --out $R/agreement_$be.json > $R/agreement_$be.log 2>&1
+      grep -v "^Module\|^Warp\|^   " $R/agreement_$be.log | tail -n 14; pack; done
     ;;
   s32b)
     # Session 32 (<= 9 min): does TF32 change the paper-size M1? Scratch regression nets, seeds
