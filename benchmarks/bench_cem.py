@@ -20,8 +20,9 @@ import pathlib
 import subprocess
 import time
 
-from screwjax.cli import (add_precision_arg, add_solver_arg, device_info, exits_on_out_of_memory, note_backend,
-                          number_list, require_writable, set_precision, setup_jax, task_names, write_json)
+from screwjax.cli import (add_mjx_backend_arg, add_precision_arg, add_solver_arg, device_info, exits_on_out_of_memory,
+                          note_backend, number_list, require_writable, set_precision, setup_jax, task_names,
+                          write_json)
 
 
 def gpu_name() -> str:
@@ -50,9 +51,7 @@ def main(argv=None):
     p.add_argument("--c-plans", choices=["candidates", "initial"], default="candidates",
                    help="what C rolls out: CEM's first-epoch candidates (default; MJX's first timed epoch "
                         "at the same population) or P copies of the initial axis (the rows before session 38)")
-    p.add_argument("--mjx-impl", choices=["jax", "warp"], default="jax",
-                   help="MJX implementation of the MJX rows: jax (backend mjx, default) or warp (backend "
-                        "mjx-warp: MuJoCo Warp through the same mjx API; needs warp-lang, see pyproject's warp extra)")
+    add_mjx_backend_arg(p, "the engine of the MJX rows")
     add_solver_arg(p)
     add_precision_arg(p)
     p.add_argument("--skip-mjx", action="store_true", help="no MJX compile or timing: MuJoCo C rows only")
@@ -91,9 +90,8 @@ def main(argv=None):
                 "drop one of them")
     setup_jax()
     set_precision(a)
-    mjx_backend = "mjx" if a.mjx_impl == "jax" else "mjx-warp"
     if not a.skip_mjx:
-        note_backend(mjx_backend)  # mjx-warp without Warp stops here, before any compile
+        note_backend(a.mjx_backend, "--mjx-backend")  # mjx-warp without Warp stops here, before any compile
     import jax
     import jax.numpy as jnp
     import numpy as np
@@ -123,8 +121,8 @@ def main(argv=None):
             if a.matmul_precision != "default":
                 row["matmul_precision"] = a.matmul_precision
             if P in pops and not a.skip_mjx:
-                row["mjx_impl"] = a.mjx_impl
-                step = _epoch_fns(task, 0, cfg, task.kind, mjx_backend, True)
+                row["mjx_backend"] = a.mjx_backend
+                step = _epoch_fns(task, 0, cfg, task.kind, a.mjx_backend, True)
                 st = st0
                 t0 = time.perf_counter()
                 st1, eps, sig = step(st, ini, consts)

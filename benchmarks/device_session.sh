@@ -54,6 +54,9 @@ pretrain() { echo "== $(date +%T) pretrain" > $R/pre.log
 phase_dirs() { R=runs/dev; mkdir -p $R; export SCREWJAX_CACHE=$PWD/runs/jaxcache; }
 # the same for a phase whose jobs share the card (XLA allocates as it goes, not 75 % up front)
 gpu_phase() { phase_dirs; export XLA_PYTHON_CLIENT_PREALLOCATE=false; }
+# the same for a phase with MuJoCo Warp from $WARP_SITE (benchmarks/warp_pieces.sh); XLA takes
+# MEMFRAC (default half) of the card and leaves the rest to Warp's own allocations
+warp_phase() { phase_dirs; export PYTHONPATH=${WARP_SITE:?}:$PYTHONPATH XLA_PYTHON_CLIENT_MEM_FRACTION=${MEMFRAC:-0.5}; }
 # Session 7 building blocks: paper-size M1 scratch seeds 0-3 in the background (TRAIN_LIMIT_S
 # EVAL_LIMIT_S), Table II on open_bottle at paper size with 8-turn TTA in the background
 # (LIMIT_S), and a packer every 30 s so that a call stopped at its limit returns what finished.
@@ -748,9 +751,10 @@ case "${1:-cem_bottle}" in
     # named after the phase at POPS (default 32768) candidates, MJX rows only, EPOCHS (default 3)
     # timed after each compile, a tarball after each row. warp-lang 1.18.0 is unpacked at
     # $WARP_SITE by the calls before: its wheel is more than one call's working tree may carry.
-    phase_dirs; export PYTHONPATH=${WARP_SITE:?}:$PYTHONPATH XLA_PYTHON_CLIENT_MEM_FRACTION=${MEMFRAC:-0.5}; shift
+    # (Session 47 ran it with bench_cem's --mjx-impl warp, since renamed; its JSON rows say mjx_impl.)
+    warp_phase; shift
     for t in "$@"; do for n in ${POPS:-32768}; do log "$t $n mjx-warp"
-      timed ${LIM:-150} --tasks $t --populations $n --c-populations none --epochs ${EPOCHS:-3} --mjx-impl warp \
+      timed ${LIM:-150} --tasks $t --populations $n --c-populations none --epochs ${EPOCHS:-3} --mjx-backend mjx-warp \
         --out $R/bench_warp_${t}_$n.json > $R/warp_${t}_$n.log 2>&1
       grep -h '^{"task"' $R/warp_${t}_$n.log | cut -c1-420; grep -h -m3 "rror\|overflow" $R/warp_${t}_$n.log; done; done
     ;;
@@ -759,7 +763,7 @@ case "${1:-cem_bottle}" in
     # engine_agreement.py's grid (12 directions a cell) for the tasks named after the phase, C on
     # the 16 cores against --mjx-backend mjx-warp, then against the JAX implementation on the same
     # grid; Warp from $WARP_SITE (benchmarks/warp_pieces.sh).
-    phase_dirs; export PYTHONPATH=${WARP_SITE:?}:$PYTHONPATH XLA_PYTHON_CLIENT_MEM_FRACTION=${MEMFRAC:-0.5}; shift
+    warp_phase; shift
     tasks=$(echo "$@" | tr ' ' ,)
     for be in mjx-warp mjx; do log "agreement $be: $tasks"
       timeout ${LIM:-280} python3 benchmarks/engine_agreement.py --tasks $tasks --precisions default \

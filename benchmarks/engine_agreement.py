@@ -67,8 +67,8 @@ def precision_context(name: str):
 
 @exits_on_out_of_memory(GRID_OUT_OF_MEMORY_HINT)
 def main(argv=None):
-    from screwjax.cli import (MATMUL_PRECISIONS as PRECISIONS, add_grid_args, add_solver_arg, grid_args, path_arg,
-                              task_names)
+    from screwjax.cli import (MATMUL_PRECISIONS as PRECISIONS, add_grid_args, add_mjx_backend_arg, add_solver_arg,
+                              grid_args, path_arg, task_names)
     from tasks import TASKS
     p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("--tasks", default="open_bottle", help=f"comma list or 'all' ({', '.join(TASKS)}; default open_bottle)")
@@ -76,9 +76,7 @@ def main(argv=None):
     p.add_argument("--precisions", default="default,highest",
                    help=f"comma list of MJX matmul precisions to compare with C ({', '.join(PRECISIONS)}; "
                         "default default,highest)")
-    p.add_argument("--mjx-backend", choices=["mjx", "mjx-warp"], default="mjx",
-                   help="the MJX engine compared with C: mjx (its JAX implementation, default) or mjx-warp "
-                        "(its MuJoCo Warp implementation; needs warp-lang, pyproject's warp extra)")
+    add_mjx_backend_arg(p, "the MJX engine compared with C")
     add_solver_arg(p)
     p.add_argument("--out", type=path_arg, default=pathlib.Path("runs/engine_agreement.json"),
                    help="output JSON, rewritten after every task (default runs/engine_agreement.json)")
@@ -92,7 +90,7 @@ def main(argv=None):
     from screwjax.cli import device_info, note_backend, require_writable, setup_jax, write_json
     require_writable(p, a, out="file")
     setup_jax()
-    mjx = note_backend(a.mjx_backend)  # mjx-warp without Warp stops here
+    mjx = note_backend(a.mjx_backend, "--mjx-backend")  # mjx-warp without Warp stops here
     import jax
     from screwjax.engines import physics_warnings
     from screwjax.execute import execute

@@ -535,21 +535,30 @@ def add_backend_arg(p: argparse.ArgumentParser, default: str, what: str) -> None
                         f"(needs warp-lang: pip install 'screwjax[warp]') (default {default})")
 
 
+def add_mjx_backend_arg(p: argparse.ArgumentParser, what: str) -> None:
+    """``--mjx-backend``, for the benchmarks that time or check MJX beside C: ``mjx`` (its JAX
+    implementation, the default) or ``mjx-warp``; ``what`` says what it picks."""
+    p.add_argument("--mjx-backend", choices=[b for b in BACKEND_CHOICES if b.startswith("mjx")], default="mjx",
+                   help=f"{what}: mjx (MJX's JAX implementation, default) or mjx-warp (its MuJoCo Warp "
+                        f"implementation; needs warp-lang: pip install 'screwjax[warp]')")
+
+
 # The rollout engine ("mjx", "mjx-warp" or "c") the running script's main resolved (note_backend), read by
 # exits_on_out_of_memory: a decorator cannot see the flags that main parses.
 _backend_in_use: list[Optional[str]] = [None]
 
 
-def note_backend(name: str) -> str:
+def note_backend(name: str, flag: str = "--backend") -> str:
     """Resolve ``name`` (``auto``, ``mjx``, ``mjx-warp`` or ``c``: :func:`screwjax.engines.resolve_backend`) and
     remember it for the running script's out-of-memory message (:func:`exits_on_out_of_memory`):
     under MuJoCo C any such error, XLA's too, gets the script's ``host_hint``. Returns ``"mjx"``,
-    ``"mjx-warp"`` or ``"c"``; exits with the reason (``SystemExit``) for a backend that cannot run here."""
+    ``"mjx-warp"`` or ``"c"``; exits with the reason (``SystemExit``, naming ``flag``) for a backend
+    that cannot run here."""
     from screwjax.engines import resolve_backend
     try:
         _backend_in_use[0] = resolve_backend(name)
     except ValueError as e:  # an unknown name, or mjx-warp without Warp: say so, no traceback
-        raise SystemExit(f"error: --backend {name}: {e}") from None
+        raise SystemExit(f"error: {flag} {name}: {e}") from None
     return _backend_in_use[0]
 
 

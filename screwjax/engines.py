@@ -23,7 +23,9 @@ from screwjax.episode import Plan, Timing, control_sequence, controls_at, initia
 from screwjax.memory import check_fits
 
 BACKENDS = ("mjx", "mjx-warp", "c", "auto")
-MJX_BACKENDS = ("mjx", "mjx-warp")  # the engines whose rollout is one jit call (MJXEngine)
+# The MJX backends (MJXEngine: a rollout is one jit call) and the MJX implementation of each.
+MJX_IMPLS = {"mjx": "jax", "mjx-warp": "warp"}
+MJX_BACKENDS = tuple(MJX_IMPLS)
 # MJX 3.17 carries MuJoCo Warp and needs this NVIDIA Warp release for it.
 WARP_VERSION = "1.18.0"
 
@@ -152,15 +154,13 @@ class MJXEngine:
     implementation: backend ``mjx-warp``).
     """
 
-    name = "mjx"
-
     def __init__(self, m, timing: Timing, finger_open: float, chunk: Optional[int] | str = "auto",
                  m_grasp=None, impl: str = "jax"):
         from mujoco import mjx
-        if impl not in ("jax", "warp"):
-            raise ValueError(f"impl must be 'jax' or 'warp', got {impl!r}")
-        self.impl = impl
-        self.name = "mjx" if impl == "jax" else "mjx-warp"
+        names = {v: k for k, v in MJX_IMPLS.items()}
+        if impl not in names:
+            raise ValueError(f"impl must be one of {', '.join(map(repr, names))}, got {impl!r}")
+        self.impl, self.name = impl, names[impl]  # name: the backend's
         self.m = m
         self.timing = timing
         self.finger_open = finger_open
@@ -382,7 +382,7 @@ class CEngine:
 def _cached_engine(backend: str, m_id: int, m, timing: Timing, finger_open: float, g_id: int, m_grasp):
     if backend == "c":
         return CEngine(m, timing, finger_open, m_grasp=m_grasp)
-    return MJXEngine(m, timing, finger_open, m_grasp=m_grasp, impl="warp" if backend == "mjx-warp" else "jax")
+    return MJXEngine(m, timing, finger_open, m_grasp=m_grasp, impl=MJX_IMPLS[backend])
 
 
 def _warp_overflows() -> int:
