@@ -207,15 +207,15 @@ def main(argv=None):
             sigma0 = initial_sigma(cfg, unc, a)
             ang0, cm0 = axis_errors(task, init.s_hat, init.q, pose, a.instance)
             key, k = jax.random.split(key)
-            bar = tqdm(total=a.epochs, desc=f"{task.name} trial {trial + 1}/{a.trials}", unit="epoch",
-                       leave=False, file=sys.stderr, disable=not main_proc)
-            def on_epoch(rec):
-                bar.update(1)
-                bar.set_postfix(wp=rec["best_waypoints"], err=f"{rec['best_axis_error_deg']:.1f}deg",
-                                succ=rec["successes"])
-            r = run_trial(task, init, pose, cfg, k, backend=a.backend, instance=a.instance, on_epoch=on_epoch,
-                          mesh=mesh, sigma0=sigma0)
-            bar.close()
+            # A with-block: an error inside the trial clears the bar first, so its message gets a line.
+            with tqdm(total=a.epochs, desc=f"{task.name} trial {trial + 1}/{a.trials}", unit="epoch",
+                      leave=False, file=sys.stderr, disable=not main_proc) as bar:
+                def on_epoch(rec):
+                    bar.update(1)
+                    bar.set_postfix(wp=rec["best_waypoints"], err=f"{rec['best_axis_error_deg']:.1f}deg",
+                                    succ=rec["successes"])
+                r = run_trial(task, init, pose, cfg, k, backend=a.backend, instance=a.instance,
+                              on_epoch=on_epoch, mesh=mesh, sigma0=sigma0)
             r.update(trial=trial + 1, init_axis_error_deg=ang0, init_axis_error_cm=cm0, init_kind=init.kind,
                      init_sigma=(cfg.sigma0() if sigma0 is None else sigma0).tolist(),
                      demo_uncertainty=None if unc is None else unc._asdict())

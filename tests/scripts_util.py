@@ -32,4 +32,5 @@ def refused(call, argv, capsys, code=None) -> str:
     else:
         assert got == code, f"{argv}: exit status {got!r}, expected {code}; {err}"
     assert "Traceback" not in err
-    return (got if isinstance(got, str) else "") + err
+    # The message on its own first line, as a terminal shows it after what stderr had before.
+    return (got + "\n" if isinstance(got, str) else "") + err
