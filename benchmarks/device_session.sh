@@ -752,20 +752,23 @@ case "${1:-cem_bottle}" in
     # timed after each compile, a tarball after each row. warp-lang 1.18.0 is unpacked at
     # $WARP_SITE by the calls before: its wheel is more than one call's working tree may carry.
     # (Session 47 ran it with bench_cem's --mjx-impl warp, since renamed; its JSON rows say mjx_impl.)
+    # Session 48: MJXBS (default mjx-warp) lists the MJX backends, each row timed in turn, so that
+    # the JAX implementation's rows can be measured on the same machine (MJXBS="mjx mjx-warp").
     warp_phase; shift
-    for t in "$@"; do for n in ${POPS:-32768}; do log "$t $n mjx-warp"
-      timed ${LIM:-150} --tasks $t --populations $n --c-populations none --epochs ${EPOCHS:-3} --mjx-backend mjx-warp \
-        --out $R/bench_warp_${t}_$n.json > $R/warp_${t}_$n.log 2>&1
-      grep -h '^{"task"' $R/warp_${t}_$n.log | cut -c1-420; grep -h -m3 "rror\|overflow" $R/warp_${t}_$n.log; done; done
+    for t in "$@"; do for n in ${POPS:-32768}; do for b in ${MJXBS:-mjx-warp}; do log "$t $n $b"
+      f=${b#mjx}; f=${f:+warp}; f=${f:-jax}_${t}_$n
+      timed ${LIM:-150} --tasks $t --populations $n --c-populations none --epochs ${EPOCHS:-3} --mjx-backend $b \
+        --out $R/bench_$f.json > $R/$f.log 2>&1
+      grep -h '^{"task"' $R/$f.log | cut -c1-420; grep -h -m3 "rror\|overflow" $R/$f.log; done; done; done
     ;;
   s47g)
-    # Not yet run (prepared in session 47, <= 10 min): is MuJoCo Warp's physics on the GPU C's?
+    # Prepared in session 47 (<= 10 min): is MuJoCo Warp's physics on the GPU C's?
     # engine_agreement.py's grid (12 directions a cell) for the tasks named after the phase, C on
     # the 16 cores against --mjx-backend mjx-warp, then against the JAX implementation on the same
-    # grid; Warp from $WARP_SITE (benchmarks/warp_pieces.sh).
+    # grid (MJXBS, default "mjx-warp mjx", picks them); Warp from $WARP_SITE (benchmarks/warp_pieces.sh).
     warp_phase; shift
     tasks=$(echo "$@" | tr ' ' ,)
-    for be in mjx-warp mjx; do log "agreement $be: $tasks"
+    for be in ${MJXBS:-mjx-warp mjx}; do log "agreement $be: $tasks"
       timeout ${LIM:-280} python3 benchmarks/engine_agreement.py --tasks $tasks --precisions default \
         --mjx-backend $be --out $R/agreement_$be.json > $R/agreement_$be.log 2>&1
       grep -v "^Module\|^Warp\|^   " $R/agreement_$be.log | tail -n 14; pack; done
