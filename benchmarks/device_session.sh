@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
 # The GPU benchmarks, as run through the device tool (see ../shared/docs/DEVICE.md).
 # Usage on the device machine, from the repository root, with .whl carried:
-#   bash benchmarks/device_session.sh PHASE      (PHASE: cem_bottle | tasks | final | sweep | s3a | s3b | s3c | s3d | s4a | s5 | s6b | s6c | s7 | s7m | s7n | s7b | s9a | s9b | s9c | s9d | s10 | s12a | s12n | s12b | s14 | s16 | s17 | s18 | s18r | s19 | s20 | s21 | s21s | s21t | s21b | s23 | s23t | s24m | s32a | s32b | s36a | s36b | s36c | s37a | s37b | s37c | s37d | s38a | s38b | s38c | s39a | s43a | s44a | s46a | s46b | s47w | s47g)
+#   bash benchmarks/device_session.sh PHASE      (PHASE: cem_bottle | tasks | final | sweep | s3a | s3b | s3c | s3d | s4a | s5 | s6b | s6c | s7 | s7m | s7n | s7b | s9a | s9b | s9c | s9d | s10 | s12a | s12n | s12b | s14 | s16 | s17 | s18 | s18r | s19 | s20 | s21 | s21s | s21t | s21b | s23 | s23t | s24m | s32a | s32b | s36a | s36b | s36c | s37a | s37b | s37c | s37d | s38a | s38b | s38c | s39a | s43a | s44a | s46a | s46b | s47w | s47g | s48m)
 # Results go to $OUT (or runs/device when OUT is unset). Each step has its own time limit
 # so that a slow compile costs one step, not the whole call; bench_cem writes its JSON after
 # every row.
@@ -772,6 +772,18 @@ case "${1:-cem_bottle}" in
       timeout ${LIM:-280} python3 benchmarks/engine_agreement.py --tasks $tasks --precisions default \
         --mjx-backend $be --out $R/agreement_$be.json > $R/agreement_$be.log 2>&1
       grep -v "^Module\|^Warp\|^   " $R/agreement_$be.log | tail -n 14; pack; done
+    ;;
+  s48m)
+    # Session 48 (<= 3 min): what does a Warp batch too big for the card do? finetune.py on the
+    # stir at POP (default 32768) with mjx-warp, XLA given MEMFRAC (default 0.03) of the card: the
+    # memory pre-check counts plans and traces, not Warp's per-world buffers, so the batch passes
+    # it. A clear exit (status 1, "out of memory" advice) or a traceback? Then the JAX
+    # implementation on the same batch for comparison.
+    MEMFRAC=${MEMFRAC:-0.03} warp_phase
+    for b in mjx-warp mjx; do log "oom $b"
+      timeout ${LIM:-150} python3 scripts/finetune.py --task stir --backend $b --population ${POP:-32768} \
+        --epochs 1 --trials 1 --no-plot --out $R/oom_$b > $R/oom_$b.log 2>&1; echo "rc $?" >> $R/oom_$b.log
+      grep -v "^Module\|^Warp" $R/oom_$b.log | tail -n 12; pack; done
     ;;
   s32b)
     # Session 32 (<= 9 min): does TF32 change the paper-size M1? Scratch regression nets, seeds
