@@ -99,18 +99,25 @@ def cpu_chunk(nv: int) -> Optional[int]:
     return max(1, int(n * (nv_ref / max(nv, 1)) ** 3))
 
 
+def tree_bytes(tree) -> int:
+    """Bytes of the arrays (or ``jax.ShapeDtypeStruct`` shapes) of a pytree."""
+    return sum(int(np.prod(x.shape)) * np.dtype(x.dtype).itemsize for x in jax.tree.leaves(tree))
+
+
 def check_batch_fits(plans: Plan, nrecord: int, nsensordata: int, host: bool = False, extra_per_rollout: int = 0,
-                     what: str = "their plans and recorded sensors") -> None:
+                     what: Optional[str] = None, state_bytes: int = 0) -> None:
     """Raise :class:`screwjax.memory.TooLargeForDevice` if a batch's plans ``(B, ...)`` and its
     trace (``(B, nrecord, nsensordata)`` float32 sensors and ``(B, nrecord)`` finite flags), plus
-    ``extra_per_rollout`` bytes each, alone exceed the memory of the first device (``host=True``:
-    of the host). Works on tracers: it runs while tracing, before XLA compiles the rollout."""
-    leaves = jax.tree.leaves(plans)
-    n = leaves[0].shape[0]
-    need = (sum(int(np.prod(x.shape)) * np.dtype(x.dtype).itemsize for x in leaves)
-            + n * (nrecord * (4 * nsensordata + 1) + int(extra_per_rollout)))
-    check_fits(need, f"{n:,} rollouts at once ({what}, {need / max(n, 1) / 1024:.1f} KiB "
-                     f"each, before any simulation state)", host=host)
+    ``extra_per_rollout`` bytes each and one simulation state of ``state_bytes`` each (an MJX
+    engine's ``state_bytes``), alone exceed the memory of the first device (``host=True``: of the
+    host). Works on tracers: it runs while tracing, before XLA compiles the rollout."""
+    n = jax.tree.leaves(plans)[0].shape[0]
+    need = tree_bytes(plans) + n * (nrecord * (4 * nsensordata + 1) + int(extra_per_rollout) + int(state_bytes))
+    if what is None:
+        what = ("their plans, recorded sensors and simulation state" if state_bytes
+                else "their plans and recorded sensors")
+    check_fits(need, f"{n:,} rollouts at once ({what}, {need / max(n, 1) / 1024:.1f} KiB each"
+                     f"{'' if state_bytes else ', before any simulation state'})", host=host)
 
 
 # MuJoCo C's mjMAXVAL: C treats a larger |qpos|, |qvel| or |qacc| as diverged and resets that
@@ -178,13 +185,16 @@ class MJXEngine:
             self.mx = mjx.put_model(m)
             self.mx_grasp = mjx.put_model(m_grasp) if self.grasp_records else self.mx
             self.chunk = cpu_chunk(m.nv) if chunk == "auto" else chunk
+        # One world's Data (Warp's with its preallocated contacts and constraint rows): every
+        # rollout carries one through its scan, so a batch needs at least this much each.
+        self.state_bytes = tree_bytes(jax.eval_shape(lambda: self._data(1)))
         self._run = jax.jit(self._batched)
 
     def _batched(self, plans: Plan) -> tuple[jax.Array, jax.Array]:
         n = jax.tree.leaves(plans)[0].shape[0]
         # Shapes are known while tracing (a device's share of a population under shard_map),
         # so a hopeless batch stops here rather than after compiling.
-        check_batch_fits(plans, self.timing.nrecord, self.m.nsensordata)
+        check_batch_fits(plans, self.timing.nrecord, self.m.nsensordata, state_bytes=self.state_bytes)
         if self.chunk is None or n <= self.chunk:
             return jax.vmap(functools.partial(self._one, worlds=n))(plans)
         return jax.lax.map(functools.partial(self._one, worlds=self.chunk), plans, batch_size=self.chunk)

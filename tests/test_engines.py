@@ -247,3 +247,6 @@ def test_mjx_warp_matches_c_and_marks_an_overflowed_world_failed():
     tight.warp_ncon = 1  # read while tracing: one contact a world, fewer than the grasp needs
     ok = np.asarray(tight.rollout(plans).finite)
     assert ok[:, 0].all() and not ok[:, -1].any()
+    # The memory pre-check counts Warp's preallocated buffers: more state a world than JAX's.
+    jax_state = MJXEngine(task.model(0), task.timing, gripper.FINGER_OPEN).state_bytes
+    assert tight.state_bytes > 2 * jax_state

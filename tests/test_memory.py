@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 
 import screwjax.memory as memory
-from screwjax import cem
+from screwjax import cem, engines
 from screwjax.engines import CEngine, MJXEngine
 from screwjax.execute import make_plans
 from tasks import get_task, gripper
@@ -144,15 +144,38 @@ def big_plans():
     return task, big, per + task.timing.nrecord * (4 * m.nsensordata + 1)
 
 
-def test_mjx_refuses_a_batch_while_tracing(one_gib, big_plans):
+@pytest.fixture(scope="module")
+def mjx_engine(big_plans):
+    task = big_plans[0]
+    return MJXEngine(task.model(0), task.timing, gripper.FINGER_OPEN)
+
+
+def test_mjx_refuses_a_batch_while_tracing(one_gib, big_plans, mjx_engine):
     task, big, per = big_plans
-    eng = MJXEngine(task.model(0), task.timing, gripper.FINGER_OPEN)
+    per += mjx_engine.state_bytes
     # eval_shape traces the jitted rollout without compiling it: the check runs at trace time.
     with pytest.raises(memory.TooLargeForDevice) as e:
-        jax.eval_shape(eng._run, big)
+        jax.eval_shape(mjx_engine._run, big)
     msg = str(e.value)
-    assert msg.startswith(f"10,000,000 rollouts at once (their plans and recorded sensors, {per / 1024:.1f} KiB each")
+    assert msg.startswith(f"10,000,000 rollouts at once (their plans, recorded sensors and simulation state, "
+                          f"{per / 1024:.1f} KiB each)")
     assert f"at least {10**7 * per / GiB:,.1f} GiB, more than the device's 1.0 GiB" in msg
+
+
+def test_mjx_counts_one_simulation_state_a_rollout(one_gib, big_plans, mjx_engine):
+    """A batch whose plans and traces fit in 1 GiB but not with one ``mjx.Data`` a rollout
+    beside them is refused: the state is what a rollout's scan carries."""
+    from mujoco import mjx
+    task, _, per = big_plans
+    state = mjx_engine.state_bytes
+    assert state == engines.tree_bytes(mjx.make_data(mjx_engine.mx)) > 4 * task.model(0).nv ** 2
+    n = int(GiB / (per + state / 2))
+    assert n * per < GiB < n * (per + state)
+    plans = jax.tree.map(lambda x: jax.ShapeDtypeStruct((n,) + x.shape[1:], x.dtype), big_plans[1])
+    with pytest.raises(memory.TooLargeForDevice, match=f"{n:,} rollouts at once"):
+        jax.eval_shape(mjx_engine._run, plans)
+    fits = jax.tree.map(lambda x: jax.ShapeDtypeStruct((n // 2,) + x.shape[1:], x.dtype), big_plans[1])
+    engines.check_batch_fits(fits, task.timing.nrecord, task.model(0).nsensordata, state_bytes=state)
 
 
 def test_c_refuses_a_batch_before_its_controls(one_gib, big_plans):
