@@ -774,16 +774,17 @@ case "${1:-cem_bottle}" in
       grep -v "^Module\|^Warp\|^   " $R/agreement_$be.log | tail -n 14; pack; done
     ;;
   s48m)
-    # Session 48 (<= 3 min): what does a Warp batch too big for the card do? finetune.py on the
-    # stir at POP (default 32768) with mjx-warp, XLA given MEMFRAC (default 0.03) of the card: the
-    # memory pre-check counts plans and traces, not Warp's per-world buffers, so the batch passes
-    # it. A clear exit (status 1, "out of memory" advice) or a traceback? Then the JAX
-    # implementation on the same batch for comparison.
-    MEMFRAC=${MEMFRAC:-0.03} warp_phase
-    for b in mjx-warp mjx; do log "oom $b"
+    # Session 48 (<= 5 min): what does a batch too big for the card do? finetune.py on the stir at
+    # POP (default 32768), one epoch, XLA given GiB of the card (XLA_PYTHON_CLIENT_MEM_FRACTION from
+    # the card's size): mjx-warp at 2 GiB (the memory pre-check, which counts one Warp world's
+    # buffers, should refuse it before compiling), mjx-warp at 5 GiB (passes the pre-check: Warp's
+    # run itself is too big?) and the JAX implementation at 2 GiB. A clear exit or a traceback?
+    total=$(nvidia-smi --query-gpu=memory.total --format=csv,noheader,nounits | head -1)
+    for bg in mjx-warp:2 mjx-warp:5 mjx:2; do b=${bg%:*} g=${bg#*:}; log "oom $b $g GiB"
+      MEMFRAC=$(python3 -c "print(round($g * 1024 / $total, 4))") warp_phase
       timeout ${LIM:-150} python3 scripts/finetune.py --task stir --backend $b --population ${POP:-32768} \
-        --epochs 1 --trials 1 --no-plot --out $R/oom_$b > $R/oom_$b.log 2>&1; echo "rc $?" >> $R/oom_$b.log
-      grep -v "^Module\|^Warp" $R/oom_$b.log | tail -n 12; pack; done
+        --epochs 1 --trials 1 --no-plot --out $R/oom_${b}_$g > $R/oom_${b}_$g.log 2>&1; echo "rc $?" >> $R/oom_${b}_$g.log
+      grep -v "^Module\|^Warp\|^   " $R/oom_${b}_$g.log | tail -n 12; pack; done
     ;;
   s32b)
     # Session 32 (<= 9 min): does TF32 change the paper-size M1? Scratch regression nets, seeds
