@@ -105,19 +105,20 @@ def tree_bytes(tree) -> int:
 
 
 def check_batch_fits(plans: Plan, nrecord: int, nsensordata: int, host: bool = False, extra_per_rollout: int = 0,
-                     what: Optional[str] = None, state_bytes: int = 0) -> None:
+                     what: Optional[str] = None, states_bytes: int = 0) -> None:
     """Raise :class:`screwjax.memory.TooLargeForDevice` if a batch's plans ``(B, ...)`` and its
     trace (``(B, nrecord, nsensordata)`` float32 sensors and ``(B, nrecord)`` finite flags), plus
-    ``extra_per_rollout`` bytes each and one simulation state of ``state_bytes`` each (an MJX
-    engine's ``state_bytes``), alone exceed the memory of the first device (``host=True``: of the
-    host). Works on tracers: it runs while tracing, before XLA compiles the rollout."""
+    ``extra_per_rollout`` bytes each and ``states_bytes`` for the simulation states alive at once
+    (:meth:`MJXEngine.states_bytes`), alone exceed the memory of the first device (``host=True``:
+    of the host). Works on tracers: it runs while tracing, before XLA compiles the rollout."""
     n = jax.tree.leaves(plans)[0].shape[0]
-    need = tree_bytes(plans) + n * (nrecord * (4 * nsensordata + 1) + int(extra_per_rollout) + int(state_bytes))
+    need = (tree_bytes(plans) + n * (nrecord * (4 * nsensordata + 1) + int(extra_per_rollout))
+            + int(states_bytes))
     if what is None:
-        what = ("their plans, recorded sensors and simulation state" if state_bytes
+        what = ("their plans, recorded sensors and simulation states" if states_bytes
                 else "their plans and recorded sensors")
     check_fits(need, f"{n:,} rollouts at once ({what}, {need / max(n, 1) / 1024:.1f} KiB each"
-                     f"{'' if state_bytes else ', before any simulation state'})", host=host)
+                     f"{'' if states_bytes else ', before any simulation state'})", host=host)
 
 
 # MuJoCo C's mjMAXVAL: C treats a larger |qpos|, |qvel| or |qacc| as diverged and resets that
@@ -185,16 +186,21 @@ class MJXEngine:
             self.mx = mjx.put_model(m)
             self.mx_grasp = mjx.put_model(m_grasp) if self.grasp_records else self.mx
             self.chunk = cpu_chunk(m.nv) if chunk == "auto" else chunk
-        # One world's Data (Warp's with its preallocated contacts and constraint rows): every
-        # rollout carries one through its scan, so a batch needs at least this much each.
+        # One world's Data (Warp's with its preallocated contacts and constraint rows), which a
+        # rollout carries through its scan.
         self.state_bytes = tree_bytes(jax.eval_shape(lambda: self._data(1)))
         self._run = jax.jit(self._batched)
+
+    def states_bytes(self, n: int) -> int:
+        """Bytes of the simulation states alive at once in a batch of ``n`` rollouts: one
+        :attr:`state_bytes` a rollout of a vmapped chunk (the whole batch when unchunked)."""
+        return self.state_bytes * (n if self.chunk is None else min(n, self.chunk))
 
     def _batched(self, plans: Plan) -> tuple[jax.Array, jax.Array]:
         n = jax.tree.leaves(plans)[0].shape[0]
         # Shapes are known while tracing (a device's share of a population under shard_map),
         # so a hopeless batch stops here rather than after compiling.
-        check_batch_fits(plans, self.timing.nrecord, self.m.nsensordata, state_bytes=self.state_bytes)
+        check_batch_fits(plans, self.timing.nrecord, self.m.nsensordata, states_bytes=self.states_bytes(n))
         if self.chunk is None or n <= self.chunk:
             return jax.vmap(functools.partial(self._one, worlds=n))(plans)
         return jax.lax.map(functools.partial(self._one, worlds=self.chunk), plans, batch_size=self.chunk)

@@ -89,7 +89,7 @@ def check_batch_memory(task: Task, n: int, instance: int = 0, backend: str = "au
     if isinstance(eng, CEngine):
         eng.check_fits(shapes)
     else:
-        check_batch_fits(shapes, task.timing.nrecord, eng.m.nsensordata, state_bytes=eng.state_bytes)
+        check_batch_fits(shapes, task.timing.nrecord, eng.m.nsensordata, states_bytes=eng.states_bytes(n))
 
 
 @functools.lru_cache(maxsize=None)

@@ -147,7 +147,8 @@ def big_plans():
 @pytest.fixture(scope="module")
 def mjx_engine(big_plans):
     task = big_plans[0]
-    return MJXEngine(task.model(0), task.timing, gripper.FINGER_OPEN)
+    # One vmap of the whole batch (no CPU chunks): every rollout's state is alive at once.
+    return MJXEngine(task.model(0), task.timing, gripper.FINGER_OPEN, chunk=None)
 
 
 def test_mjx_refuses_a_batch_while_tracing(one_gib, big_plans, mjx_engine):
@@ -157,7 +158,7 @@ def test_mjx_refuses_a_batch_while_tracing(one_gib, big_plans, mjx_engine):
     with pytest.raises(memory.TooLargeForDevice) as e:
         jax.eval_shape(mjx_engine._run, big)
     msg = str(e.value)
-    assert msg.startswith(f"10,000,000 rollouts at once (their plans, recorded sensors and simulation state, "
+    assert msg.startswith(f"10,000,000 rollouts at once (their plans, recorded sensors and simulation states, "
                           f"{per / 1024:.1f} KiB each)")
     assert f"at least {10**7 * per / GiB:,.1f} GiB, more than the device's 1.0 GiB" in msg
 
@@ -175,7 +176,13 @@ def test_mjx_counts_one_simulation_state_a_rollout(one_gib, big_plans, mjx_engin
     with pytest.raises(memory.TooLargeForDevice, match=f"{n:,} rollouts at once"):
         jax.eval_shape(mjx_engine._run, plans)
     fits = jax.tree.map(lambda x: jax.ShapeDtypeStruct((n // 2,) + x.shape[1:], x.dtype), big_plans[1])
-    engines.check_batch_fits(fits, task.timing.nrecord, task.model(0).nsensordata, state_bytes=state)
+    engines.check_batch_fits(fits, task.timing.nrecord, task.model(0).nsensordata,
+                             states_bytes=mjx_engine.states_bytes(n // 2))
+    # Chunked (a sequential lax.map of vmapped chunks), only a chunk's states are alive at once:
+    # the batch of n fits, since its plans and traces do.
+    chunked = MJXEngine(task.model(0), task.timing, gripper.FINGER_OPEN, chunk=32)
+    assert chunked.states_bytes(n) == 32 * state
+    jax.eval_shape(chunked._run, plans)
 
 
 def test_c_refuses_a_batch_before_its_controls(one_gib, big_plans):
