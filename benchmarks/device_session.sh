@@ -774,8 +774,8 @@ case "${1:-cem_bottle}" in
       grep -v "^Module\|^Warp\|^   " $R/agreement_$be.log | tail -n 14; pack; done
     ;;
   s48m)
-    # Prepared in session 48, not run (<= 5 min): what does a batch too big for the card do? finetune.py on the stir at
-    # POP (default 32768), one epoch, XLA given GiB of the card (XLA_PYTHON_CLIENT_MEM_FRACTION from
+    # Prepared in session 48, not run (<= 5 min): what does a batch too big for the card do?
+    # finetune.py on the stir at POP (default 32768), one epoch, XLA given GiB of the card (XLA_PYTHON_CLIENT_MEM_FRACTION from
     # the card's size): mjx-warp at 2 GiB (the memory pre-check, which counts one Warp world's
     # buffers, should refuse it before compiling), mjx-warp at 5 GiB (passes the pre-check: Warp's
     # run itself is too big?) and the JAX implementation at 2 GiB. A clear exit or a traceback?
