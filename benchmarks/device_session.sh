@@ -756,7 +756,7 @@ case "${1:-cem_bottle}" in
     # the JAX implementation's rows can be measured on the same machine (MJXBS="mjx mjx-warp").
     warp_phase; shift
     for t in "$@"; do for n in ${POPS:-32768}; do for b in ${MJXBS:-mjx-warp}; do log "$t $n $b"
-      f=${b#mjx}; f=${f:+warp}; f=${f:-jax}_${t}_$n
+      f=$([ $b = mjx-warp ] && echo warp || echo jax)_${t}_$n  # session 47's names for Warp's files
       timed ${LIM:-150} --tasks $t --populations $n --c-populations none --epochs ${EPOCHS:-3} --mjx-backend $b \
         --out $R/bench_$f.json > $R/$f.log 2>&1
       grep -h '^{"task"' $R/$f.log | cut -c1-420; grep -h -m3 "rror\|overflow" $R/$f.log; done; done; done

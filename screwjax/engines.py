@@ -196,11 +196,17 @@ class MJXEngine:
         :attr:`state_bytes` a rollout of a vmapped chunk (the whole batch when unchunked)."""
         return self.state_bytes * (n if self.chunk is None else min(n, self.chunk))
 
+    def check_fits(self, plans: Plan) -> None:
+        """:func:`check_batch_fits` in the device's memory: plans ``(B, ...)`` (arrays, tracers or
+        ``jax.ShapeDtypeStruct``), their traces and the simulation states alive at once."""
+        n = jax.tree.leaves(plans)[0].shape[0]
+        check_batch_fits(plans, self.timing.nrecord, self.m.nsensordata, states_bytes=self.states_bytes(n))
+
     def _batched(self, plans: Plan) -> tuple[jax.Array, jax.Array]:
         n = jax.tree.leaves(plans)[0].shape[0]
         # Shapes are known while tracing (a device's share of a population under shard_map),
         # so a hopeless batch stops here rather than after compiling.
-        check_batch_fits(plans, self.timing.nrecord, self.m.nsensordata, states_bytes=self.states_bytes(n))
+        self.check_fits(plans)
         if self.chunk is None or n <= self.chunk:
             return jax.vmap(functools.partial(self._one, worlds=n))(plans)
         return jax.lax.map(functools.partial(self._one, worlds=self.chunk), plans, batch_size=self.chunk)

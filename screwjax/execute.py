@@ -14,7 +14,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-from screwjax.engines import CEngine, Trace, check_batch_fits, make_engine, resolve_backend
+from screwjax.engines import Trace, make_engine, resolve_backend
 from screwjax.episode import FAILURES, Plan, make_plan
 from screwjax.reward import Signals, episode_signals
 from screwjax.screw import ScrewAction, kind_code, validate_axis
@@ -85,11 +85,7 @@ def check_batch_memory(task: Task, n: int, instance: int = 0, backend: str = "au
     # Shapes only: tracing the one plan compiles nothing.
     one = jax.eval_shape(lambda: make_plans(task, action, [pose], instance))
     shapes = jax.tree.map(lambda x: jax.ShapeDtypeStruct((int(n),) + x.shape[1:], x.dtype), one)
-    eng = _task_engine(task, instance, backend)
-    if isinstance(eng, CEngine):
-        eng.check_fits(shapes)
-    else:
-        check_batch_fits(shapes, task.timing.nrecord, eng.m.nsensordata, states_bytes=eng.states_bytes(n))
+    _task_engine(task, instance, backend).check_fits(shapes)
 
 
 @functools.lru_cache(maxsize=None)
