@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
 # The GPU benchmarks, as run through the device tool (see ../shared/docs/DEVICE.md).
 # Usage on the device machine, from the repository root, with .whl carried:
-#   bash benchmarks/device_session.sh PHASE      (PHASE: cem_bottle | tasks | final | sweep | s3a | s3b | s3c | s3d | s4a | s5 | s6b | s6c | s7 | s7m | s7n | s7b | s9a | s9b | s9c | s9d | s10 | s12a | s12n | s12b | s14 | s16 | s17 | s18 | s18r | s19 | s20 | s21 | s21s | s21t | s21b | s23 | s23t | s24m | s32a | s32b | s36a | s36b | s36c | s37a | s37b | s37c | s37d | s38a | s38b | s38c | s39a | s43a | s44a | s46a | s46b | s47w | s47g | s48m)
+#   bash benchmarks/device_session.sh PHASE      (PHASE: cem_bottle | tasks | final | sweep | s3a | s3b | s3c | s3d | s4a | s5 | s6b | s6c | s7 | s7m | s7n | s7b | s9a | s9b | s9c | s9d | s10 | s12a | s12n | s12b | s14 | s16 | s17 | s18 | s18r | s19 | s20 | s21 | s21s | s21t | s21b | s23 | s23t | s24m | s32a | s32b | s36a | s36b | s36c | s37a | s37b | s37c | s37d | s38a | s38b | s38c | s39a | s43a | s44a | s46a | s46b | s47w | s47g | s48m | s49r)
 # Results go to $OUT (or runs/device when OUT is unset). Each step has its own time limit
 # so that a slow compile costs one step, not the whole call; bench_cem writes its JSON after
 # every row.
@@ -54,6 +54,14 @@ pretrain() { echo "== $(date +%T) pretrain" > $R/pre.log
 phase_dirs() { R=runs/dev; mkdir -p $R; export SCREWJAX_CACHE=$PWD/runs/jaxcache; }
 # the same for a phase whose jobs share the card (XLA allocates as it goes, not 75 % up front)
 gpu_phase() { phase_dirs; export XLA_PYTHON_CLIENT_PREALLOCATE=false; }
+# s47w's MJX rows (no C): each task named at POPS (default 32768) candidates under each MJX backend
+# of BACKENDS in turn, EPOCHS (default 3) timed after its compile, LIM seconds a row: BACKENDS TASK...
+mjx_rows() { local bs=$1 t n b f; shift
+  for t in "$@"; do for n in ${POPS:-32768}; do for b in $bs; do log "$t $n $b"
+    f=$([ $b = mjx-warp ] && echo warp || echo jax)_${t}_$n  # session 47's names for Warp's files
+    timed ${LIM:-150} --tasks $t --populations $n --c-populations none --epochs ${EPOCHS:-3} --mjx-backend $b \
+      --out $R/bench_$f.json > $R/$f.log 2>&1
+    grep -h '^{"task"' $R/$f.log | cut -c1-420; grep -h -m3 "rror\|overflow" $R/$f.log; done; done; done; }
 # the same for a phase with MuJoCo Warp from $WARP_SITE (benchmarks/warp_pieces.sh); XLA takes
 # MEMFRAC (default half) of the card and leaves the rest to Warp's own allocations
 warp_phase() { phase_dirs; export PYTHONPATH=${WARP_SITE:?}:$PYTHONPATH XLA_PYTHON_CLIENT_MEM_FRACTION=${MEMFRAC:-0.5}; }
@@ -754,12 +762,18 @@ case "${1:-cem_bottle}" in
     # (Session 47 ran it with bench_cem's --mjx-impl warp, since renamed; its JSON rows say mjx_impl.)
     # Session 48: MJXBS (default mjx-warp) lists the MJX backends, each row timed in turn, so that
     # the JAX implementation's rows can be measured on the same machine (MJXBS="mjx mjx-warp").
+    warp_phase; shift; mjx_rows "${MJXBS:-mjx-warp}" "$@"
+    ;;
+  s49r)
+    # Session 49 (<= 10 min): the rates of MJX's two implementations and of C on one machine, for
+    # the tasks named after the phase: s47w's rows for both (MJXBS default "mjx mjx-warp"), then C
+    # alone (bench_cem --skip-mjx) on CEM's candidates at CPOP (default 4096, as s47w's C rows), the
+    # median of three batches on all cores, a tarball after each row.
     warp_phase; shift
-    for t in "$@"; do for n in ${POPS:-32768}; do for b in ${MJXBS:-mjx-warp}; do log "$t $n $b"
-      f=$([ $b = mjx-warp ] && echo warp || echo jax)_${t}_$n  # session 47's names for Warp's files
-      timed ${LIM:-150} --tasks $t --populations $n --c-populations none --epochs ${EPOCHS:-3} --mjx-backend $b \
-        --out $R/bench_$f.json > $R/$f.log 2>&1
-      grep -h '^{"task"' $R/$f.log | cut -c1-420; grep -h -m3 "rror\|overflow" $R/$f.log; done; done; done
+    for t in "$@"; do mjx_rows "${MJXBS:-mjx mjx-warp}" $t; log "$t C ${CPOP:-4096} x 3"
+      timed ${CLIM:-120} --tasks $t --populations ${CPOP:-4096} --skip-mjx --c-repeats 3 \
+        --out $R/bench_c_$t.json > $R/c_$t.log 2>&1
+      grep -h '"c_rollouts_per_s"' $R/bench_c_$t.json | tr -s ' '; done
     ;;
   s47g)
     # Prepared in session 47 (<= 10 min): is MuJoCo Warp's physics on the GPU C's?
