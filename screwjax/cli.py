@@ -562,6 +562,28 @@ def note_backend(name: str, flag: str = "--backend") -> str:
     return _backend_in_use[0]
 
 
+def devices_mesh(parser, backend: str, devices: Optional[int], main_proc: bool = True):
+    """The mesh that shards each population over ``--devices`` devices, for a script's resolved
+    ``backend`` (:func:`note_backend`): a ``jax.sharding.Mesh`` under ``mjx`` (``devices`` None: all
+    local devices, :func:`screwjax.shard.make_mesh`); None, unsharded, under the others. There
+    ``--devices`` above 1 is refused under ``mjx-warp`` (it runs on one device) and noted, then
+    ignored, under ``c`` (its threads are CPU cores). Exits naming ``--devices`` for a count the
+    machine does not have."""
+    if backend == "mjx":
+        from screwjax import shard
+        try:
+            return shard.make_mesh(devices)
+        except ValueError as e:
+            parser.error(f"--devices: {e}")
+    if devices not in (None, 1):
+        if backend == "mjx-warp":
+            parser.error(f"--devices {devices}: sharding needs --backend mjx; mjx-warp runs on one device")
+        if main_proc:
+            print(f"note: --devices {devices} ignored: the MuJoCo C engine runs on CPU threads "
+                  f"(use --backend mjx to shard over devices)", flush=True)
+    return None
+
+
 def exits_on_out_of_memory(hint: str, host_hint: Optional[str] = None) -> Callable[[Callable], Callable]:
     """Decorator for a script's ``main``: XLA's ``RESOURCE_EXHAUSTED`` (a population, batch or
     camera too large for the device), NumPy's ``MemoryError`` on the host and

@@ -22,8 +22,8 @@ import sys
 import time
 
 from screwjax.cli import (SEED_RANGE, add_backend_arg, add_budget_args, add_cem_search_args, add_tta_arg,
-                          budget_args, device_info, exits_on_out_of_memory, note_backend, path_arg, require,
-                          require_cem_config, require_gl, require_writable, start_distributed, task_names,
+                          budget_args, device_info, devices_mesh, exits_on_out_of_memory, note_backend, path_arg,
+                          require, require_cem_config, require_gl, require_writable, start_distributed, task_names,
                           write_json)
 
 
@@ -168,22 +168,13 @@ def main(argv=None):
     from tasks import get_task
 
     main_proc = shard.is_main_process()
-    mesh = None
     backend = note_backend(a.backend)
-    if backend == "mjx":
-        try:
-            mesh = shard.make_mesh(a.devices)
-        except ValueError as e:
-            parser.error(f"--devices: {e}")
+    mesh = devices_mesh(parser, backend, a.devices, main_proc)
+    if mesh is not None:
         lay = shard.describe(mesh, a.population)
         if main_proc and lay["devices"] > 1:
             print(f"population {a.population} sharded over {lay['devices']} devices "
                   f"({lay['processes']} process(es)), padded to {lay['padded_population']}", flush=True)
-    elif backend == "mjx-warp" and a.devices not in (None, 1):
-        parser.error(f"--devices {a.devices}: sharding needs --backend mjx; mjx-warp runs on one device")
-    elif a.devices not in (None, 1):
-        print(f"note: --devices {a.devices} ignored: the MuJoCo C engine runs on CPU threads "
-              f"(use --backend mjx to shard over devices)", flush=True)
 
     cfg = cem_config(a)
     tasks = []

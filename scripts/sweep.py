@@ -44,9 +44,10 @@ import traceback
 from types import SimpleNamespace
 from typing import Any, Optional
 
-from screwjax.cli import (SEED_MAX, add_backend_arg, add_cem_search_args, device_info, exits_on_out_of_memory,
-                          note_backend, number_list, read_json_object, require, require_cem_config,
-                          require_elites, require_writable, start_distributed, task_names, write_json)
+from screwjax.cli import (SEED_MAX, add_backend_arg, add_cem_search_args, device_info, devices_mesh,
+                          exits_on_out_of_memory, note_backend, number_list, read_json_object, require,
+                          require_cem_config, require_elites, require_writable, start_distributed, task_names,
+                          write_json)
 
 _HERE = pathlib.Path(__file__).resolve().parent
 SUMMARY_FIELDS = ("task", "noise_level", "population", "trials", "successes", "success_rate",
@@ -307,17 +308,7 @@ def main(argv: Optional[list[str]] = None) -> Optional[dict]:
             parser.error(f"--instance: {e}")
     main_proc = shard.is_main_process()
     backend = note_backend(a.backend)
-    mesh = None
-    if backend == "mjx":
-        try:
-            mesh = shard.make_mesh(a.devices)
-        except ValueError as e:
-            parser.error(f"--devices: {e}")
-    elif backend == "mjx-warp" and a.devices not in (None, 1):
-        parser.error(f"--devices {a.devices}: sharding needs --backend mjx; mjx-warp runs on one device")
-    elif a.devices not in (None, 1) and main_proc:
-        print(f"note: --devices {a.devices} ignored: the MuJoCo C engine runs on CPU threads "
-              f"(use --backend mjx to shard over devices)", flush=True)
+    mesh = devices_mesh(parser, backend, a.devices, main_proc)
 
     grid = [(t, L, s, P) for t in a.tasks for L in a.noise_levels for P in a.populations for s in a.seeds]
     cell_dir = a.out / "cells"

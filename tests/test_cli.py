@@ -10,7 +10,7 @@ import pathlib
 import pytest
 
 from scripts_util import load_script, refused
-from screwjax.cli import number_list, require, require_writable, task_names
+from screwjax.cli import devices_mesh, number_list, require, require_writable, task_names
 
 
 def _parser():
@@ -37,6 +37,23 @@ def test_require_refuses(argv, msg, capsys):
         require(p, a, steps=">= 1", lr="> 0", noise_deg=">= 0", devices=">= 1")
     assert e.value.code == 2
     assert msg in capsys.readouterr().err
+
+
+def test_devices_mesh_shards_under_mjx_only(capsys):
+    """``--devices`` (finetune.py and sweep.py): a mesh under MJX's JAX implementation, refused
+    above 1 under mjx-warp and beyond the machine's devices, noted and ignored under MuJoCo C."""
+    import jax
+    p = _parser()
+    mesh = devices_mesh(p, "mjx", 1)
+    assert mesh is not None and mesh.devices.size == 1
+    for backend, devices, msg in (("mjx-warp", 2, "--devices 2: sharding needs --backend mjx"),
+                                  ("mjx", jax.device_count() + 1, "--devices: ")):
+        assert msg in refused(lambda argv: devices_mesh(p, backend, devices), [], capsys)
+    assert devices_mesh(p, "mjx-warp", 1) is None and devices_mesh(p, "c", None) is None
+    assert capsys.readouterr().out == ""
+    assert devices_mesh(p, "c", 4) is None
+    assert "--devices 4 ignored: the MuJoCo C engine runs on CPU threads" in capsys.readouterr().out
+    assert devices_mesh(p, "c", 4, main_proc=False) is None and capsys.readouterr().out == ""
 
 
 def test_require_range(capsys):
