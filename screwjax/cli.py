@@ -499,9 +499,10 @@ def fail(parser, msg: str) -> NoReturn:
 
 def out_of_memory_message(err: BaseException, hint: str, host_hint: Optional[str] = None,
                          backend: Optional[str] = None) -> str:
-    """The message for XLA's ``RESOURCE_EXHAUSTED`` error ``err``, or for
-    :class:`screwjax.memory.TooLargeForDevice` (found before compiling): which device ran out, how
-    large the allocation that failed was (GiB, where XLA says) or what the batch needs, and
+    """The message for XLA's ``RESOURCE_EXHAUSTED`` error ``err``, Warp's allocator failing
+    (``WARP_ALLOCATION_FAILED``), or :class:`screwjax.memory.TooLargeForDevice` (found before
+    compiling): which device ran out, how large the allocation that failed was (GiB or MiB, where
+    the error says) or what the batch needs, and
     ``hint`` (the script's flags that set the sizes), or ``host_hint`` where given and ``backend``
     (the engine the script resolved, see :func:`note_backend`) is ``"c"``: advice to shard over
     GPUs or to switch to ``--backend c`` does not apply there; on a GPU after XLA's error also the other usual cause, a second JAX
@@ -514,12 +515,24 @@ def out_of_memory_message(err: BaseException, hint: str, host_hint: Optional[str
     if isinstance(err, MemoryError):  # NumPy's, on the host, whichever engine runs
         return f"out of memory on the host: {err}; {host_hint or hint}"
     m = re.search(r"allocat\w* (\d+) bytes", str(err))
-    size = f"one allocation of {int(m.group(1)) / 2**30:,.1f} GiB failed; " if m else ""
-    msg = f"out of memory on the {device_name()}: {size}{advice}"
+    n = int(m.group(1)) if m else 0
+    size = f"{n / 2**30:,.1f} GiB" if n >= 2**30 else f"{n / 2**20:,.1f} MiB"
+    if WARP_ALLOCATION_FAILED.search(str(err)):
+        return (f"out of memory on the {device_name()}: MuJoCo Warp could not allocate {size}; {advice}; "
+                f"Warp allocates beside XLA, which takes 75% of a GPU at its first use: "
+                f"XLA_PYTHON_CLIENT_MEM_FRACTION=0.5 leaves Warp half")
+    msg = f"out of memory on the {device_name()}: {'one allocation of ' + size + ' failed; ' if m else ''}{advice}"
     if jax.default_backend() == "gpu":
         msg += ("; if another JAX process shares this GPU, each preallocates 75% of its memory: "
                 "set XLA_PYTHON_CLIENT_PREALLOCATE=false in both")
     return msg
+
+
+# The error of Warp's own allocator (warp-lang 1.18.0, warp/_src/context.py), for the memory MuJoCo
+# Warp takes outside XLA's buffers. Inside MJX-Warp's kernels (XLA FFI calls) it reaches the script
+# as XLA's "UNKNOWN: FFI callback error: RuntimeError: Failed to allocate N bytes on device 'cuda:0'",
+# not as RESOURCE_EXHAUSTED.
+WARP_ALLOCATION_FAILED = re.compile(r"Failed to allocate \d+ bytes on device '")
 
 
 # ``--backend``'s choices: screwjax.engines.BACKENDS, spelled out here because importing the
@@ -586,7 +599,8 @@ def devices_mesh(parser, backend: str, devices: Optional[int], main_proc: bool =
 
 def exits_on_out_of_memory(hint: str, host_hint: Optional[str] = None) -> Callable[[Callable], Callable]:
     """Decorator for a script's ``main``: XLA's ``RESOURCE_EXHAUSTED`` (a population, batch or
-    camera too large for the device), NumPy's ``MemoryError`` on the host and
+    camera too large for the device), Warp's allocator failing (``WARP_ALLOCATION_FAILED``, under
+    ``--backend mjx-warp``), NumPy's ``MemoryError`` on the host and
     :class:`screwjax.memory.TooLargeForDevice` become
     ``SystemExit`` with :func:`out_of_memory_message` (exit status 1, no traceback from inside
     JAX). ``hint`` names the flags to lower, e.g. ``"lower --population"``; ``host_hint``, for
@@ -607,7 +621,8 @@ def exits_on_out_of_memory(hint: str, host_hint: Optional[str] = None) -> Callab
                 too_large = mem is not None and isinstance(e, mem.TooLargeForDevice)
                 xla_oom = (jax is not None and isinstance(e, jax.errors.JaxRuntimeError)
                            and "RESOURCE_EXHAUSTED" in str(e))
-                if not (too_large or xla_oom or isinstance(e, MemoryError)):
+                warp_oom = isinstance(e, RuntimeError) and WARP_ALLOCATION_FAILED.search(str(e))
+                if not (too_large or xla_oom or warp_oom or isinstance(e, MemoryError)):
                     raise
                 raise SystemExit(out_of_memory_message(e, hint, host_hint, _backend_in_use[0])) from None
             finally:

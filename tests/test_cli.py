@@ -338,6 +338,27 @@ def test_numpy_out_of_memory_exits_with_the_host_hint():
     assert e.value.code.endswith("; lower --batch")
 
 
+@pytest.mark.parametrize("wrapped", [True, False], ids=["in-mjx-warp-kernel", "in-warp"])
+def test_warp_allocation_failure_exits_with_its_size_and_the_memory_split(wrapped):
+    """Warp's own allocator failing (its message, warp-lang 1.18.0), as XLA passes it on from an
+    FFI call (error code UNKNOWN, not RESOURCE_EXHAUSTED) or raised directly."""
+    import jax
+    from screwjax.cli import exits_on_out_of_memory
+    text = "Failed to allocate 3221225472 bytes on device 'cuda:0'"
+
+    def warp_out_of_memory():
+        if wrapped:
+            raise jax.errors.JaxRuntimeError(f"UNKNOWN: FFI callback error: RuntimeError: {text}")
+        raise RuntimeError(text)
+
+    with pytest.raises(SystemExit) as e:
+        exits_on_out_of_memory("lower --population")(warp_out_of_memory)()
+    msg = e.value.code
+    assert msg.startswith("out of memory on the ")
+    assert "MuJoCo Warp could not allocate 3.0 GiB; lower --population; " in msg
+    assert "XLA_PYTHON_CLIENT_MEM_FRACTION" in msg
+
+
 def test_other_errors_pass_through_the_out_of_memory_guard():
     import jax
     from screwjax.cli import exits_on_out_of_memory
@@ -347,6 +368,12 @@ def test_other_errors_pass_through_the_out_of_memory_guard():
 
     with pytest.raises(jax.errors.JaxRuntimeError, match="INTERNAL"):
         exits_on_out_of_memory("x")(internal)()
+
+    def other_runtime_error():
+        raise RuntimeError("Failed to launch kernel on device 'cuda:0'")
+
+    with pytest.raises(RuntimeError, match="launch"):
+        exits_on_out_of_memory("x")(other_runtime_error)()
     assert exits_on_out_of_memory("x")(lambda v: v + 1)(1) == 2
 
 
