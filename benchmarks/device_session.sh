@@ -765,7 +765,7 @@ case "${1:-cem_bottle}" in
     warp_phase; shift; mjx_rows "${MJXBS:-mjx-warp}" "$@"
     ;;
   s49r)
-    # Session 49 (<= 10 min): the rates of MJX's two implementations and of C on one machine, for
+    # Prepared in session 49, not run (<= 10 min): the rates of MJX's two implementations and of C on one machine, for
     # the tasks named after the phase: s47w's rows for both (MJXBS default "mjx mjx-warp"), then C
     # alone (bench_cem --skip-mjx) on CEM's candidates at CPOP (default 4096, as s47w's C rows), the
     # median of three batches on all cores, a tarball after each row.
@@ -788,15 +788,17 @@ case "${1:-cem_bottle}" in
       grep -v "^Module\|^Warp\|^   " $R/agreement_$be.log | tail -n 14; pack; done
     ;;
   s48m)
-    # Prepared in session 48, not run (<= 5 min): what does a batch too big for the card do?
+    # Prepared in session 48 (<= 10 min): what does a batch too big for the card do?
     # finetune.py on the stir at POP (default 32768), one epoch, XLA given GiB of the card (XLA_PYTHON_CLIENT_MEM_FRACTION from
-    # the card's size): mjx-warp at 2 GiB (the memory pre-check, which counts one Warp world's
-    # buffers, should refuse it before compiling), mjx-warp at 5 GiB (passes the pre-check: Warp's
-    # run itself is too big?) and the JAX implementation at 2 GiB. A clear exit or a traceback?
+    # the card's size), for each BACKEND:GIB of RUNS: mjx-warp at 2 GiB (the memory pre-check, which
+    # counts one Warp world's buffers, 3.8 GiB, should refuse it before compiling), mjx-warp at 4 and
+    # 5 GiB (past the pre-check: does Warp's run fit?) and the JAX implementation at 2 GiB. A clear
+    # exit or a traceback? Session 49 ran it (one H200; mjx:2 and mjx-warp:4 in a second call,
+    # mjx:2 at LIM 200): docs/benchmarks.md, "Session 49".
     total=$(nvidia-smi --query-gpu=memory.total --format=csv,noheader,nounits | head -1)
-    for bg in mjx-warp:2 mjx-warp:5 mjx:2; do b=${bg%:*} g=${bg#*:}; log "oom $b $g GiB"
+    for bg in ${RUNS:-mjx-warp:2 mjx-warp:4 mjx-warp:5 mjx:2}; do b=${bg%:*} g=${bg#*:}; log "oom $b $g GiB"
       MEMFRAC=$(python3 -c "print(round($g * 1024 / $total, 4))") warp_phase
-      timeout ${LIM:-150} python3 scripts/finetune.py --task stir --backend $b --population ${POP:-32768} \
+      timeout ${LIM:-200} python3 scripts/finetune.py --task stir --backend $b --population ${POP:-32768} \
         --epochs 1 --trials 1 --no-plot --out $R/oom_${b}_$g > $R/oom_${b}_$g.log 2>&1; echo "rc $?" >> $R/oom_${b}_$g.log
       grep -v "^Module\|^Warp\|^   " $R/oom_${b}_$g.log | tail -n 12; pack; done
     ;;

@@ -514,14 +514,20 @@ def out_of_memory_message(err: BaseException, hint: str, host_hint: Optional[str
         return f"out of memory on the {err.where}: {err}; {advice}"
     if isinstance(err, MemoryError):  # NumPy's, on the host, whichever engine runs
         return f"out of memory on the host: {err}; {host_hint or hint}"
-    m = re.search(r"allocat\w* (\d+) bytes", str(err))
-    n = int(m.group(1)) if m else 0
+    text = str(err)
+    # "allocate 123 bytes" (XLA's CPU client, Warp) or "... request for 2.00GiB (2147483648B)"
+    # (XLA's GPU allocator)
+    m = re.search(r"allocat\w* (\d+) bytes|\((\d+)B\)", text)
+    n = int(m.group(1) or m.group(2)) if m else 0
     size = f"{n / 2**30:,.1f} GiB" if n >= 2**30 else f"{n / 2**20:,.1f} MiB"
-    if WARP_ALLOCATION_FAILED.search(str(err)):
+    if WARP_ALLOCATION_FAILED.search(text):
         return (f"out of memory on the {device_name()}: MuJoCo Warp could not allocate {size}; {advice}; "
                 f"Warp allocates beside XLA, which takes 75% of a GPU at its first use: "
                 f"XLA_PYTHON_CLIENT_MEM_FRACTION=0.5 leaves Warp half")
-    msg = f"out of memory on the {device_name()}: {'one allocation of ' + size + ' failed; ' if m else ''}{advice}"
+    # Where the size is not found, XLA's own first line, so that nothing it said is lost.
+    first = text.strip().splitlines()[0][:300] if text.strip() else ""
+    what = f"one allocation of {size} failed; " if m else f"{first}; " if first else ""
+    msg = f"out of memory on the {device_name()}: {what}{advice}"
     if jax.default_backend() == "gpu":
         msg += ("; if another JAX process shares this GPU, each preallocates 75% of its memory: "
                 "set XLA_PYTHON_CLIENT_PREALLOCATE=false in both")

@@ -338,6 +338,27 @@ def test_numpy_out_of_memory_exits_with_the_host_hint():
     assert e.value.code.endswith("; lower --batch")
 
 
+@pytest.mark.parametrize("xla, said", [
+    ("RESOURCE_EXHAUSTED: Failed to allocate request for 256.00MiB (268435456B) on device ordinal 0",
+     "one allocation of 256.0 MiB failed; "),
+    ("RESOURCE_EXHAUSTED: Out of memory while trying to allocate 4294967296 bytes.\nBufferAssignment ...",
+     "one allocation of 4.0 GiB failed; "),
+    ("RESOURCE_EXHAUSTED: some other wording\nmore lines", "RESOURCE_EXHAUSTED: some other wording; "),
+])
+def test_out_of_memory_message_reads_xla_gpu_sizes_or_quotes_xla(xla, said):
+    """XLA's GPU allocator gives its size as ``(NB)``; a wording with no size is quoted (its first
+    line), not dropped (on an H200, session 49, a Warp batch's XLA error gave no size)."""
+    import jax
+    from screwjax.cli import exits_on_out_of_memory
+
+    def out_of_memory():
+        raise jax.errors.JaxRuntimeError(xla)
+
+    with pytest.raises(SystemExit) as e:
+        exits_on_out_of_memory("lower --population")(out_of_memory)()
+    assert f": {said}lower --population" in e.value.code
+
+
 @pytest.mark.parametrize("wrapped", [True, False], ids=["in-mjx-warp-kernel", "in-warp"])
 def test_warp_allocation_failure_exits_with_its_size_and_the_memory_split(wrapped):
     """Warp's own allocator failing (its message, warp-lang 1.18.0), as XLA passes it on from an
