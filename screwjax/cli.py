@@ -515,19 +515,21 @@ def out_of_memory_message(err: BaseException, hint: str, host_hint: Optional[str
     if isinstance(err, MemoryError):  # NumPy's, on the host, whichever engine runs
         return f"out of memory on the host: {err}; {host_hint or hint}"
     text = str(err)
+    where = f"out of memory on the {device_name()}"
     # "allocate 123 bytes" (XLA's CPU client, Warp) or "... request for 2.00GiB (2147483648B)"
-    # (XLA's GPU allocator)
+    # (XLA's GPU allocator); Warp's message always has its size.
     m = re.search(r"allocat\w* (\d+) bytes|\((\d+)B\)", text)
     n = int(m.group(1) or m.group(2)) if m else 0
     size = f"{n / 2**30:,.1f} GiB" if n >= 2**30 else f"{n / 2**20:,.1f} MiB"
     if WARP_ALLOCATION_FAILED.search(text):
-        return (f"out of memory on the {device_name()}: MuJoCo Warp could not allocate {size}; {advice}; "
-                f"Warp allocates beside XLA, which takes 75% of a GPU at its first use: "
-                f"XLA_PYTHON_CLIENT_MEM_FRACTION=0.5 leaves Warp half")
-    # Where the size is not found, XLA's own first line, so that nothing it said is lost.
-    first = text.strip().splitlines()[0][:300] if text.strip() else ""
-    what = f"one allocation of {size} failed; " if m else f"{first}; " if first else ""
-    msg = f"out of memory on the {device_name()}: {what}{advice}"
+        return (f"{where}: MuJoCo Warp could not allocate {size}; {advice}; Warp allocates beside XLA, "
+                f"which takes 75% of a GPU at its first use: XLA_PYTHON_CLIENT_MEM_FRACTION=0.5 leaves Warp half")
+    if m:
+        what = f"one allocation of {size} failed; "
+    else:  # XLA's own first line, so that nothing it said is lost
+        lines = text.strip().splitlines()
+        what = f"{lines[0][:300]}; " if lines else ""
+    msg = f"{where}: {what}{advice}"
     if jax.default_backend() == "gpu":
         msg += ("; if another JAX process shares this GPU, each preallocates 75% of its memory: "
                 "set XLA_PYTHON_CLIENT_PREALLOCATE=false in both")
