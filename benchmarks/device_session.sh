@@ -765,7 +765,8 @@ case "${1:-cem_bottle}" in
     warp_phase; shift; mjx_rows "${MJXBS:-mjx-warp}" "$@"
     ;;
   s49r)
-    # Prepared in session 49, not run (<= 10 min): the rates of MJX's two implementations and of C on one machine, for
+    # Prepared in session 49, run in session 50 (benchmarks/results/h200_2026-12-24/s50/; <= 10 min a
+    # call for two tasks): the rates of MJX's two implementations and of C on one machine, for
     # the tasks named after the phase: s47w's rows for both (MJXBS default "mjx mjx-warp"), then C
     # alone (bench_cem --skip-mjx) on CEM's candidates at CPOP (default 4096, as s47w's C rows), the
     # median of three batches on all cores, a tarball after each row.
