@@ -175,15 +175,14 @@ def test_mjx_counts_one_simulation_state_a_rollout(one_gib, big_plans, mjx_engin
     plans = jax.tree.map(lambda x: jax.ShapeDtypeStruct((n,) + x.shape[1:], x.dtype), big_plans[1])
     with pytest.raises(memory.TooLargeForDevice, match=f"{n:,} rollouts at once"):
         jax.eval_shape(mjx_engine._run, plans)
-    nsens = task.model(0).nsensordata
     fits = jax.tree.map(lambda x: jax.ShapeDtypeStruct((n // 2,) + x.shape[1:], x.dtype), big_plans[1])
-    engines.check_batch_fits(fits, task.timing.nrecord, nsens, states_bytes=mjx_engine.states_bytes(n // 2))
+    mjx_engine.check_fits(fits)
     # Chunked (a sequential lax.map of vmapped chunks), only a chunk's states are alive at once:
     # the batch of n fits, since its plans and traces do. (Checked directly: tracing the chunked
     # episode to its end would cost about a minute here.)
     chunked = MJXEngine(task.model(0), task.timing, gripper.FINGER_OPEN, chunk=32)
     assert chunked.states_bytes(n) == 32 * state and chunked.states_bytes(8) == 8 * state
-    engines.check_batch_fits(plans, task.timing.nrecord, nsens, states_bytes=chunked.states_bytes(n))
+    chunked.check_fits(plans)
 
 
 def test_c_refuses_a_batch_before_its_controls(one_gib, big_plans):
