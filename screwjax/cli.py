@@ -499,8 +499,9 @@ def fail(parser, msg: str) -> NoReturn:
 
 def out_of_memory_message(err: BaseException, hint: str, host_hint: Optional[str] = None,
                          backend: Optional[str] = None) -> str:
-    """The message for XLA's ``RESOURCE_EXHAUSTED`` error ``err``, Warp's allocator failing
-    (``WARP_ALLOCATION_FAILED``), or :class:`screwjax.memory.TooLargeForDevice` (found before
+    """The message for XLA's ``RESOURCE_EXHAUSTED`` error ``err``, MuJoCo Warp running out of memory
+    beside XLA (``WARP_OUT_OF_MEMORY``) or failing to start on the GPU (``WARP_CANNOT_START``), or
+    :class:`screwjax.memory.TooLargeForDevice` (found before
     compiling): which device ran out, how large the allocation that failed was (GiB or MiB, where
     the error says) or what the batch needs, and
     ``hint`` (the script's flags that set the sizes), or ``host_hint`` where given and ``backend``
@@ -521,9 +522,18 @@ def out_of_memory_message(err: BaseException, hint: str, host_hint: Optional[str
     m = re.search(r"allocat\w* (\d+) bytes|\((\d+)B\)", text)
     n = int(m.group(1) or m.group(2)) if m else 0
     size = f"{n / 2**30:,.1f} GiB" if n >= 2**30 else f"{n / 2**20:,.1f} MiB"
-    if WARP_ALLOCATION_FAILED.search(text):
-        return (f"{where}: MuJoCo Warp could not allocate {size}; {advice}; Warp allocates beside XLA, "
-                f"which takes 75% of a GPU at its first use: XLA_PYTHON_CLIENT_MEM_FRACTION=0.5 leaves Warp half")
+    warp_said = WARP_OUT_OF_MEMORY.search(text) or WARP_CANNOT_START.search(text)
+    if warp_said:
+        if warp_said.re is WARP_CANNOT_START:
+            # Warp's exception gives no reason; CUDA's is the "Warp CUDA error" line Warp printed
+            # before it (out of memory, on an H100 whose XLA had 78.85 of its 79.65 GiB, session 51).
+            what = (f"MuJoCo Warp could not start on the {device_name()} (Warp: \"{warp_said.group(0)}\"; the \"Warp CUDA error\" "
+                    f"line printed above gives CUDA's reason: \"out of memory\" there means XLA's share leaves Warp too little)")
+        elif m:
+            what = f"{where}: MuJoCo Warp could not allocate {size}"
+        else:
+            what = f"{where}: MuJoCo Warp ran out of memory ({warp_said.group(0)})"
+        return f"{what}; {advice}; {warp_memory_split()}"
     if m:
         what = f"one allocation of {size} failed; "
     else:  # XLA's own first line, so that nothing it said is lost
@@ -536,11 +546,25 @@ def out_of_memory_message(err: BaseException, hint: str, host_hint: Optional[str
     return msg
 
 
-# The error of Warp's own allocator (warp-lang 1.18.0, warp/_src/context.py), for the memory MuJoCo
-# Warp takes outside XLA's buffers. Inside MJX-Warp's kernels (XLA FFI calls) it reaches the script
-# as XLA's "UNKNOWN: FFI callback error: RuntimeError: Failed to allocate N bytes on device 'cuda:0'",
-# not as RESOURCE_EXHAUSTED.
-WARP_ALLOCATION_FAILED = re.compile(r"Failed to allocate \d+ bytes on device '")
+# MuJoCo Warp's errors (warp-lang 1.18.0, warp/_src/context.py) for the memory it takes outside
+# XLA's buffers: its allocator's, and any CUDA call's error 2 (cudaErrorMemoryAllocation), e.g. a
+# CUDA graph's ("Graph creation error: Warp CUDA error 2: out of memory (in function
+# wp_cuda_graph_create_exec, ...)", seen on an H100 in session 51). Inside MJX-Warp's kernels (XLA
+# FFI calls) they reach the script as XLA's "UNKNOWN: FFI callback error: RuntimeError: ...", not as
+# RESOURCE_EXHAUSTED.
+WARP_OUT_OF_MEMORY = re.compile(r"Failed to allocate \d+ bytes on device '[^']*'|Warp CUDA error 2: out of memory")
+# Warp failing to set up its CUDA context, streams or events, at the first Warp kernel a trace
+# meets: its exception names no cause (session 51, an H100 with 0.8 GiB left beside XLA: "Failed to
+# create stream on device cuda:0", after Warp printed "Warp CUDA error 2: out of memory").
+WARP_CANNOT_START = re.compile(r"Failed to (?:create stream|create event|acquire primary context) on device \S+")
+
+
+def warp_memory_split() -> str:
+    """How XLA's share of the GPU leaves MuJoCo Warp its memory, with this process's setting."""
+    frac = os.environ.get("XLA_PYTHON_CLIENT_MEM_FRACTION")
+    now = f"it is {frac} here" if frac else "0.75 when XLA_PYTHON_CLIENT_MEM_FRACTION is unset"
+    return ("Warp allocates beside XLA, which takes XLA_PYTHON_CLIENT_MEM_FRACTION of a GPU at its first "
+            f"use ({now}): 0.5 leaves Warp half")
 
 
 # ``--backend``'s choices: screwjax.engines.BACKENDS, spelled out here because importing the
@@ -607,8 +631,8 @@ def devices_mesh(parser, backend: str, devices: Optional[int], main_proc: bool =
 
 def exits_on_out_of_memory(hint: str, host_hint: Optional[str] = None) -> Callable[[Callable], Callable]:
     """Decorator for a script's ``main``: XLA's ``RESOURCE_EXHAUSTED`` (a population, batch or
-    camera too large for the device), Warp's allocator failing (``WARP_ALLOCATION_FAILED``, under
-    ``--backend mjx-warp``), NumPy's ``MemoryError`` on the host and
+    camera too large for the device), MuJoCo Warp out of memory or unable to start beside XLA
+    (``WARP_OUT_OF_MEMORY``, ``WARP_CANNOT_START``, under ``--backend mjx-warp``), NumPy's ``MemoryError`` on the host and
     :class:`screwjax.memory.TooLargeForDevice` become
     ``SystemExit`` with :func:`out_of_memory_message` (exit status 1, no traceback from inside
     JAX). ``hint`` names the flags to lower, e.g. ``"lower --population"``; ``host_hint``, for
@@ -629,7 +653,8 @@ def exits_on_out_of_memory(hint: str, host_hint: Optional[str] = None) -> Callab
                 too_large = mem is not None and isinstance(e, mem.TooLargeForDevice)
                 xla_oom = (jax is not None and isinstance(e, jax.errors.JaxRuntimeError)
                            and "RESOURCE_EXHAUSTED" in str(e))
-                warp_oom = isinstance(e, RuntimeError) and WARP_ALLOCATION_FAILED.search(str(e))
+                warp_oom = isinstance(e, RuntimeError) and (WARP_OUT_OF_MEMORY.search(str(e))
+                                                            or WARP_CANNOT_START.search(str(e)))
                 if not (too_large or xla_oom or warp_oom or isinstance(e, MemoryError)):
                     raise
                 raise SystemExit(out_of_memory_message(e, hint, host_hint, _backend_in_use[0])) from None

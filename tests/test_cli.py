@@ -359,25 +359,41 @@ def test_out_of_memory_message_reads_xla_gpu_sizes_or_quotes_xla(xla, said):
     assert f": {said}lower --population" in e.value.code
 
 
-@pytest.mark.parametrize("wrapped", [True, False], ids=["in-mjx-warp-kernel", "in-warp"])
-def test_warp_allocation_failure_exits_with_its_size_and_the_memory_split(wrapped):
-    """Warp's own allocator failing (its message, warp-lang 1.18.0), as XLA passes it on from an
-    FFI call (error code UNKNOWN, not RESOURCE_EXHAUSTED) or raised directly."""
+# Warp's errors, worded as warp-lang 1.18.0 raises them; the graph's and the stream's are copied
+# from the log of finetune.py on an H100 with XLA given 78.15 and 78.85 of the card's 79.65 GiB
+# (session 51), where both were tracebacks.
+_GRAPH_OOM = ("Graph creation error: Warp CUDA error 2: out of memory (in function wp_cuda_graph_create_exec, "
+              "/builds/omniverse/warp/warp/native/warp.cu:3660)")
+
+
+@pytest.mark.parametrize("text, wrapped, said", [
+    ("Failed to allocate 3221225472 bytes on device 'cuda:0'", True, "MuJoCo Warp could not allocate 3.0 GiB; "),
+    ("Failed to allocate 3221225472 bytes on device 'cuda:0'", False, "MuJoCo Warp could not allocate 3.0 GiB; "),
+    (_GRAPH_OOM, True, "MuJoCo Warp ran out of memory (Warp CUDA error 2: out of memory); "),
+    ("Failed to create stream on device cuda:0", False,
+     'MuJoCo Warp could not start on the cpu (Warp: "Failed to create stream on device cuda:0"; '),
+], ids=["allocator-in-mjx-warp-kernel", "allocator-in-warp", "cuda-graph", "stream"])
+def test_warp_out_of_memory_exits_with_the_memory_split(text, wrapped, said, monkeypatch):
+    """Warp out of memory beside XLA, as XLA passes it on from an FFI call (error code UNKNOWN, not
+    RESOURCE_EXHAUSTED) or raised directly, exits with what failed and how XLA's share is set."""
     import jax
     from screwjax.cli import exits_on_out_of_memory
-    text = "Failed to allocate 3221225472 bytes on device 'cuda:0'"
+    monkeypatch.setenv("XLA_PYTHON_CLIENT_MEM_FRACTION", "0.958")
 
     def warp_out_of_memory():
         if wrapped:
-            raise jax.errors.JaxRuntimeError(f"UNKNOWN: FFI callback error: RuntimeError: {text}")
+            raise jax.errors.JaxRuntimeError(f"UNKNOWN: FFI callback error: RuntimeError: {text} "
+                                             "[executable_name='jit_fused']")
         raise RuntimeError(text)
 
     with pytest.raises(SystemExit) as e:
         exits_on_out_of_memory("lower --population")(warp_out_of_memory)()
     msg = e.value.code
-    assert msg.startswith("out of memory on the ")
-    assert "MuJoCo Warp could not allocate 3.0 GiB; lower --population; " in msg
-    assert "XLA_PYTHON_CLIENT_MEM_FRACTION" in msg
+    assert said in msg
+    assert said.startswith("MuJoCo Warp could not start") or msg.startswith("out of memory on the cpu: ")
+    assert msg.endswith("; lower --population; Warp allocates beside XLA, which takes "
+                        "XLA_PYTHON_CLIENT_MEM_FRACTION of a GPU at its first use (it is 0.958 here): "
+                        "0.5 leaves Warp half")
 
 
 def test_other_errors_pass_through_the_out_of_memory_guard():
@@ -390,11 +406,12 @@ def test_other_errors_pass_through_the_out_of_memory_guard():
     with pytest.raises(jax.errors.JaxRuntimeError, match="INTERNAL"):
         exits_on_out_of_memory("x")(internal)()
 
-    def other_runtime_error():
-        raise RuntimeError("Failed to launch kernel on device 'cuda:0'")
+    for other in ("Failed to launch kernel on device 'cuda:0'", "Warp CUDA error 700: an illegal memory access"):
+        def other_runtime_error():
+            raise RuntimeError(other)
 
-    with pytest.raises(RuntimeError, match="launch"):
-        exits_on_out_of_memory("x")(other_runtime_error)()
+        with pytest.raises(RuntimeError, match=other[:20]):
+            exits_on_out_of_memory("x")(other_runtime_error)()
     assert exits_on_out_of_memory("x")(lambda v: v + 1)(1) == 2
 
 
