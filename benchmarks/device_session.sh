@@ -795,7 +795,9 @@ case "${1:-cem_bottle}" in
     # counts one Warp world's buffers, 3.8 GiB, should refuse it before compiling), mjx-warp at 4 and
     # 5 GiB (past the pre-check: does Warp's run fit?) and the JAX implementation at 2 GiB. A clear
     # exit or a traceback? Session 49 ran it (one H200; mjx:2 and mjx-warp:4 in a second call,
-    # mjx:2 at LIM 200): docs/benchmarks.md, "Session 49".
+    # mjx:2 at LIM 200): docs/benchmarks.md, "Session 49". Session 51 ran it on one H100 with XLA
+    # given nearly all of the card (RUNS="mjx-warp:78.85" POP=262144, then RUNS="mjx-warp:78.15
+    # mjx-warp:40" POP=131072), where Warp's own memory runs out: "Session 51".
     total=$(nvidia-smi --query-gpu=memory.total --format=csv,noheader,nounits | head -1)
     for bg in ${RUNS:-mjx-warp:2 mjx-warp:4 mjx-warp:5 mjx:2}; do b=${bg%:*} g=${bg#*:}; log "oom $b $g GiB"
       MEMFRAC=$(python3 -c "print(round($g * 1024 / $total, 4))") warp_phase
