@@ -527,8 +527,9 @@ def out_of_memory_message(err: BaseException, hint: str, host_hint: Optional[str
         if warp_said.re is WARP_CANNOT_START:
             # Warp's exception gives no reason; CUDA's is the "Warp CUDA error" line Warp printed
             # before it (out of memory, on an H100 whose XLA had 78.85 of its 79.65 GiB, session 51).
-            what = (f"MuJoCo Warp could not start on the {device_name()} (Warp: \"{warp_said.group(0)}\"; the \"Warp CUDA error\" "
-                    f"line printed above gives CUDA's reason: \"out of memory\" there means XLA's share leaves Warp too little)")
+            what = (f"MuJoCo Warp could not start on the {device_name()} (Warp: \"{warp_said.group(0)}\"; "
+                    "the \"Warp CUDA error\" line printed above gives CUDA's reason: \"out of memory\" there "
+                    "means XLA's share leaves Warp too little)")
         elif m:
             what = f"{where}: MuJoCo Warp could not allocate {size}"
         else:
@@ -552,11 +553,13 @@ def out_of_memory_message(err: BaseException, hint: str, host_hint: Optional[str
 # wp_cuda_graph_create_exec, ...)", seen on an H100 in session 51). Inside MJX-Warp's kernels (XLA
 # FFI calls) they reach the script as XLA's "UNKNOWN: FFI callback error: RuntimeError: ...", not as
 # RESOURCE_EXHAUSTED.
-WARP_OUT_OF_MEMORY = re.compile(r"Failed to allocate \d+ bytes on device '[^']*'|Warp CUDA error 2: out of memory")
+WARP_OUT_OF_MEMORY = re.compile(r"Failed to allocate \d+ bytes (?:with \w+ )?on device '[^']*'"
+                                r"|Warp CUDA error 2: out of memory")
 # Warp failing to set up its CUDA context, streams or events, at the first Warp kernel a trace
 # meets: its exception names no cause (session 51, an H100 with 0.8 GiB left beside XLA: "Failed to
 # create stream on device cuda:0", after Warp printed "Warp CUDA error 2: out of memory").
-WARP_CANNOT_START = re.compile(r"Failed to (?:create stream|create event|acquire primary context) on device \S+")
+WARP_CANNOT_START = re.compile(r"Failed to (?:create stream|create event) on device \S+"
+                               r"|Failed to acquire primary context for device \S+")
 
 
 def warp_memory_split() -> str:

@@ -359,9 +359,9 @@ def test_out_of_memory_message_reads_xla_gpu_sizes_or_quotes_xla(xla, said):
     assert f": {said}lower --population" in e.value.code
 
 
-# Warp's errors, worded as warp-lang 1.18.0 raises them; the graph's and the stream's are copied
-# from the log of finetune.py on an H100 with XLA given 78.15 and 78.85 of the card's 79.65 GiB
-# (session 51), where both were tracebacks.
+# Warp's errors, worded as warp-lang 1.18.0 raises them (its warp/_src/context.py); the graph's
+# and the stream's are copied from the log of finetune.py on an H100 with XLA given 78.15 and
+# 78.85 of the card's 79.65 GiB (session 51), where both were tracebacks.
 _GRAPH_OOM = ("Graph creation error: Warp CUDA error 2: out of memory (in function wp_cuda_graph_create_exec, "
               "/builds/omniverse/warp/warp/native/warp.cu:3660)")
 
@@ -369,10 +369,15 @@ _GRAPH_OOM = ("Graph creation error: Warp CUDA error 2: out of memory (in functi
 @pytest.mark.parametrize("text, wrapped, said", [
     ("Failed to allocate 3221225472 bytes on device 'cuda:0'", True, "MuJoCo Warp could not allocate 3.0 GiB; "),
     ("Failed to allocate 3221225472 bytes on device 'cuda:0'", False, "MuJoCo Warp could not allocate 3.0 GiB; "),
+    ("Failed to allocate 3221225472 bytes with CudaManagedAllocator on device 'cuda:0'", False,
+     "MuJoCo Warp could not allocate 3.0 GiB; "),
     (_GRAPH_OOM, True, "MuJoCo Warp ran out of memory (Warp CUDA error 2: out of memory); "),
     ("Failed to create stream on device cuda:0", False,
      'MuJoCo Warp could not start on the cpu (Warp: "Failed to create stream on device cuda:0"; '),
-], ids=["allocator-in-mjx-warp-kernel", "allocator-in-warp", "cuda-graph", "stream"])
+    ("Failed to acquire primary context for device cuda:0", False,
+     'MuJoCo Warp could not start on the cpu (Warp: "Failed to acquire primary context for device cuda:0"; '),
+], ids=["allocator-in-mjx-warp-kernel", "allocator-in-warp", "managed-allocator", "cuda-graph", "stream",
+        "context"])
 def test_warp_out_of_memory_exits_with_the_memory_split(text, wrapped, said, monkeypatch):
     """Warp out of memory beside XLA, as XLA passes it on from an FFI call (error code UNKNOWN, not
     RESOURCE_EXHAUSTED) or raised directly, exits with what failed and how XLA's share is set."""
