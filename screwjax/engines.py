@@ -13,7 +13,7 @@ from __future__ import annotations
 import functools
 import os
 import threading
-from typing import NamedTuple, Optional
+from typing import Callable, NamedTuple, Optional
 
 import jax
 import jax.numpy as jnp
@@ -182,6 +182,7 @@ class MJXEngine:
             self.warp_ncon = _WARP_HEADROOM * max(int(dj._impl.ncon), 1)
             self.warp_njmax = _WARP_HEADROOM * max(int(dj._impl.nefc), 1)
             self.warp_fatal = _warp_overflows()
+            self._warp_data = warp_data_maker(m, self.warp_ncon, self.warp_njmax)
         else:
             self.mx = mjx.put_model(m)
             self.mx_grasp = mjx.put_model(m_grasp) if self.grasp_records else self.mx
@@ -216,7 +217,7 @@ class MJXEngine:
         if self.impl == "jax":
             return mjx.make_data(self.mx)
         # Warp's contact buffer is shared by the worlds of one vmapped call.
-        return mjx.make_data(self.m, impl="warp", naconmax=worlds * self.warp_ncon, njmax=self.warp_njmax)
+        return self._warp_data(worlds * self.warp_ncon)
 
     def _fits(self, d) -> jax.Array:
         """Scalar bool: no overflow of Warp's preallocated buffers (contacts, constraint rows,
@@ -405,6 +406,50 @@ def _cached_engine(backend: str, m_id: int, m, timing: Timing, finger_open: floa
     if backend == "c":
         return CEngine(m, timing, finger_open, m_grasp=m_grasp)
     return MJXEngine(m, timing, finger_open, m_grasp=m_grasp, impl=MJX_IMPLS[backend])
+
+
+def warp_data_maker(m, ncon: int, njmax: int) -> Callable[[int], "mjx.Data"]:
+    """A function ``rows -> mjx.Data`` of MJX's Warp implementation equal to ``mjx.make_data(m,
+    impl="warp", naconmax=rows, njmax=njmax)``: one world's state with a contact buffer of ``rows``
+    contacts (``ncon`` a world times the worlds of a vmapped call), which it fills on the device
+    (``jnp.full``). make_data fills it on the host: traced, its arrays become constants stored in
+    the compiled executable, and the buffer grows with the batch (16 KiB a world on the stir, 8.6
+    GB at 524288 candidates, session 51). Built from two host Datas of ``ncon`` and ``2 ncon``
+    contacts; raises ``RuntimeError`` if anything but uniform contact rows and their counts differs
+    between them (an MJX release that sizes more by ``naconmax``)."""
+    from mujoco import mjx
+    a, b = (mjx.make_data(m, impl="warp", naconmax=rows, njmax=njmax) for rows in (ncon, 2 * ncon))
+    grows, counts = {}, []
+
+    def unexpected(what: str) -> RuntimeError:
+        return RuntimeError(f"mjx.make_data(impl='warp') sizes {what} by naconmax; screwjax.engines."
+                            f"warp_data_maker knows only uniform contact rows (mujoco-mjx {mjx.__version__}?)")
+
+    for name in (f.name for f in type(a._impl).fields()):
+        x, y = getattr(a._impl, name), getattr(b._impl, name)
+        if isinstance(x, int):
+            if x != y:
+                if (x, y) != (ncon, 2 * ncon):
+                    raise unexpected(f"{name} ({x} -> {y})")
+                counts.append(name)
+            continue
+        x, y = np.asarray(x), np.asarray(y)
+        if x.shape == y.shape:
+            if not np.array_equal(x, y):
+                raise unexpected(f"the values of {name}")
+            continue
+        one = x.reshape(-1)[:1]
+        if (y.shape != (2 * x.shape[0],) + x.shape[1:] or not (x == one).all() or not (y == one).all()):
+            raise unexpected(f"{name} {x.shape} -> {y.shape}, not uniform rows")
+        grows[name] = (x.shape[1:], one[0] if one.size else 0, x.dtype)
+    for x, y in zip(jax.tree.leaves(a.replace(_impl=None)), jax.tree.leaves(b.replace(_impl=None))):
+        if np.shape(x) != np.shape(y):
+            raise unexpected(f"a public field {np.shape(x)} -> {np.shape(y)}")
+
+    def make(rows: int) -> "mjx.Data":
+        new = {name: jnp.full((rows,) + shape, v, dtype) for name, (shape, v, dtype) in grows.items()}
+        return a.replace(_impl=a._impl.replace(**new, **{name: rows for name in counts}))
+    return make
 
 
 def _warp_overflows() -> int:

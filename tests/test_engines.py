@@ -250,3 +250,28 @@ def test_mjx_warp_matches_c_and_marks_an_overflowed_world_failed():
     # The memory pre-check counts Warp's preallocated buffers: more state a world than JAX's.
     jax_state = MJXEngine(task.model(0), task.timing, gripper.FINGER_OPEN).state_bytes
     assert tight.state_bytes > 2 * jax_state
+
+
+@pytest.mark.skipif(not _warp_installed(), reason="warp-lang 1.18.0 not installed (pip install 'screwjax[warp]')")
+def test_warp_start_state_is_make_datas_and_a_batch_captures_no_more_constants_than_a_small_one():
+    """The Warp state a rollout starts from is ``mjx.make_data``'s (the same tree, shapes, dtypes
+    and values) with its contact buffer filled in the trace, so the constants a traced batch
+    stores in its executable do not grow with the batch (they did: 16 KiB a world on the stir)."""
+    from mujoco import mjx
+    from screwjax.engines import MJXEngine
+    from tasks import gripper
+    task = get_task("stir")
+    eng = MJXEngine(task.model(0), task.timing, gripper.FINGER_OPEN, impl="warp")
+    rows = 5 * eng.warp_ncon
+    ref = mjx.make_data(eng.m, impl="warp", naconmax=rows, njmax=eng.warp_njmax)
+    got = eng._warp_data(rows)
+    assert jax.tree.structure(got) == jax.tree.structure(ref)
+    for x, y in zip(jax.tree.leaves(got), jax.tree.leaves(ref)):
+        assert x.dtype == y.dtype
+        np.testing.assert_array_equal(np.asarray(x), np.asarray(y))
+    one = batch(task)
+
+    def constant_bytes(n):
+        plans = jax.tree.map(lambda x: jax.ShapeDtypeStruct((n,) + x.shape[1:], x.dtype), one)
+        return sum(getattr(c, "nbytes", 0) for c in jax.make_jaxpr(eng._batched)(plans).consts)
+    assert constant_bytes(512) == constant_bytes(8) < 10**6
