@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
 # The GPU benchmarks, as run through the device tool (see ../shared/docs/DEVICE.md).
 # Usage on the device machine, from the repository root, with .whl carried:
-#   bash benchmarks/device_session.sh PHASE      (PHASE: cem_bottle | tasks | final | sweep | s3a | s3b | s3c | s3d | s4a | s5 | s6b | s6c | s7 | s7m | s7n | s7b | s9a | s9b | s9c | s9d | s10 | s12a | s12n | s12b | s14 | s16 | s17 | s18 | s18r | s19 | s20 | s21 | s21s | s21t | s21b | s23 | s23t | s24m | s32a | s32b | s36a | s36b | s36c | s37a | s37b | s37c | s37d | s38a | s38b | s38c | s39a | s43a | s44a | s46a | s46b | s47w | s47g | s48m | s49r)
+#   bash benchmarks/device_session.sh PHASE      (PHASE: cem_bottle | tasks | final | sweep | s3a | s3b | s3c | s3d | s4a | s5 | s6b | s6c | s7 | s7m | s7n | s7b | s9a | s9b | s9c | s9d | s10 | s12a | s12n | s12b | s14 | s16 | s17 | s18 | s18r | s19 | s20 | s21 | s21s | s21t | s21b | s23 | s23t | s24m | s32a | s32b | s36a | s36b | s36c | s37a | s37b | s37c | s37d | s38a | s38b | s38c | s39a | s43a | s44a | s46a | s46b | s47w | s47g | s48m | s49r | s51e)
 # Results go to $OUT (or runs/device when OUT is unset). Each step has its own time limit
 # so that a slow compile costs one step, not the whole call; bench_cem writes its JSON after
 # every row.
@@ -763,6 +763,23 @@ case "${1:-cem_bottle}" in
     # Session 48: MJXBS (default mjx-warp) lists the MJX backends, each row timed in turn, so that
     # the JAX implementation's rows can be measured on the same machine (MJXBS="mjx mjx-warp").
     warp_phase; shift; mjx_rows "${MJXBS:-mjx-warp}" "$@"
+    ;;
+  s51e)
+    # Session 51 (<= 6 min): what the constants a traced Warp batch stored in its executable cost
+    # (make_data's contact buffer, 16 KiB a world; screwjax.engines.warp_data_maker fills it in the
+    # trace since). finetune.py on the stir at POP (default 131072), one epoch, XLA given half the
+    # card: this tree's engine (its Warp kernels compile for a cold cache), then OLD_ENGINE's (a
+    # copy of screwjax/engines.py from before, carried), then this tree's again, each with its own
+    # empty XLA cache, so that the last two compile alike. Session 51 ran it on one H100:
+    # docs/benchmarks.md, "Session 51".
+    warp_phase
+    for arm in new old new2; do log "$arm"
+      if [ $arm = old ]; then cp screwjax/engines.py /tmp/engines_new.py && cp ${OLD_ENGINE:?} screwjax/engines.py; fi
+      SCREWJAX_CACHE=$PWD/runs/jaxcache_$arm timeout ${LIM:-150} python3 scripts/finetune.py --task stir --backend mjx-warp \
+        --population ${POP:-131072} --epochs 1 --trials 1 --no-plot --out $R/const_$arm > $R/const_$arm.log 2>&1
+      echo "rc $?" >> $R/const_$arm.log
+      if [ $arm = old ]; then cp /tmp/engines_new.py screwjax/engines.py; fi
+      grep -h "captured\|wrote\|^rc " $R/const_$arm.log | cut -c1-200; pack; done
     ;;
   s49r)
     # Prepared in session 49, run in session 50 (benchmarks/results/h200_2026-12-24/s50/; <= 10 min a
