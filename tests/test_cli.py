@@ -401,6 +401,12 @@ def test_warp_out_of_memory_exits_with_the_memory_split(text, wrapped, said, mon
                         "0.5 leaves Warp half")
 
 
+def test_warp_memory_split_says_xlas_default_where_unset(monkeypatch):
+    from screwjax.cli import warp_memory_split
+    monkeypatch.delenv("XLA_PYTHON_CLIENT_MEM_FRACTION", raising=False)
+    assert "(0.75 when XLA_PYTHON_CLIENT_MEM_FRACTION is unset): 0.5 leaves Warp half" in warp_memory_split()
+
+
 def test_other_errors_pass_through_the_out_of_memory_guard():
     import jax
     from screwjax.cli import exits_on_out_of_memory
