@@ -515,19 +515,19 @@ def out_of_memory_message(err: BaseException, hint: str, host_hint: Optional[str
         return f"out of memory on the {err.where}: {err}; {advice}"
     if isinstance(err, MemoryError):  # NumPy's, on the host, whichever engine runs
         return f"out of memory on the host: {err}; {host_hint or hint}"
-    text = str(err)
-    where = f"out of memory on the {device_name()}"
+    text, dev = str(err), device_name()
+    where = f"out of memory on the {dev}"
     # "allocate 123 bytes" (XLA's CPU client, Warp) or "... request for 2.00GiB (2147483648B)"
     # (XLA's GPU allocator); Warp's message always has its size.
     m = re.search(r"allocat\w* (\d+) bytes|\((\d+)B\)", text)
     n = int(m.group(1) or m.group(2)) if m else 0
     size = f"{n / 2**30:,.1f} GiB" if n >= 2**30 else f"{n / 2**20:,.1f} MiB"
-    warp_said = WARP_OUT_OF_MEMORY.search(text) or WARP_CANNOT_START.search(text)
+    warp_said = warp_memory_error(text)
     if warp_said:
         if warp_said.re is WARP_CANNOT_START:
             # Warp's exception gives no reason; CUDA's is the "Warp CUDA error" line Warp printed
             # before it (out of memory, on an H100 whose XLA had 78.85 of its 79.65 GiB, session 51).
-            what = (f"MuJoCo Warp could not start on the {device_name()} (Warp: \"{warp_said.group(0)}\"; "
+            what = (f"MuJoCo Warp could not start on the {dev} (Warp: \"{warp_said.group(0)}\"; "
                     "the \"Warp CUDA error\" line printed above gives CUDA's reason: \"out of memory\" there "
                     "means XLA's share leaves Warp too little)")
         elif m:
@@ -560,6 +560,12 @@ WARP_OUT_OF_MEMORY = re.compile(r"Failed to allocate \d+ bytes (?:with \w+ )?on 
 # create stream on device cuda:0", after Warp printed "Warp CUDA error 2: out of memory").
 WARP_CANNOT_START = re.compile(r"Failed to (?:create stream|create event) on device \S+"
                                r"|Failed to acquire primary context for device \S+")
+
+
+def warp_memory_error(text: str) -> Optional[re.Match]:
+    """Where ``text`` (an exception's) is MuJoCo Warp out of memory or unable to start, the match
+    of ``WARP_OUT_OF_MEMORY`` or ``WARP_CANNOT_START`` in it; else None."""
+    return WARP_OUT_OF_MEMORY.search(text) or WARP_CANNOT_START.search(text)
 
 
 def warp_memory_split() -> str:
@@ -656,8 +662,7 @@ def exits_on_out_of_memory(hint: str, host_hint: Optional[str] = None) -> Callab
                 too_large = mem is not None and isinstance(e, mem.TooLargeForDevice)
                 xla_oom = (jax is not None and isinstance(e, jax.errors.JaxRuntimeError)
                            and "RESOURCE_EXHAUSTED" in str(e))
-                warp_oom = isinstance(e, RuntimeError) and (WARP_OUT_OF_MEMORY.search(str(e))
-                                                            or WARP_CANNOT_START.search(str(e)))
+                warp_oom = isinstance(e, RuntimeError) and warp_memory_error(str(e))
                 if not (too_large or xla_oom or warp_oom or isinstance(e, MemoryError)):
                     raise
                 raise SystemExit(out_of_memory_message(e, hint, host_hint, _backend_in_use[0])) from None
